@@ -1,0 +1,264 @@
+//! The pinhole camera block: perspective projection (paper eq. 3), the field of
+//! view `D` (SPEC.md) and the image Jacobian `J_L` (eqs. 29–33).
+//!
+//! Features are stacked `f = [f_x1, f_y1, f_x2, f_y2, …]` in metres on the image
+//! plane. Nothing here assumes `z > 0`: the seed scenario looks along `−z`.
+
+use nalgebra::{Matrix2x6, Matrix3, Matrix6, SymmetricEigen, Vector2, Vector3, Vector6};
+
+use crate::lie::{hat, Pose};
+
+/// A point closer to the image plane than this (in |z|, metres) is a fault.
+pub const MIN_DEPTH: f64 = 1e-6;
+
+/// Relative eigenvalue threshold of the rank-safe pseudo-inverse.
+const PINV_RCOND: f64 = 1e-12;
+
+/// Why a projection failed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ProjectionFault {
+    /// Feature `index` reached the image plane (|z| below [`MIN_DEPTH`]) or
+    /// crossed to the other side of the camera.
+    ReachedImagePlane { index: usize, z: f64 },
+    /// A coordinate of feature `index` is not finite.
+    NonFinite { index: usize },
+}
+
+/// A pinhole camera with focal length `λ` and the image bounds of `D`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    pub focal_length: f64,
+    /// `(f_xm, f_xM)`.
+    pub fov_x: (f64, f64),
+    /// `(f_ym, f_yM)`.
+    pub fov_y: (f64, f64),
+}
+
+impl Camera {
+    pub fn new(focal_length: f64, fov_x: (f64, f64), fov_y: (f64, f64)) -> Self {
+        Self {
+            focal_length,
+            fov_x,
+            fov_y,
+        }
+    }
+
+    /// Eq. 3 for one point: `p_c = R p_o + p`, `f = λ/z [x, y]`.
+    #[inline]
+    pub fn project_point(&self, g_co: &Pose, p_o: &Vector3<f64>) -> (Vector2<f64>, f64) {
+        let pc = g_co.act(p_o);
+        let s = self.focal_length / pc.z;
+        (Vector2::new(s * pc.x, s * pc.y), pc.z)
+    }
+
+    /// Eq. 3 for every point, into `out` (no allocation). `depth_sign` is the sign of
+    /// `z` in front of the camera (−1 in the seed scenario); a point on or behind the
+    /// image plane is a fault.
+    pub fn project_into(
+        &self,
+        g_co: &Pose,
+        points: &[Vector3<f64>],
+        depth_sign: f64,
+        out: &mut [Vector2<f64>],
+    ) -> Result<(), ProjectionFault> {
+        for (index, (p, f)) in points.iter().zip(out.iter_mut()).enumerate() {
+            let (fi, z) = self.project_point(g_co, p);
+            if !(z * depth_sign > MIN_DEPTH) {
+                return Err(if z.is_finite() {
+                    ProjectionFault::ReachedImagePlane { index, z }
+                } else {
+                    ProjectionFault::NonFinite { index }
+                });
+            }
+            if !(fi.x.is_finite() && fi.y.is_finite()) {
+                return Err(ProjectionFault::NonFinite { index });
+            }
+            *f = fi;
+        }
+        Ok(())
+    }
+
+    /// Eq. 33 for one point: `J_Li = [[λ/z, 0, −λx/z²], [0, λ/z, −λy/z²]] · R · [I, −p_oi^]`,
+    /// so that `ḟ_i = J_Li V` for a body velocity `V` of `g` (eq. 31).
+    pub fn point_jacobian(&self, g: &Pose, p_o: &Vector3<f64>) -> Matrix2x6<f64> {
+        let pc = g.act(p_o);
+        let l = self.focal_length;
+        let iz = 1.0 / pc.z;
+        let dproj = nalgebra::Matrix2x3::new(
+            l * iz,
+            0.0,
+            -l * pc.x * iz * iz,
+            0.0,
+            l * iz,
+            -l * pc.y * iz * iz,
+        );
+        let a = dproj * g.rot;
+        let mut j = Matrix2x6::zeros();
+        j.fixed_view_mut::<2, 3>(0, 0).copy_from(&a);
+        j.fixed_view_mut::<2, 3>(0, 3)
+            .copy_from(&(-(a * hat(p_o))));
+        j
+    }
+
+    /// `J_L† r` for the stacked image Jacobian of eq. 32 (used by eq. 6 and eq. 34),
+    /// computed from the 6×6 normal equations without allocating. Directions whose
+    /// eigenvalue of `J_Lᵀ J_L` falls below `1e-12` of the largest are dropped, so a
+    /// rank-deficient `J_L` gives the minimum-norm least-squares answer, never NaN.
+    pub fn pinv_apply(&self, g: &Pose, points: &[Vector3<f64>], r: &[Vector2<f64>]) -> Vector6<f64> {
+        let (jtj, jtr) = self.normal_equations(g, points, r);
+        pinv_sym6_apply(&jtj, &jtr)
+    }
+
+    /// `(J_Lᵀ J_L, J_Lᵀ r)` accumulated feature by feature.
+    pub fn normal_equations(
+        &self,
+        g: &Pose,
+        points: &[Vector3<f64>],
+        r: &[Vector2<f64>],
+    ) -> (Matrix6<f64>, Vector6<f64>) {
+        let mut jtj = Matrix6::zeros();
+        let mut jtr = Vector6::zeros();
+        for (p, ri) in points.iter().zip(r.iter()) {
+            let j = self.point_jacobian(g, p);
+            jtj += j.transpose() * j;
+            jtr += j.transpose() * ri;
+        }
+        (jtj, jtr)
+    }
+
+    /// Is the image point inside the open rectangle `D`?
+    #[inline]
+    pub fn contains(&self, f: &Vector2<f64>) -> bool {
+        self.fov_x.0 < f.x && f.x < self.fov_x.1 && self.fov_y.0 < f.y && f.y < self.fov_y.1
+    }
+
+    /// The normalised distance of an image point to the boundary of `D`:
+    /// `min((f − f_m)/(f_M − f_m), (f_M − f)/(f_M − f_m))` over both axes; `< 0` outside.
+    #[inline]
+    pub fn margin(&self, f: &Vector2<f64>) -> f64 {
+        let ax = |v: f64, (lo, hi): (f64, f64)| {
+            let w = hi - lo;
+            ((v - lo) / w).min((hi - v) / w)
+        };
+        ax(f.x, self.fov_x).min(ax(f.y, self.fov_y))
+    }
+}
+
+/// `A⁺ b` for a symmetric positive semi-definite 6×6 `A`, by eigen-decomposition.
+pub fn pinv_sym6_apply(a: &Matrix6<f64>, b: &Vector6<f64>) -> Vector6<f64> {
+    if !a.iter().all(|v| v.is_finite()) || !b.iter().all(|v| v.is_finite()) {
+        return Vector6::zeros();
+    }
+    let eig = SymmetricEigen::new(*a);
+    let max = eig.eigenvalues.iter().fold(0.0_f64, |m, &v| m.max(v.abs()));
+    let tol = max * PINV_RCOND;
+    let mut out = Vector6::zeros();
+    if max == 0.0 {
+        return out;
+    }
+    for k in 0..6 {
+        let lam = eig.eigenvalues[k];
+        if lam > tol {
+            let v = eig.eigenvectors.column(k);
+            out += v * (v.dot(b) / lam);
+        }
+    }
+    out
+}
+
+/// `R` from a 3×3 matrix read from the user, checked to be a rotation.
+pub fn is_rotation(r: &Matrix3<f64>, tol: f64) -> bool {
+    (r.transpose() * r - Matrix3::identity()).norm() < tol && (r.determinant() - 1.0).abs() < tol
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lie::Twist;
+    use proptest::prelude::*;
+
+    fn seed_camera() -> Camera {
+        Camera::new(0.008, (-0.0023, 0.0023), (-0.0026, 0.0026))
+    }
+
+    fn seed_points() -> Vec<Vector3<f64>> {
+        vec![
+            Vector3::new(0.1, 0.1, -0.1),
+            Vector3::new(-0.1, 0.1, 0.0),
+            Vector3::new(-0.1, -0.1, 0.0),
+            Vector3::new(0.1, -0.1, 0.0),
+        ]
+    }
+
+    proptest! {
+        /// ḟ = J_L V (eq. 31): the Jacobian against central differences of the
+        /// projection along g exp(εV^).
+        #[test]
+        fn image_jacobian_matches_finite_differences(
+            v in prop::array::uniform6(-1.0..1.0f64),
+            w in prop::array::uniform3(-0.5..0.5f64),
+            pz in -2.0..-0.8f64,
+        ) {
+            let cam = seed_camera();
+            let g = Pose::from_parts(Vector3::new(0.1, -0.05, pz), Vector3::new(w[0], w[1], w[2]));
+            let v = Twist::from_row_slice(&v);
+            let eps = 1e-6;
+            for p in seed_points() {
+                let (fp, _) = cam.project_point(&(g * Pose::exp(&(v * eps))), &p);
+                let (fm, _) = cam.project_point(&(g * Pose::exp(&(v * -eps))), &p);
+                let fd = (fp - fm) / (2.0 * eps);
+                let an = cam.point_jacobian(&g, &p) * v;
+                prop_assert!((fd - an).norm() < 1e-8 * (1.0 + an.norm()), "{} vs {}", fd, an);
+            }
+        }
+    }
+
+    #[test]
+    fn pinv_recovers_a_twist_from_its_image_velocity() {
+        let cam = seed_camera();
+        let g = Pose::from_parts(Vector3::new(0.2, 0.2, -1.35), Vector3::zeros());
+        let pts = seed_points();
+        let v = Twist::new(0.1, -0.2, 0.05, 0.3, -0.1, 0.2);
+        let fdot: Vec<Vector2<f64>> = pts.iter().map(|p| cam.point_jacobian(&g, p) * v).collect();
+        let back = cam.pinv_apply(&g, &pts, &fdot);
+        assert!((back - v).norm() < 1e-8 * v.norm(), "{back}");
+    }
+
+    #[test]
+    fn rank_deficient_jacobian_gives_finite_minimum_norm_answer() {
+        let cam = seed_camera();
+        let g = Pose::from_parts(Vector3::new(0.0, 0.0, -1.0), Vector3::zeros());
+        // One point only: J is 2×6, rank 2.
+        let pts = [Vector3::new(0.0, 0.0, 0.0)];
+        let r = [Vector2::new(1e-4, -2e-4)];
+        let v = cam.pinv_apply(&g, &pts, &r);
+        assert!(v.iter().all(|x| x.is_finite()));
+        let j = cam.point_jacobian(&g, &pts[0]);
+        assert!((j * v - r[0]).norm() < 1e-12);
+        assert_eq!(cam.pinv_apply(&g, &pts, &[Vector2::zeros()]), Vector6::zeros());
+    }
+
+    #[test]
+    fn projection_faults_at_the_image_plane() {
+        let cam = seed_camera();
+        let pts = seed_points();
+        let mut out = vec![Vector2::zeros(); 4];
+        let g = Pose::from_parts(Vector3::new(0.0, 0.0, -1.0), Vector3::zeros());
+        assert!(cam.project_into(&g, &pts, -1.0, &mut out).is_ok());
+        // The raised corner (z_o = −0.1) lands on z_c = 0 first.
+        let g0 = Pose::from_parts(Vector3::new(0.0, 0.0, 0.1), Vector3::zeros());
+        assert_eq!(
+            cam.project_into(&g0, &pts, -1.0, &mut out),
+            Err(ProjectionFault::ReachedImagePlane { index: 0, z: 0.0 })
+        );
+    }
+
+    #[test]
+    fn margin_is_normalised_distance_to_the_boundary() {
+        let cam = seed_camera();
+        assert!((cam.margin(&Vector2::zeros()) - 0.5).abs() < 1e-15);
+        assert!(cam.margin(&Vector2::new(0.0024, 0.0)) < 0.0);
+        assert!(!cam.contains(&Vector2::new(0.0024, 0.0)));
+        assert!(cam.contains(&Vector2::new(0.0022, -0.0025)));
+    }
+}

@@ -1,0 +1,13 @@
+//! visrhc-core: the math, the solver and the simulator of visual motion
+//! observer-based stabilizing receding horizon control with an image-space
+//! navigation-function planner (the seed paper; conventions in SPEC.md).
+//!
+//! The modules follow the paper's block diagram (Figs. 2–3):
+//! [`lie`] (SE(3) vocabulary), [`camera`] (eq. 3, eq. 33), [`observer`] (eqs. 4–8),
+//! [`error_system`] (eqs. 9–16), [`control`] (eq. 15, eqs. 17–28), [`solver`] (C/GMRES),
+//! [`planner`] (eqs. 29–41) and [`sim`] (the closed loop).
+
+pub mod camera;
+pub mod control;
+pub mod error_system;
+pub mod lie;

@@ -1,0 +1,448 @@
+//! SE(3) / SO(3) vocabulary (paper Sec. II-A, SPEC.md "Conventions").
+//!
+//! A pose `g = (p, R)` maps object-frame points into the frame it is read from:
+//! `g · q = R q + p`. A twist is a body velocity `V = [v; ω]`, translation first,
+//! with `V^ = [[ω^, v], [0, 0]]` and `ġ = g V^`.
+//!
+//! nalgebra supplies the linear algebra and the SO(3) exponential; this module adds
+//! what it lacks: the se(3) exponential and logarithm, the adjoint, the error vector
+//! `e(g)`, the rotation error function `φ(R)` and the rebuild of eq. 11.
+
+use nalgebra::{Matrix3, Matrix4, Matrix6, Rotation3, Vector3, Vector6};
+
+/// A body velocity (twist) `[v; ω]`.
+pub type Twist = Vector6<f64>;
+
+/// Below this angle the closed forms are replaced by their Taylor series.
+const SMALL_ANGLE: f64 = 1e-4;
+
+/// `hat(w)`: the skew-symmetric matrix with `hat(w) a = w × a`.
+#[inline]
+pub fn hat(w: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -w.z, w.y, w.z, 0.0, -w.x, -w.y, w.x, 0.0)
+}
+
+/// `vee(M)`: the inverse of [`hat`], reading the skew part of `M`.
+#[inline]
+pub fn vee(m: &Matrix3<f64>) -> Vector3<f64> {
+    Vector3::new(
+        0.5 * (m[(2, 1)] - m[(1, 2)]),
+        0.5 * (m[(0, 2)] - m[(2, 0)]),
+        0.5 * (m[(1, 0)] - m[(0, 1)]),
+    )
+}
+
+/// `V^ = [[ω^, v], [0, 0]]`, the 4×4 matrix of a twist.
+pub fn twist_hat(v: &Twist) -> Matrix4<f64> {
+    let mut m = Matrix4::zeros();
+    m.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&hat(&v.fixed_rows::<3>(3).into_owned()));
+    m.fixed_view_mut::<3, 1>(0, 3)
+        .copy_from(&v.fixed_rows::<3>(0));
+    m
+}
+
+/// The inverse of [`twist_hat`].
+pub fn twist_vee(m: &Matrix4<f64>) -> Twist {
+    let w = vee(&m.fixed_view::<3, 3>(0, 0).into_owned());
+    Twist::new(m[(0, 3)], m[(1, 3)], m[(2, 3)], w.x, w.y, w.z)
+}
+
+/// SO(3) exponential (Rodrigues), `exp(ŵ)`.
+#[inline]
+pub fn so3_exp(w: &Vector3<f64>) -> Matrix3<f64> {
+    Rotation3::new(*w).into_inner()
+}
+
+/// SO(3) logarithm: the rotation vector `ξθ` with `θ ∈ [0, π]`.
+///
+/// Near `θ = π` the skew part vanishes, so the axis is read from the symmetric part
+/// `R + Rᵀ = 2 cos θ I + 2(1 − cos θ) k kᵀ` instead.
+pub fn so3_log(r: &Matrix3<f64>) -> Vector3<f64> {
+    let cos = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
+    let s = vee(r); // sin θ · k
+    let sin = s.norm();
+    let theta = sin.atan2(cos);
+    if theta < SMALL_ANGLE {
+        // θ/sin θ = 1 + θ²/6 + …
+        return s * (1.0 + theta * theta / 6.0);
+    }
+    if cos > -0.9 {
+        return s * (theta / sin);
+    }
+    // Close to π: k kᵀ = (R + Rᵀ − 2 cos θ I) / (2(1 − cos θ)); take the largest column.
+    let b = (r + r.transpose() - Matrix3::identity() * (2.0 * cos)) / (2.0 * (1.0 - cos));
+    let i = (0..3)
+        .max_by(|&a, &c| b[(a, a)].total_cmp(&b[(c, c)]))
+        .unwrap_or(0);
+    let mut k: Vector3<f64> = b.column(i).into_owned() / b[(i, i)].max(f64::MIN_POSITIVE).sqrt();
+    // The symmetric part fixes k only up to sign; the skew part (sin θ k) picks it.
+    if k.dot(&s) < 0.0 {
+        k = -k;
+    }
+    k.normalize() * theta
+}
+
+/// Rotation error vector `e_R(R) = vee((R − Rᵀ)/2)` (paper Sec. II-C): `sin θ · k`.
+#[inline]
+pub fn rotation_error(r: &Matrix3<f64>) -> Vector3<f64> {
+    vee(r)
+}
+
+/// Rotation error function `φ(R) = tr(I − R)/2 = 1 − cos θ` (paper eq. 14).
+#[inline]
+pub fn phi(r: &Matrix3<f64>) -> f64 {
+    0.5 * (3.0 - r.trace())
+}
+
+/// Rebuild of eq. 11: the rotation vector `ξθ = asin(‖e_R‖)/‖e_R‖ · e_R` from `e_R`.
+///
+/// Valid for `θ ≤ π/2`; `‖e_R‖ > 1` (possible only through numerical error) is
+/// clamped to `θ = π/2`.
+pub fn rotation_vector_from_error(e_r: &Vector3<f64>) -> Vector3<f64> {
+    let s = e_r.norm();
+    if s < SMALL_ANGLE {
+        // asin(s)/s = 1 + s²/6 + …
+        return e_r * (1.0 + s * s / 6.0);
+    }
+    e_r * (s.min(1.0).asin() / s)
+}
+
+/// A rigid-body pose `g = (p, R) ∈ SE(3)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose {
+    /// Rotation matrix `R`.
+    pub rot: Matrix3<f64>,
+    /// Translation `p`.
+    pub pos: Vector3<f64>,
+}
+
+impl Default for Pose {
+    fn default() -> Self {
+        Self::identity()
+    }
+}
+
+impl Pose {
+    pub fn identity() -> Self {
+        Self {
+            rot: Matrix3::identity(),
+            pos: Vector3::zeros(),
+        }
+    }
+
+    pub fn new(rot: Matrix3<f64>, pos: Vector3<f64>) -> Self {
+        Self { rot, pos }
+    }
+
+    /// A pose from a translation and a rotation vector `ξθ`.
+    pub fn from_parts(pos: Vector3<f64>, rotation_vector: Vector3<f64>) -> Self {
+        Self {
+            rot: so3_exp(&rotation_vector),
+            pos,
+        }
+    }
+
+    /// The 4×4 homogeneous matrix `[[R, p], [0, 1]]`.
+    pub fn to_matrix(&self) -> Matrix4<f64> {
+        let mut m = Matrix4::identity();
+        m.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.rot);
+        m.fixed_view_mut::<3, 1>(0, 3).copy_from(&self.pos);
+        m
+    }
+
+    /// Reads `[[R, p], [0, 1]]`; the caller checks that `R` is a rotation.
+    pub fn from_matrix(m: &Matrix4<f64>) -> Self {
+        Self {
+            rot: m.fixed_view::<3, 3>(0, 0).into_owned(),
+            pos: m.fixed_view::<3, 1>(0, 3).into_owned(),
+        }
+    }
+
+    /// `g⁻¹ = (−Rᵀp, Rᵀ)`.
+    #[inline]
+    pub fn inverse(&self) -> Self {
+        let rt = self.rot.transpose();
+        Self {
+            rot: rt,
+            pos: -(rt * self.pos),
+        }
+    }
+
+    /// `g₁ g₂`.
+    #[inline]
+    pub fn compose(&self, other: &Self) -> Self {
+        Self {
+            rot: self.rot * other.rot,
+            pos: self.rot * other.pos + self.pos,
+        }
+    }
+
+    /// `g · q = R q + p`.
+    #[inline]
+    pub fn act(&self, q: &Vector3<f64>) -> Vector3<f64> {
+        self.rot * q + self.pos
+    }
+
+    /// The adjoint `Ad(g) = [[R, p^ R], [0, R]]`, so that `(g V^ g⁻¹)∨ = Ad(g) V`.
+    pub fn adjoint(&self) -> Matrix6<f64> {
+        let mut a = Matrix6::zeros();
+        a.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.rot);
+        a.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.rot);
+        a.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(hat(&self.pos) * self.rot));
+        a
+    }
+
+    /// `Ad(g) V` without forming the 6×6 matrix.
+    #[inline]
+    pub fn adjoint_apply(&self, v: &Twist) -> Twist {
+        let lin = v.fixed_rows::<3>(0).into_owned();
+        let ang = v.fixed_rows::<3>(3).into_owned();
+        let w = self.rot * ang;
+        let u = self.rot * lin + self.pos.cross(&w);
+        Twist::new(u.x, u.y, u.z, w.x, w.y, w.z)
+    }
+
+    /// `Ad(g⁻¹) V = [Rᵀ(v − p × ω'); Rᵀ ω]`, without forming the inverse.
+    #[inline]
+    pub fn adjoint_inv_apply(&self, v: &Twist) -> Twist {
+        let lin = v.fixed_rows::<3>(0).into_owned();
+        let ang = v.fixed_rows::<3>(3).into_owned();
+        let rt = self.rot.transpose();
+        let w = rt * ang;
+        let u = rt * (lin - self.pos.cross(&ang));
+        Twist::new(u.x, u.y, u.z, w.x, w.y, w.z)
+    }
+
+    /// The SE(3) exponential `exp(V^)` of a twist `[v; ω]`:
+    /// `R = exp(ω^)`, `p = J_l(ω) v` with the left Jacobian
+    /// `J_l = I + (1 − cos θ)/θ² ω^ + (θ − sin θ)/θ³ ω^²`.
+    pub fn exp(v: &Twist) -> Self {
+        let lin = v.fixed_rows::<3>(0).into_owned();
+        let w = v.fixed_rows::<3>(3).into_owned();
+        let theta2 = w.norm_squared();
+        let theta = theta2.sqrt();
+        let (a, b) = if theta < SMALL_ANGLE {
+            (0.5 - theta2 / 24.0, 1.0 / 6.0 - theta2 / 120.0)
+        } else {
+            (
+                (1.0 - theta.cos()) / theta2,
+                (theta - theta.sin()) / (theta2 * theta),
+            )
+        };
+        let wh = hat(&w);
+        let jl = Matrix3::identity() + wh * a + wh * wh * b;
+        Self {
+            rot: so3_exp(&w),
+            pos: jl * lin,
+        }
+    }
+
+    /// The SE(3) logarithm: the twist `[v; ω]` with `exp(V^) = g`, `‖ω‖ ≤ π`.
+    pub fn log(&self) -> Twist {
+        let w = so3_log(&self.rot);
+        let theta2 = w.norm_squared();
+        let theta = theta2.sqrt();
+        let wh = hat(&w);
+        // J_l⁻¹ = I − ω^/2 + (1/θ² − (1 + cos θ)/(2 θ sin θ)) ω^².
+        let c = if theta < SMALL_ANGLE {
+            1.0 / 12.0 + theta2 / 720.0
+        } else {
+            1.0 / theta2 - (1.0 + theta.cos()) / (2.0 * theta * theta.sin())
+        };
+        let jl_inv = Matrix3::identity() - wh * 0.5 + wh * wh * c;
+        let lin = jl_inv * self.pos;
+        Twist::new(lin.x, lin.y, lin.z, w.x, w.y, w.z)
+    }
+
+    /// The pose error vector `e(g) = [p; e_R(R)]` (paper Sec. III).
+    pub fn error_vector(&self) -> Twist {
+        let e = rotation_error(&self.rot);
+        Twist::new(self.pos.x, self.pos.y, self.pos.z, e.x, e.y, e.z)
+    }
+
+    /// The inverse of [`Pose::error_vector`] by eq. 11 (valid for `θ ≤ π/2`).
+    pub fn from_error_vector(e: &Twist) -> Self {
+        let e_r = e.fixed_rows::<3>(3).into_owned();
+        Self {
+            rot: so3_exp(&rotation_vector_from_error(&e_r)),
+            pos: e.fixed_rows::<3>(0).into_owned(),
+        }
+    }
+
+    /// The rotation vector `ξθ` of `R`.
+    pub fn rotation_vector(&self) -> Vector3<f64> {
+        so3_log(&self.rot)
+    }
+
+    /// Projects `R` back onto SO(3) (nearest rotation, by SVD), so that products of
+    /// many small steps stay orthonormal over long runs.
+    pub fn renormalize(&mut self) {
+        let svd = self.rot.svd(true, true);
+        if let (Some(u), Some(vt)) = (svd.u, svd.v_t) {
+            let mut d = Matrix3::identity();
+            if (u * vt).determinant() < 0.0 {
+                d[(2, 2)] = -1.0;
+            }
+            self.rot = u * d * vt;
+        }
+    }
+
+    /// `‖RᵀR − I‖_F`: how far `R` has drifted from SO(3).
+    pub fn orthonormality_error(&self) -> f64 {
+        (self.rot.transpose() * self.rot - Matrix3::identity()).norm()
+    }
+
+    /// True when every entry is finite.
+    pub fn is_finite(&self) -> bool {
+        self.rot.iter().all(|v| v.is_finite()) && self.pos.iter().all(|v| v.is_finite())
+    }
+}
+
+impl std::ops::Mul for Pose {
+    type Output = Pose;
+    fn mul(self, rhs: Pose) -> Pose {
+        self.compose(&rhs)
+    }
+}
+
+impl std::ops::Mul for &Pose {
+    type Output = Pose;
+    fn mul(self, rhs: &Pose) -> Pose {
+        self.compose(rhs)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn vec3(r: f64) -> impl Strategy<Value = Vector3<f64>> {
+        prop::array::uniform3(-r..r).prop_map(|a| Vector3::new(a[0], a[1], a[2]))
+    }
+
+    fn rotvec(max_angle: f64) -> impl Strategy<Value = Vector3<f64>> {
+        (vec3(1.0), 0.0..max_angle).prop_map(|(a, th)| {
+            let n = a.norm();
+            if n < 1e-9 {
+                Vector3::zeros()
+            } else {
+                a / n * th
+            }
+        })
+    }
+
+    fn twist(max_angle: f64) -> impl Strategy<Value = Twist> {
+        (vec3(2.0), rotvec(max_angle)).prop_map(|(v, w)| Twist::new(v.x, v.y, v.z, w.x, w.y, w.z))
+    }
+
+    fn pose() -> impl Strategy<Value = Pose> {
+        (vec3(2.0), rotvec(std::f64::consts::PI)).prop_map(|(p, w)| Pose::from_parts(p, w))
+    }
+
+    fn close(a: &Pose, b: &Pose, tol: f64) -> bool {
+        (a.rot - b.rot).norm() < tol && (a.pos - b.pos).norm() < tol
+    }
+
+    /// Matrix exponential by scaling and squaring of the Taylor series: an
+    /// independent reference for the closed-form SE(3) exponential.
+    fn expm4(m: &Matrix4<f64>) -> Matrix4<f64> {
+        let s = 10;
+        let a = m / f64::from(1 << s);
+        let mut term = Matrix4::identity();
+        let mut sum = Matrix4::identity();
+        for k in 1..20 {
+            term = term * a / k as f64;
+            sum += term;
+        }
+        for _ in 0..s {
+            sum = sum * sum;
+        }
+        sum
+    }
+
+    proptest! {
+        #[test]
+        fn hat_vee_round_trip(w in vec3(5.0)) {
+            prop_assert!((vee(&hat(&w)) - w).norm() < 1e-15);
+            let a = Vector3::new(0.3, -1.2, 0.7);
+            prop_assert!((hat(&w) * a - w.cross(&a)).norm() < 1e-12);
+        }
+
+        #[test]
+        fn se3_exp_matches_matrix_exponential(v in twist(3.0)) {
+            let g = Pose::exp(&v).to_matrix();
+            let reference = expm4(&twist_hat(&v));
+            prop_assert!((g - reference).norm() < 1e-9, "{}", (g - reference).norm());
+        }
+
+        #[test]
+        fn se3_log_inverts_exp(v in twist(3.1)) {
+            let back = Pose::exp(&v).log();
+            prop_assert!((back - v).norm() < 1e-8, "{} vs {}", back, v);
+        }
+
+        #[test]
+        fn so3_log_inverts_exp_up_to_pi(w in rotvec(std::f64::consts::PI)) {
+            let r = so3_exp(&w);
+            let back = so3_exp(&so3_log(&r));
+            prop_assert!((back - r).norm() < 1e-9);
+        }
+
+        #[test]
+        fn inverse_composes_to_identity(g in pose()) {
+            prop_assert!(close(&(g * g.inverse()), &Pose::identity(), 1e-12));
+            prop_assert!(close(&(g.inverse() * g), &Pose::identity(), 1e-12));
+        }
+
+        #[test]
+        fn composition_is_associative_and_acts_on_points(a in pose(), b in pose(), c in pose(), q in vec3(1.0)) {
+            prop_assert!(close(&((a * b) * c), &(a * (b * c)), 1e-12));
+            prop_assert!(((a * b).act(&q) - a.act(&b.act(&q))).norm() < 1e-12);
+        }
+
+        #[test]
+        fn adjoint_conjugates_twists(g in pose(), v in twist(2.0)) {
+            let lhs = twist_vee(&(g.to_matrix() * twist_hat(&v) * g.inverse().to_matrix()));
+            prop_assert!((lhs - g.adjoint() * v).norm() < 1e-11);
+            prop_assert!((g.adjoint_apply(&v) - g.adjoint() * v).norm() < 1e-11);
+            prop_assert!((g.adjoint_inv_apply(&v) - g.inverse().adjoint() * v).norm() < 1e-11);
+        }
+
+        #[test]
+        fn phi_is_one_minus_cos_theta(w in rotvec(std::f64::consts::PI)) {
+            let r = so3_exp(&w);
+            prop_assert!((phi(&r) - (1.0 - w.norm().cos())).abs() < 1e-12);
+            prop_assert!((rotation_error(&r).norm() - w.norm().sin()).abs() < 1e-12);
+        }
+
+        #[test]
+        fn eq11_rebuilds_rotations_up_to_half_pi(w in rotvec(std::f64::consts::FRAC_PI_2), p in vec3(1.0)) {
+            let g = Pose::from_parts(p, w);
+            let back = Pose::from_error_vector(&g.error_vector());
+            prop_assert!(close(&back, &g, 1e-7));
+        }
+    }
+
+    #[test]
+    fn so3_log_at_exactly_pi() {
+        for axis in [Vector3::x(), Vector3::y(), Vector3::z(), Vector3::new(1.0, 2.0, -2.0) / 3.0] {
+            let w = axis * std::f64::consts::PI;
+            let back = so3_log(&so3_exp(&w));
+            assert!((back.norm() - std::f64::consts::PI).abs() < 1e-9);
+            assert!((so3_exp(&back) - so3_exp(&w)).norm() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn renormalize_restores_orthonormality() {
+        let mut g = Pose::from_parts(Vector3::zeros(), Vector3::new(0.3, -0.2, 1.0));
+        g.rot[(0, 1)] += 1e-3;
+        assert!(g.orthonormality_error() > 1e-4);
+        g.renormalize();
+        assert!(g.orthonormality_error() < 1e-14);
+        assert!((g.rot.determinant() - 1.0).abs() < 1e-14);
+    }
+}
