@@ -11,3 +11,5 @@ pub mod camera;
 pub mod control;
 pub mod error_system;
 pub mod lie;
+pub mod observer;
+pub mod scenario;

@@ -1,0 +1,100 @@
+//! The visual motion observer (paper Sec. II-C, eqs. 4–8).
+//!
+//! It keeps the estimate `ḡ_co` of the camera-to-object pose. From the measured
+//! features `f` it forms the estimation error vector `e_e = J_e†(ḡ_co)(f − f̄)`
+//! (eq. 6, with `J_e = J_L` by Remark 2) and it moves as
+//! `ḡ̇_co = ḡ_co V̄^`, `V̄ = −Ad(ḡ_co⁻¹) V_wc + u_e` (eq. 4), driven by the input
+//! `u_e` (`u_e = K_e e_e` in the passivity variant, eq. 8, or the receding horizon law).
+
+use nalgebra::{Vector2, Vector3};
+
+use crate::camera::{Camera, ProjectionFault};
+use crate::lie::{Pose, Twist};
+
+/// The observer state and its preallocated buffers.
+#[derive(Clone, Debug)]
+pub struct VisualMotionObserver {
+    estimate: Pose,
+    f_bar: Vec<Vector2<f64>>,
+    residual: Vec<Vector2<f64>>,
+}
+
+impl VisualMotionObserver {
+    /// An observer for `m` features starting from the estimate `ḡ_co(0)`.
+    pub fn new(initial_estimate: Pose, m: usize) -> Self {
+        Self {
+            estimate: initial_estimate,
+            f_bar: vec![Vector2::zeros(); m],
+            residual: vec![Vector2::zeros(); m],
+        }
+    }
+
+    /// The estimate `ḡ_co`.
+    pub fn estimate(&self) -> &Pose {
+        &self.estimate
+    }
+
+    /// The estimated features `f̄ = f(ḡ_co)` of the last [`Self::estimation_error`].
+    pub fn estimated_features(&self) -> &[Vector2<f64>] {
+        &self.f_bar
+    }
+
+    /// Eq. 6: `e_e = J_L†(ḡ_co)(f − f̄)`, with a rank-safe pseudo-inverse.
+    pub fn estimation_error(
+        &mut self,
+        camera: &Camera,
+        points: &[Vector3<f64>],
+        measured: &[Vector2<f64>],
+        depth_sign: f64,
+    ) -> Result<Twist, ProjectionFault> {
+        camera.project_into(&self.estimate, points, depth_sign, &mut self.f_bar)?;
+        for ((r, f), fb) in self.residual.iter_mut().zip(measured).zip(&self.f_bar) {
+            *r = f - fb;
+        }
+        Ok(camera.pinv_apply(&self.estimate, points, &self.residual))
+    }
+
+    /// Eq. 4 over one hold period `dt` with `V_wc` and `u_e` constant:
+    /// `ḡ̇ = −V_wc^ ḡ + ḡ u_e^`, whose left and right factors commute, so the exact
+    /// solution is `ḡ ← exp(−V_wc^ dt) ḡ exp(u_e^ dt)`.
+    pub fn propagate(&mut self, v_wc: &Twist, u_e: &Twist, dt: f64) {
+        let left = Pose::exp(&(v_wc * -dt));
+        let right = Pose::exp(&(u_e * dt));
+        self.estimate = left.compose(&self.estimate).compose(&right);
+        self.estimate.renormalize();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seed() -> (Camera, Vec<Vector3<f64>>) {
+        (
+            Camera::new(0.008, (-0.0023, 0.0023), (-0.0026, 0.0026)),
+            vec![
+                Vector3::new(0.1, 0.1, -0.1),
+                Vector3::new(-0.1, 0.1, 0.0),
+                Vector3::new(-0.1, -0.1, 0.0),
+                Vector3::new(0.1, -0.1, 0.0),
+            ],
+        )
+    }
+
+    /// With the true pose fixed, u_e = K_e e_e drives ḡ_co to g_co (eq. 8).
+    #[test]
+    fn observer_converges_from_an_initial_error_with_the_camera_still() {
+        let (cam, pts) = seed();
+        let truth = Pose::from_parts(Vector3::new(0.2, 0.2, -1.35), Vector3::zeros());
+        let start = Pose::from_parts(Vector3::new(0.25, 0.15, -1.2), Vector3::new(0.05, -0.08, 0.2));
+        let mut obs = VisualMotionObserver::new(start, pts.len());
+        let mut f = vec![Vector2::zeros(); 4];
+        cam.project_into(&truth, &pts, -1.0, &mut f).unwrap();
+        for _ in 0..3000 {
+            let e_e = obs.estimation_error(&cam, &pts, &f, -1.0).unwrap();
+            obs.propagate(&Twist::zeros(), &(e_e * 3.25), 0.002);
+        }
+        let err = obs.estimate().inverse().compose(&truth);
+        assert!(err.pos.norm() < 1e-9 && err.rotation_vector().norm() < 1e-9, "{err:?}");
+    }
+}
