@@ -13,3 +13,5 @@ pub mod error_system;
 pub mod lie;
 pub mod observer;
 pub mod scenario;
+pub mod servo;
+pub mod sim;

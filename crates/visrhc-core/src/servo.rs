@@ -1,0 +1,191 @@
+//! The visual servo loop of the paper's Figs. 2–3, everything but the robot and the
+//! camera hardware: measured features in, camera velocity out.
+//!
+//! Each control sample runs the blocks in the order of the block diagram:
+//! measurement `f` → observer (`e_e`, eq. 6) → desired motion (`g_cd`, `V_cd`,
+//! eqs. 29–41) → error system (`x`, eqs. 9–11) → controller (`u`, eq. 15 or eq. 20)
+//! → camera command (`V_wc`, eq. 28). [`ServoLoop::advance`] then moves the observer
+//! (eq. 4) and the desired motion over the hold period. The simulator wraps this loop
+//! around a kinematic plant; on a robot the same loop runs on real images.
+
+use nalgebra::{Vector2, Vector3};
+
+use crate::camera::{Camera, ProjectionFault};
+use crate::control::passivity::PassivityController;
+use crate::control::CostWeights;
+use crate::error_system::{camera_command, ErrorState, Vector12};
+use crate::lie::{Pose, Twist};
+use crate::observer::VisualMotionObserver;
+
+/// The controller block.
+#[derive(Debug, Clone)]
+pub enum Controller {
+    /// `u = K x` (eq. 15).
+    Passivity(PassivityController),
+}
+
+/// What the controller did at one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlStep {
+    pub u: Vector12,
+    /// Optimality residual ‖F‖ of the receding horizon solver (NaN for other laws).
+    pub residual: f64,
+    /// The step applied the CLF fallback instead of the solver's input.
+    pub fallback: bool,
+}
+
+impl Controller {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Passivity(_) => "passivity",
+        }
+    }
+
+    /// Called once with the first error state, before the first [`Self::update`].
+    pub fn init(&mut self, _t: f64, _err: &ErrorState) {}
+
+    pub fn update(&mut self, _t: f64, err: &ErrorState) -> ControlStep {
+        match self {
+            Self::Passivity(k) => ControlStep {
+                u: k.control(&err.x),
+                residual: f64::NAN,
+                fallback: false,
+            },
+        }
+    }
+}
+
+/// The desired-motion block.
+#[derive(Debug, Clone)]
+pub enum DesiredMotion {
+    /// `g_cd ≡ g_cdf`, `V_cd = 0`: the "previous method" of the paper.
+    Constant { g_cdf: Pose },
+}
+
+impl DesiredMotion {
+    /// `(g_cd, V_cd)` at the present sample.
+    pub fn current(&self) -> (Pose, Twist) {
+        match self {
+            Self::Constant { g_cdf } => (*g_cdf, Twist::zeros()),
+        }
+    }
+
+    /// Moves `g_cd` over one hold period.
+    pub fn advance(&mut self, _t: f64, _dt: f64) {}
+}
+
+/// A sample's outputs of the servo loop, one named value per arrow of Fig. 3.
+#[derive(Clone, Copy, Debug)]
+pub struct ServoOutput {
+    pub error: ErrorState,
+    pub control: ControlStep,
+    pub g_cd: Pose,
+    pub v_cd: Twist,
+    /// The camera command `V_wc` (eq. 28).
+    pub v_wc: Twist,
+    /// The estimation error vector `e_e` (eq. 6).
+    pub e_e: Twist,
+}
+
+/// Why the loop cannot produce a command.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ServoFault {
+    /// The estimate put a feature on or behind the image plane.
+    Estimate(ProjectionFault),
+    /// A command or state is not finite.
+    NonFinite(&'static str),
+}
+
+/// The servo loop: observer, desired motion, error system and controller.
+#[derive(Debug, Clone)]
+pub struct ServoLoop {
+    camera: Camera,
+    points: Vec<Vector3<f64>>,
+    depth_sign: f64,
+    observer: VisualMotionObserver,
+    desired: DesiredMotion,
+    controller: Controller,
+    weights: CostWeights,
+    started: bool,
+}
+
+impl ServoLoop {
+    pub fn new(
+        camera: Camera,
+        points: Vec<Vector3<f64>>,
+        depth_sign: f64,
+        initial_estimate: Pose,
+        desired: DesiredMotion,
+        controller: Controller,
+        weights: CostWeights,
+    ) -> Self {
+        let m = points.len();
+        Self {
+            camera,
+            points,
+            depth_sign,
+            observer: VisualMotionObserver::new(initial_estimate, m),
+            desired,
+            controller,
+            weights,
+            started: false,
+        }
+    }
+
+    pub fn observer(&self) -> &VisualMotionObserver {
+        &self.observer
+    }
+
+    pub fn desired(&self) -> &DesiredMotion {
+        &self.desired
+    }
+
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+
+    pub fn weights(&self) -> &CostWeights {
+        &self.weights
+    }
+
+    /// One control sample at time `t` from the measured features.
+    pub fn step(&mut self, t: f64, measured: &[Vector2<f64>]) -> Result<ServoOutput, ServoFault> {
+        let e_e = self
+            .observer
+            .estimation_error(&self.camera, &self.points, measured, self.depth_sign)
+            .map_err(ServoFault::Estimate)?;
+        if !e_e.iter().all(|v| v.is_finite()) {
+            return Err(ServoFault::NonFinite("estimation error e_e"));
+        }
+        let (g_cd, v_cd) = self.desired.current();
+        let error = ErrorState::new(self.observer.estimate(), &e_e, &g_cd);
+        if !self.started {
+            self.controller.init(t, &error);
+            self.started = true;
+        }
+        let control = self.controller.update(t, &error);
+        if !control.u.iter().all(|v| v.is_finite()) {
+            return Err(ServoFault::NonFinite("control input u"));
+        }
+        let u_c: Twist = control.u.fixed_rows::<6>(0).into_owned();
+        let v_wc = camera_command(&g_cd, &u_c, &v_cd);
+        if !v_wc.iter().all(|v| v.is_finite()) {
+            return Err(ServoFault::NonFinite("camera command V_wc"));
+        }
+        Ok(ServoOutput {
+            error,
+            control,
+            g_cd,
+            v_cd,
+            v_wc,
+            e_e,
+        })
+    }
+
+    /// Moves the observer (eq. 4, driven by `u_e`) and the desired motion over `dt`.
+    pub fn advance(&mut self, t: f64, out: &ServoOutput, dt: f64) {
+        let u_e: Twist = out.control.u.fixed_rows::<6>(6).into_owned();
+        self.observer.propagate(&out.v_wc, &u_e, dt);
+        self.desired.advance(t, dt);
+    }
+}

@@ -1,0 +1,200 @@
+//! The reported figures of a run (SPEC.md "Reported figures"), accumulated sample by
+//! sample over every control sample, logged or not.
+
+use nalgebra::Vector2;
+use serde::Serialize;
+
+use crate::camera::Camera;
+use crate::lie::{rotation_error, so3_log, Pose};
+
+/// Position tolerance of `convergence_time_s` (m).
+pub const CONVERGED_POSITION_M: f64 = 1e-3;
+/// Rotation tolerance of `convergence_time_s` (‖e_R‖).
+pub const CONVERGED_ROTATION: f64 = 1e-3;
+
+/// Figures of the receding horizon solver.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct SolverMetrics {
+    pub updates: usize,
+    pub fallbacks: usize,
+    pub max_residual: f64,
+    pub update_us_p50: f64,
+    pub update_us_max: f64,
+}
+
+/// Figures of the navigation planner.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct PlannerMetrics {
+    pub stalled: bool,
+    pub stall_time_s: Option<f64>,
+    pub stall_phi: Option<f64>,
+    pub final_phi: f64,
+    pub phi_monotone: bool,
+    pub desired_always_in_view: bool,
+}
+
+/// Everything `metrics.json` holds.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Metrics {
+    /// `ok`, or the fault that stopped the run: `image_plane`, `estimate_image_plane`,
+    /// `non_finite`, `cancelled`.
+    pub status: String,
+    pub status_detail: String,
+    pub controller: String,
+    pub desired_motion: String,
+    pub steps: usize,
+    pub simulated_time_s: f64,
+    pub fov_violation_fraction: f64,
+    pub min_fov_margin: f64,
+    pub convergence_time_s: Option<f64>,
+    pub final_position_error_m: f64,
+    pub final_rotation_error_rad: f64,
+    pub final_estimation_position_error_m: f64,
+    pub final_estimation_rotation_error_rad: f64,
+    pub depth_range_m: [f64; 2],
+    pub integrated_cost: f64,
+    pub max_orthonormality_error: f64,
+    pub warnings: Vec<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub solver: Option<SolverMetrics>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub planner: Option<PlannerMetrics>,
+}
+
+/// Accumulates [`Metrics`] over the samples of a run.
+#[derive(Debug, Clone)]
+pub struct MetricsAccumulator {
+    camera: Camera,
+    g_cdf: Pose,
+    samples: usize,
+    violating: usize,
+    min_margin: f64,
+    depth: [f64; 2],
+    cost: f64,
+    converged_since: Option<f64>,
+    last_position_error: f64,
+    last_rotation_error: f64,
+    last_estimation: (f64, f64),
+    last_t: f64,
+    max_orthonormality_error: f64,
+    update_us: Vec<f64>,
+    fallbacks: usize,
+    max_residual: f64,
+}
+
+impl MetricsAccumulator {
+    pub fn new(camera: Camera, g_cdf: Pose, expected_samples: usize) -> Self {
+        Self {
+            camera,
+            g_cdf,
+            samples: 0,
+            violating: 0,
+            min_margin: f64::INFINITY,
+            depth: [f64::INFINITY, f64::NEG_INFINITY],
+            cost: 0.0,
+            converged_since: None,
+            last_position_error: f64::NAN,
+            last_rotation_error: f64::NAN,
+            last_estimation: (f64::NAN, f64::NAN),
+            last_t: 0.0,
+            max_orthonormality_error: 0.0,
+            update_us: Vec::with_capacity(expected_samples),
+            fallbacks: 0,
+            max_residual: 0.0,
+        }
+    }
+
+    /// One control sample: the true pose and features, the estimate.
+    pub fn sample(&mut self, t: f64, g_co: &Pose, g_co_est: &Pose, f: &[Vector2<f64>]) {
+        self.samples += 1;
+        self.last_t = t;
+        let margin = f.iter().map(|p| self.camera.margin(p)).fold(f64::INFINITY, f64::min);
+        if !(margin > 0.0) {
+            self.violating += 1;
+        }
+        self.min_margin = self.min_margin.min(margin);
+        self.depth[0] = self.depth[0].min(g_co.pos.z);
+        self.depth[1] = self.depth[1].max(g_co.pos.z);
+        let r_err = self.g_cdf.rot.transpose() * g_co.rot;
+        self.last_position_error = (g_co.pos - self.g_cdf.pos).norm();
+        self.last_rotation_error = so3_log(&r_err).norm();
+        let converged = self.last_position_error < CONVERGED_POSITION_M
+            && rotation_error(&r_err).norm() < CONVERGED_ROTATION;
+        match (converged, self.converged_since) {
+            (true, None) => self.converged_since = Some(t),
+            (false, Some(_)) => self.converged_since = None,
+            _ => {}
+        }
+        let ee = g_co_est.inverse().compose(g_co);
+        self.last_estimation = (ee.pos.norm(), so3_log(&ee.rot).norm());
+        self.max_orthonormality_error = self
+            .max_orthonormality_error
+            .max(g_co.orthonormality_error())
+            .max(g_co_est.orthonormality_error());
+    }
+
+    /// The stage cost over one hold period (rectangle rule, exact for the ZOH input).
+    pub fn add_cost(&mut self, l: f64, dt: f64) {
+        self.cost += l * dt;
+    }
+
+    /// One solver update.
+    pub fn solver_update(&mut self, micros: f64, residual: f64, fallback: bool) {
+        self.update_us.push(micros);
+        if fallback {
+            self.fallbacks += 1;
+        }
+        if residual.is_nan() || !(residual <= self.max_residual) {
+            self.max_residual = if residual.is_nan() { f64::NAN } else { residual };
+        }
+    }
+
+    pub fn finish(
+        mut self,
+        status: &str,
+        status_detail: String,
+        controller: &str,
+        desired_motion: &str,
+        steps: usize,
+        warnings: Vec<String>,
+        solver: bool,
+        planner: Option<PlannerMetrics>,
+    ) -> Metrics {
+        let solver = solver.then(|| {
+            let n = self.update_us.len();
+            self.update_us.sort_by(f64::total_cmp);
+            SolverMetrics {
+                updates: n,
+                fallbacks: self.fallbacks,
+                max_residual: self.max_residual,
+                update_us_p50: if n == 0 { f64::NAN } else { self.update_us[n / 2] },
+                update_us_max: self.update_us.last().copied().unwrap_or(f64::NAN),
+            }
+        });
+        Metrics {
+            status: status.to_string(),
+            status_detail,
+            controller: controller.to_string(),
+            desired_motion: desired_motion.to_string(),
+            steps,
+            simulated_time_s: self.last_t,
+            fov_violation_fraction: if self.samples == 0 {
+                f64::NAN
+            } else {
+                self.violating as f64 / self.samples as f64
+            },
+            min_fov_margin: self.min_margin,
+            convergence_time_s: if status == "ok" { self.converged_since } else { None },
+            final_position_error_m: self.last_position_error,
+            final_rotation_error_rad: self.last_rotation_error,
+            final_estimation_position_error_m: self.last_estimation.0,
+            final_estimation_rotation_error_rad: self.last_estimation.1,
+            depth_range_m: self.depth,
+            integrated_cost: self.cost,
+            max_orthonormality_error: self.max_orthonormality_error,
+            warnings,
+            solver,
+            planner,
+        }
+    }
+}

@@ -1,0 +1,132 @@
+//! Closed-loop properties of the simulator with the passivity-based law (eq. 15).
+
+use visrhc_core::scenario::{ControllerKind, Scenario};
+use visrhc_core::sim::{simulate, DesiredKind, SimOptions};
+
+const SEED: &str = include_str!("../../../scenarios/seed.toml");
+
+fn seed_with(replacements: &[(&str, &str)]) -> Scenario {
+    let mut text = SEED.to_string();
+    for (a, b) in replacements {
+        assert!(text.contains(a), "seed.toml lacks {a:?}");
+        text = text.replacen(a, b, 1);
+    }
+    Scenario::from_toml_str(&text).unwrap()
+}
+
+const PASSIVITY: SimOptions = SimOptions {
+    controller: Some(ControllerKind::Passivity),
+    desired: Some(DesiredKind::Constant),
+};
+
+#[test]
+fn passivity_run_of_the_seed_scenario_converges() {
+    let r = simulate(&seed_with(&[]), PASSIVITY).unwrap();
+    let m = &r.metrics;
+    assert_eq!(m.status, "ok", "{}", m.status_detail);
+    assert!(m.final_position_error_m < 1e-6, "{}", m.final_position_error_m);
+    assert!(m.final_rotation_error_rad < 1e-6, "{}", m.final_rotation_error_rad);
+    assert!(m.convergence_time_s.is_some());
+    assert_eq!(r.log.len(), 3001);
+    assert!(m.max_orthonormality_error < 1e-12);
+}
+
+/// Eq. 16: with V_wo = 0, V̇ = −xᵀKx ≤ 0. The sampled loop holds u over δ, so V may
+/// only rise by the discretization error, O(δ²) per step relative to V.
+#[test]
+fn energy_never_rises_under_the_passivity_law() {
+    let r = simulate(&seed_with(&[]), PASSIVITY).unwrap();
+    let v = &r.log.energy;
+    for k in 1..v.len() {
+        assert!(v[k] <= v[k - 1] * (1.0 + 1e-9) + 1e-15, "V rose at k = {k}: {} -> {}", v[k - 1], v[k]);
+    }
+    assert!(v[v.len() - 1] < 1e-12 * v[0]);
+}
+
+#[test]
+fn energy_never_rises_with_an_initial_estimation_error() {
+    let s = seed_with(&[(
+        "require_in_view = true",
+        "require_in_view = true\nestimate_position = [0.15, 0.25, -1.25]\nestimate_rotation_vector = [0.05, -0.05, 0.2]",
+    )]);
+    let r = simulate(&s, PASSIVITY).unwrap();
+    let v = &r.log.energy;
+    assert!(v[0] > 0.01);
+    for k in 1..v.len() {
+        assert!(v[k] <= v[k - 1] * (1.0 + 1e-6) + 1e-15, "V rose at k = {k}: {} -> {}", v[k - 1], v[k]);
+    }
+}
+
+/// The observer (eqs. 4–8) recovers g_co from an initial estimation error while the
+/// camera moves under the controller.
+#[test]
+fn observer_converges_with_the_camera_moving() {
+    let s = seed_with(&[(
+        "require_in_view = true",
+        "require_in_view = true\nestimate_position = [0.25, 0.15, -1.2]\nestimate_rotation_vector = [0.1, 0.0, -0.1]",
+    )]);
+    let r = simulate(&s, PASSIVITY).unwrap();
+    assert!(r.metrics.final_estimation_position_error_m < 1e-8);
+    assert!(r.metrics.final_estimation_rotation_error_rad < 1e-8);
+    // The camera did move a lot meanwhile.
+    let v0: f64 = r.log.v_wc[..6].iter().map(|v| v * v).sum::<f64>().sqrt();
+    assert!(v0 > 0.1);
+}
+
+/// The observer also tracks a target moving with a constant velocity unknown to it:
+/// the estimation error settles to a small bias, never diverging.
+#[test]
+fn moving_target_is_tracked_with_bounded_error() {
+    let s = seed_with(&[(
+        "[simulation]",
+        "[target.motion]\nkind = \"constant\"\ntwist = [0.002, 0.0, 0.0, 0.0, 0.0, 0.0]\n\n[simulation]",
+    )]);
+    let r = simulate(&s, PASSIVITY).unwrap();
+    assert_eq!(r.metrics.status, "ok");
+    // Steady-state lag of a type-0 loop: |V_wo| / gain, about 0.002 / 3.25.
+    assert!(r.metrics.final_position_error_m < 0.002);
+    assert!(r.metrics.final_position_error_m > 1e-5);
+}
+
+#[test]
+fn a_point_driven_through_the_image_plane_stops_the_run_with_metrics_so_far() {
+    // The target is thrown at the camera at 100 m/s, far faster than the loop can back
+    // away: a feature crosses the image plane within 0.1 s.
+    let s = seed_with(&[
+        (
+            "[simulation]",
+            "[target.motion]\nkind = \"constant\"\ntwist = [0.0, 0.0, 100.0, 0.0, 0.0, 0.0]\n\n[simulation]",
+        ),
+    ]);
+    let r = simulate(&s, PASSIVITY).unwrap();
+    let m = &r.metrics;
+    assert_eq!(m.status, "image_plane", "{} {:?}", m.status_detail, m.depth_range_m);
+    assert!(m.status_detail.contains("image plane"), "{}", m.status_detail);
+    assert!(m.simulated_time_s > 0.0 && m.simulated_time_s < 0.1);
+    assert!(!r.log.is_empty() && r.log.t.iter().all(|t| *t <= m.simulated_time_s));
+    assert!(m.integrated_cost.is_finite() && m.fov_violation_fraction.is_finite());
+    assert!(m.convergence_time_s.is_none());
+}
+
+#[test]
+fn same_scenario_and_seed_give_identical_results() {
+    let s = seed_with(&[("image_noise_std = 0.0", "image_noise_std = 1e-6"), ("seed = 0", "seed = 42")]);
+    let a = simulate(&s, PASSIVITY).unwrap();
+    let b = simulate(&s, PASSIVITY).unwrap();
+    assert_eq!(a.log.f, b.log.f);
+    assert_eq!(a.log.g_co, b.log.g_co);
+    assert_eq!(a.log.u, b.log.u);
+    assert_eq!(a.metrics.integrated_cost, b.metrics.integrated_cost);
+    let other = seed_with(&[("image_noise_std = 0.0", "image_noise_std = 1e-6"), ("seed = 0", "seed = 43")]);
+    let c = simulate(&other, PASSIVITY).unwrap();
+    assert_ne!(a.log.f, c.log.f);
+}
+
+#[test]
+fn log_every_keeps_every_kth_sample_and_the_last() {
+    let s = seed_with(&[("log_every = 1", "log_every = 7")]);
+    let r = simulate(&s, PASSIVITY).unwrap();
+    assert_eq!(r.log.len(), 3000 / 7 + 2);
+    assert!((r.log.t[1] - 0.014).abs() < 1e-12);
+    assert!((r.log.t.last().unwrap() - 6.0).abs() < 1e-12);
+}
