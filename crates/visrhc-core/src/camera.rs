@@ -95,8 +95,7 @@ impl Camera {
         let a = dproj * g.rot;
         let mut j = Matrix2x6::zeros();
         j.fixed_view_mut::<2, 3>(0, 0).copy_from(&a);
-        j.fixed_view_mut::<2, 3>(0, 3)
-            .copy_from(&(-(a * hat(p_o))));
+        j.fixed_view_mut::<2, 3>(0, 3).copy_from(&(-(a * hat(p_o))));
         j
     }
 
@@ -104,7 +103,12 @@ impl Camera {
     /// computed from the 6×6 normal equations without allocating. Directions whose
     /// eigenvalue of `J_Lᵀ J_L` falls below `1e-12` of the largest are dropped, so a
     /// rank-deficient `J_L` gives the minimum-norm least-squares answer, never NaN.
-    pub fn pinv_apply(&self, g: &Pose, points: &[Vector3<f64>], r: &[Vector2<f64>]) -> Vector6<f64> {
+    pub fn pinv_apply(
+        &self,
+        g: &Pose,
+        points: &[Vector3<f64>],
+        r: &[Vector2<f64>],
+    ) -> Vector6<f64> {
         let (jtj, jtr) = self.normal_equations(g, points, r);
         pinv_sym6_apply(&jtj, &jtr)
     }
@@ -235,7 +239,10 @@ mod tests {
         assert!(v.iter().all(|x| x.is_finite()));
         let j = cam.point_jacobian(&g, &pts[0]);
         assert!((j * v - r[0]).norm() < 1e-12);
-        assert_eq!(cam.pinv_apply(&g, &pts, &[Vector2::zeros()]), Vector6::zeros());
+        assert_eq!(
+            cam.pinv_apply(&g, &pts, &[Vector2::zeros()]),
+            Vector6::zeros()
+        );
     }
 
     #[test]

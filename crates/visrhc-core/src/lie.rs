@@ -428,7 +428,12 @@ mod tests {
 
     #[test]
     fn so3_log_at_exactly_pi() {
-        for axis in [Vector3::x(), Vector3::y(), Vector3::z(), Vector3::new(1.0, 2.0, -2.0) / 3.0] {
+        for axis in [
+            Vector3::x(),
+            Vector3::y(),
+            Vector3::z(),
+            Vector3::new(1.0, 2.0, -2.0) / 3.0,
+        ] {
             let w = axis * std::f64::consts::PI;
             let back = so3_log(&so3_exp(&w));
             assert!((back.norm() - std::f64::consts::PI).abs() < 1e-9);

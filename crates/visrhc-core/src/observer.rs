@@ -86,7 +86,10 @@ mod tests {
     fn observer_converges_from_an_initial_error_with_the_camera_still() {
         let (cam, pts) = seed();
         let truth = Pose::from_parts(Vector3::new(0.2, 0.2, -1.35), Vector3::zeros());
-        let start = Pose::from_parts(Vector3::new(0.25, 0.15, -1.2), Vector3::new(0.05, -0.08, 0.2));
+        let start = Pose::from_parts(
+            Vector3::new(0.25, 0.15, -1.2),
+            Vector3::new(0.05, -0.08, 0.2),
+        );
         let mut obs = VisualMotionObserver::new(start, pts.len());
         let mut f = vec![Vector2::zeros(); 4];
         cam.project_into(&truth, &pts, -1.0, &mut f).unwrap();
@@ -95,6 +98,9 @@ mod tests {
             obs.propagate(&Twist::zeros(), &(e_e * 3.25), 0.002);
         }
         let err = obs.estimate().inverse().compose(&truth);
-        assert!(err.pos.norm() < 1e-9 && err.rotation_vector().norm() < 1e-9, "{err:?}");
+        assert!(
+            err.pos.norm() < 1e-9 && err.rotation_vector().norm() < 1e-9,
+            "{err:?}"
+        );
     }
 }

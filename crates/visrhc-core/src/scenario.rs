@@ -260,8 +260,16 @@ impl ControllerKind {
 pub enum TargetMotion {
     Static,
     Constant(Twist),
-    Piecewise { times: Vec<f64>, twists: Vec<Twist> },
-    Sinusoidal { offset: Twist, amplitude: Twist, frequency_hz: f64, phase: f64 },
+    Piecewise {
+        times: Vec<f64>,
+        twists: Vec<Twist>,
+    },
+    Sinusoidal {
+        offset: Twist,
+        amplitude: Twist,
+        frequency_hz: f64,
+        phase: f64,
+    },
 }
 
 impl TargetMotion {
@@ -316,7 +324,10 @@ impl Scenario {
             let path = e.path().to_string();
             let inner = e.into_inner();
             let reason = inner.message().to_string();
-            ScenarioError::new(if path == "." { "toml".into() } else { path }, one_line(&reason))
+            ScenarioError::new(
+                if path == "." { "toml".into() } else { path },
+                one_line(&reason),
+            )
         })?;
         Self::from_spec(spec)
     }
@@ -336,8 +347,15 @@ impl Scenario {
         };
         check_simulation(&spec.simulation)?;
 
-        let g_co0 = pose("initial", &spec.initial.position, &spec.initial.rotation_vector)?;
-        let est_p = spec.initial.estimate_position.unwrap_or(spec.initial.position);
+        let g_co0 = pose(
+            "initial",
+            &spec.initial.position,
+            &spec.initial.rotation_vector,
+        )?;
+        let est_p = spec
+            .initial
+            .estimate_position
+            .unwrap_or(spec.initial.position);
         let est_r = spec
             .initial
             .estimate_rotation_vector
@@ -362,7 +380,15 @@ impl Scenario {
             }
         }
         if spec.initial.require_in_view {
-            check_view(&camera, &points, &g_co0, depth_sign, "initial", "initial image", false)?;
+            check_view(
+                &camera,
+                &points,
+                &g_co0,
+                depth_sign,
+                "initial",
+                "initial image",
+                false,
+            )?;
         }
         check_view(
             &camera,
@@ -373,7 +399,15 @@ impl Scenario {
             "initial estimated image",
             true,
         )?;
-        check_view(&camera, &points, &g_cdf, depth_sign, "goal", "final desired image", false)?;
+        check_view(
+            &camera,
+            &points,
+            &g_cdf,
+            depth_sign,
+            "goal",
+            "final desired image",
+            false,
+        )?;
 
         let mut warnings = Vec::new();
         let weights = check_cost(&spec.cost, &mut warnings)?;
@@ -393,13 +427,19 @@ impl Scenario {
         }
         let controller = match &spec.controller {
             Some(c) => ControllerKind::parse(c).ok_or_else(|| {
-                ScenarioError::new("controller", format!("must be \"passivity\" or \"rhc\", got {c:?}"))
+                ScenarioError::new(
+                    "controller",
+                    format!("must be \"passivity\" or \"rhc\", got {c:?}"),
+                )
             })?,
             None if spec.rhc.is_some() => ControllerKind::Rhc,
             None => ControllerKind::Passivity,
         };
         if controller == ControllerKind::Rhc && spec.rhc.is_none() {
-            return Err(ScenarioError::new("rhc", "the rhc controller needs an [rhc] table"));
+            return Err(ScenarioError::new(
+                "rhc",
+                "the rhc controller needs an [rhc] table",
+            ));
         }
 
         Ok(Self {
@@ -442,7 +482,9 @@ impl Scenario {
 fn one_line(s: &str) -> String {
     s.lines()
         .map(str::trim)
-        .filter(|l| !l.is_empty() && !l.starts_with('|') && !l.chars().all(|c| c == '^' || c == ' '))
+        .filter(|l| {
+            !l.is_empty() && !l.starts_with('|') && !l.chars().all(|c| c == '^' || c == ' ')
+        })
         .collect::<Vec<_>>()
         .join(" ")
 }
@@ -451,7 +493,10 @@ fn finite(path: &str, v: f64) -> Result<f64, ScenarioError> {
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(ScenarioError::new(path, format!("must be a finite number, got {v}")))
+        Err(ScenarioError::new(
+            path,
+            format!("must be a finite number, got {v}"),
+        ))
     }
 }
 
@@ -494,7 +539,10 @@ fn bounds(path: &str, b: &[f64; 2]) -> Result<(f64, f64), ScenarioError> {
     } else {
         Err(ScenarioError::new(
             path,
-            format!("must be ordered [min, max] with min < max, got [{}, {}]", b[0], b[1]),
+            format!(
+                "must be ordered [min, max] with min < max, got [{}, {}]",
+                b[0], b[1]
+            ),
         ))
     }
 }
@@ -503,7 +551,10 @@ fn twelve(path: &str, v: &[f64]) -> Result<Vector12, ScenarioError> {
     if v.len() != 12 {
         return Err(ScenarioError::new(
             path,
-            format!("must have 12 entries (one per input of u = [v_c, ω_c, v_e, ω_e]), got {}", v.len()),
+            format!(
+                "must have 12 entries (one per input of u = [v_c, ω_c, v_e, ω_e]), got {}",
+                v.len()
+            ),
         ));
     }
     finite_all(path, v)?;
@@ -534,7 +585,10 @@ fn check_points(points: &[[f64; 3]]) -> Result<Vec<Vector3<f64>>, ScenarioError>
     for (i, p) in points.iter().enumerate() {
         finite_all(&format!("target.points[{i}]"), p)?;
         let v = Vector3::from(*p);
-        if let Some(j) = out.iter().position(|q: &Vector3<f64>| (q - v).norm() < 1e-12) {
+        if let Some(j) = out
+            .iter()
+            .position(|q: &Vector3<f64>| (q - v).norm() < 1e-12)
+        {
             return Err(ScenarioError::new(
                 format!("target.points[{i}]"),
                 format!("repeats target.points[{j}]"),
@@ -561,7 +615,10 @@ fn check_simulation(s: &SimulationSpec) -> Result<(), ScenarioError> {
         ));
     }
     if s.log_every == 0 {
-        return Err(ScenarioError::new("simulation.log_every", "must be ≥ 1, got 0"));
+        return Err(ScenarioError::new(
+            "simulation.log_every",
+            "must be ≥ 1, got 0",
+        ));
     }
     nonnegative("simulation.image_noise_std", s.image_noise_std)?;
     Ok(())
@@ -614,32 +671,48 @@ fn check_motion(m: &MotionSpec, _duration: f64) -> Result<TargetMotion, Scenario
             &need(&format!("{p}.twist"), "constant", m.twist)?,
         )?),
         "piecewise" => {
-            let times = m
-                .times
-                .clone()
-                .ok_or_else(|| ScenarioError::new(format!("{p}.times"), "is required for kind = \"piecewise\""))?;
-            let tw = m
-                .twists
-                .clone()
-                .ok_or_else(|| ScenarioError::new(format!("{p}.twists"), "is required for kind = \"piecewise\""))?;
+            let times = m.times.clone().ok_or_else(|| {
+                ScenarioError::new(format!("{p}.times"), "is required for kind = \"piecewise\"")
+            })?;
+            let tw = m.twists.clone().ok_or_else(|| {
+                ScenarioError::new(
+                    format!("{p}.twists"),
+                    "is required for kind = \"piecewise\"",
+                )
+            })?;
             if times.is_empty() {
-                return Err(ScenarioError::new(format!("{p}.times"), "must not be empty"));
+                return Err(ScenarioError::new(
+                    format!("{p}.times"),
+                    "must not be empty",
+                ));
             }
             if times.len() != tw.len() {
                 return Err(ScenarioError::new(
                     format!("{p}.twists"),
-                    format!("must have one twist per entry of times ({}), got {}", times.len(), tw.len()),
+                    format!(
+                        "must have one twist per entry of times ({}), got {}",
+                        times.len(),
+                        tw.len()
+                    ),
                 ));
             }
             finite_all(&format!("{p}.times"), &times)?;
             if times[0] != 0.0 {
-                return Err(ScenarioError::new(format!("{p}.times[0]"), format!("must be 0, got {}", times[0])));
+                return Err(ScenarioError::new(
+                    format!("{p}.times[0]"),
+                    format!("must be 0, got {}", times[0]),
+                ));
             }
             for i in 1..times.len() {
                 if times[i] <= times[i - 1] {
                     return Err(ScenarioError::new(
                         format!("{p}.times[{i}]"),
-                        format!("must be greater than times[{}] = {}, got {}", i - 1, times[i - 1], times[i]),
+                        format!(
+                            "must be greater than times[{}] = {}, got {}",
+                            i - 1,
+                            times[i - 1],
+                            times[i]
+                        ),
                     ));
                 }
             }
@@ -702,12 +775,16 @@ fn check_view(
 }
 
 const INPUT_NAMES: [&str; 12] = [
-    "v_c,x", "v_c,y", "v_c,z", "ω_c,x", "ω_c,y", "ω_c,z", "v_e,x", "v_e,y", "v_e,z", "ω_e,x", "ω_e,y", "ω_e,z",
+    "v_c,x", "v_c,y", "v_c,z", "ω_c,x", "ω_c,y", "ω_c,z", "v_e,x", "v_e,y", "v_e,z", "ω_e,x",
+    "ω_e,y", "ω_e,z",
 ];
 const STATE_WEIGHT_NAMES: [&str; 4] = ["q_pc", "q_rc", "q_pe", "q_re"];
 
 fn check_cost(c: &CostSpec, warnings: &mut Vec<String>) -> Result<CostWeights, ScenarioError> {
-    for (name, v) in STATE_WEIGHT_NAMES.iter().zip([c.q_pc, c.q_rc, c.q_pe, c.q_re]) {
+    for (name, v) in STATE_WEIGHT_NAMES
+        .iter()
+        .zip([c.q_pc, c.q_rc, c.q_pe, c.q_re])
+    {
         nonnegative(&format!("cost.{name}"), v)?;
     }
     let r = match &c.r {
@@ -753,7 +830,10 @@ fn check_rhc(r: &RhcSpec, period: f64) -> Result<(), ScenarioError> {
         return Err(ScenarioError::new("rhc.steps", "must be ≥ 1, got 0"));
     }
     if r.steps > 1000 {
-        return Err(ScenarioError::new("rhc.steps", format!("must be ≤ 1000, got {}", r.steps)));
+        return Err(ScenarioError::new(
+            "rhc.steps",
+            format!("must be ≤ 1000, got {}", r.steps),
+        ));
     }
     finite("rhc.alpha", r.alpha)?;
     positive("rhc.zeta", r.zeta)?;
@@ -762,7 +842,10 @@ fn check_rhc(r: &RhcSpec, period: f64) -> Result<(), ScenarioError> {
     if r.kmax < 1 || r.kmax > unknowns {
         return Err(ScenarioError::new(
             "rhc.kmax",
-            format!("must be between 1 and {unknowns} (the number of unknowns, 12 N), got {}", r.kmax),
+            format!(
+                "must be between 1 and {unknowns} (the number of unknowns, 12 N), got {}",
+                r.kmax
+            ),
         ));
     }
     if let Some(m) = r.max_residual {
@@ -818,43 +901,101 @@ mod tests {
 
     #[test]
     fn unknown_keys_are_rejected_with_their_table() {
-        let e = with("focal_length = 0.008", "focal_length = 0.008\nfocal_lenght = 1.0").unwrap_err();
+        let e = with(
+            "focal_length = 0.008",
+            "focal_length = 0.008\nfocal_lenght = 1.0",
+        )
+        .unwrap_err();
         assert_eq!(e.path, "camera.focal_lenght");
         assert!(e.reason.contains("unknown field"), "{e}");
     }
 
     #[test]
     fn wrong_types_and_ragged_arrays_name_the_field() {
-        assert_eq!(err_path("focal_length = 0.008", "focal_length = \"big\""), "camera.focal_length");
-        assert_eq!(err_path("fov_x = [-0.0023, 0.0023]", "fov_x = [-0.0023]"), "camera.fov_x");
-        assert_eq!(err_path("[-0.1, 0.1, 0.0]", "[-0.1, 0.1]"), "target.points[1]");
+        assert_eq!(
+            err_path("focal_length = 0.008", "focal_length = \"big\""),
+            "camera.focal_length"
+        );
+        assert_eq!(
+            err_path("fov_x = [-0.0023, 0.0023]", "fov_x = [-0.0023]"),
+            "camera.fov_x"
+        );
+        assert_eq!(
+            err_path("[-0.1, 0.1, 0.0]", "[-0.1, 0.1]"),
+            "target.points[1]"
+        );
         assert_eq!(err_path("points = [", "points = [[],"), "target.points[0]");
     }
 
     #[test]
     fn non_finite_values_are_rejected() {
-        assert_eq!(err_path("focal_length = 0.008", "focal_length = nan"), "camera.focal_length");
+        assert_eq!(
+            err_path("focal_length = 0.008", "focal_length = nan"),
+            "camera.focal_length"
+        );
         assert_eq!(err_path("rho = 6.5", "rho = inf"), "cost.rho");
-        assert_eq!(err_path("position = [0.2, 0.2, -1.35]", "position = [0.2, nan, -1.35]"), "initial.position[1]");
-        assert_eq!(err_path("duration = 6.0", "duration = -inf"), "simulation.duration");
+        assert_eq!(
+            err_path(
+                "position = [0.2, 0.2, -1.35]",
+                "position = [0.2, nan, -1.35]"
+            ),
+            "initial.position[1]"
+        );
+        assert_eq!(
+            err_path("duration = 6.0", "duration = -inf"),
+            "simulation.duration"
+        );
     }
 
     #[test]
     fn every_value_is_range_checked() {
-        assert_eq!(err_path("focal_length = 0.008", "focal_length = 0.0"), "camera.focal_length");
-        assert_eq!(err_path("fov_x = [-0.0023, 0.0023]", "fov_x = [0.0023, -0.0023]"), "camera.fov_x");
-        assert_eq!(err_path("fov_y = [-0.0026, 0.0026]", "fov_y = [0.0026, 0.0026]"), "camera.fov_y");
-        assert_eq!(err_path("period = 0.002", "period = 0.0"), "simulation.period");
-        assert_eq!(err_path("duration = 6.0", "duration = 0.001"), "simulation.duration");
-        assert_eq!(err_path("log_every = 1", "log_every = 0"), "simulation.log_every");
-        assert_eq!(err_path("image_noise_std = 0.0", "image_noise_std = -1e-6"), "simulation.image_noise_std");
+        assert_eq!(
+            err_path("focal_length = 0.008", "focal_length = 0.0"),
+            "camera.focal_length"
+        );
+        assert_eq!(
+            err_path("fov_x = [-0.0023, 0.0023]", "fov_x = [0.0023, -0.0023]"),
+            "camera.fov_x"
+        );
+        assert_eq!(
+            err_path("fov_y = [-0.0026, 0.0026]", "fov_y = [0.0026, 0.0026]"),
+            "camera.fov_y"
+        );
+        assert_eq!(
+            err_path("period = 0.002", "period = 0.0"),
+            "simulation.period"
+        );
+        assert_eq!(
+            err_path("duration = 6.0", "duration = 0.001"),
+            "simulation.duration"
+        );
+        assert_eq!(
+            err_path("log_every = 1", "log_every = 0"),
+            "simulation.log_every"
+        );
+        assert_eq!(
+            err_path("image_noise_std = 0.0", "image_noise_std = -1e-6"),
+            "simulation.image_noise_std"
+        );
         assert_eq!(err_path("q_pc = 10.0", "q_pc = -1.0"), "cost.q_pc");
         assert_eq!(err_path("r = 1.0", "r = 0.0"), "cost.r");
         assert_eq!(err_path("r = 1.0", "r = [1.0, 1.0]"), "cost.r");
         assert_eq!(err_path("rho = 6.5", "rho = -6.5"), "cost.rho");
-        assert_eq!(err_path("[passivity]", "[passivity]\ngains = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0]"), "passivity.gains[11]");
-        assert_eq!(err_path("controller = \"rhc\"", "controller = \"pid\""), "controller");
-        assert_eq!(err_path("kind = \"navigation\"", "kind = \"astar\""), "planner.kind");
+        assert_eq!(
+            err_path(
+                "[passivity]",
+                "[passivity]\ngains = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0]"
+            ),
+            "passivity.gains[11]"
+        );
+        assert_eq!(
+            err_path("controller = \"rhc\"", "controller = \"pid\""),
+            "controller"
+        );
+        assert_eq!(
+            err_path("kind = \"navigation\"", "kind = \"astar\""),
+            "planner.kind"
+        );
     }
 
     #[test]
@@ -865,25 +1006,34 @@ mod tests {
         )
         .unwrap_err();
         assert_eq!(e.path, "target.points");
-        assert_eq!(err_path("[-0.1, -0.1, 0.0]", "[-0.1, 0.1, 0.0]"), "target.points[2]");
+        assert_eq!(
+            err_path("[-0.1, -0.1, 0.0]", "[-0.1, 0.1, 0.0]"),
+            "target.points[2]"
+        );
     }
 
     #[test]
     fn images_are_checked_against_the_field_of_view() {
         // The goal pushed sideways: its image leaves D.
-        let e = with("position = [-0.23, -0.3, -1.35]", "position = [-0.6, -0.3, -1.35]").unwrap_err();
+        let e = with(
+            "position = [-0.23, -0.3, -1.35]",
+            "position = [-0.6, -0.3, -1.35]",
+        )
+        .unwrap_err();
         assert_eq!(e.path, "goal");
         // The object behind the camera.
-        let e = with("position = [0.2, 0.2, -1.35]", "position = [0.2, 0.2, 0.05]").unwrap_err();
+        let e = with(
+            "position = [0.2, 0.2, -1.35]",
+            "position = [0.2, 0.2, 0.05]",
+        )
+        .unwrap_err();
         assert_eq!(e.path, "initial");
         // The initial image outside D is rejected only where the scenario asks for it.
         let out = "position = [0.5, 0.2, -1.35]";
         assert_eq!(err_path("position = [0.2, 0.2, -1.35]", out), "initial");
-        let relaxed = SEED.replacen("position = [0.2, 0.2, -1.35]", out, 1).replacen(
-            "require_in_view = true",
-            "require_in_view = false",
-            1,
-        );
+        let relaxed = SEED
+            .replacen("position = [0.2, 0.2, -1.35]", out, 1)
+            .replacen("require_in_view = true", "require_in_view = false", 1);
         assert!(Scenario::from_toml_str(&relaxed).is_ok());
     }
 
@@ -891,7 +1041,10 @@ mod tests {
     fn lemma_1_violation_names_the_pair_and_the_smallest_rho() {
         let e = with("rho = 6.5", "rho = 6.0").unwrap_err();
         assert_eq!(e.path, "cost.rho");
-        assert!(e.reason.contains("q_pc") && e.reason.contains("6.324555"), "{e}");
+        assert!(
+            e.reason.contains("q_pc") && e.reason.contains("6.324555"),
+            "{e}"
+        );
         let s = with("rho = 6.5", "rho = 6.0\nallow_lemma1_violation = true").unwrap();
         assert_eq!(s.warnings.len(), 1);
     }
@@ -912,11 +1065,23 @@ mod tests {
     fn target_motion_kinds_are_checked() {
         let base = "[simulation]";
         let m = |body: &str| format!("[target.motion]\n{body}\n\n{base}");
-        assert_eq!(err_path(base, &m("kind = \"wobbly\"")), "target.motion.kind");
-        assert_eq!(err_path(base, &m("kind = \"constant\"")), "target.motion.twist");
-        assert_eq!(err_path(base, &m("kind = \"static\"\ntwist = [0,0,0,0,0,0]")), "target.motion.twist");
         assert_eq!(
-            err_path(base, &m("kind = \"piecewise\"\ntimes = [0.0, 1.0]\ntwists = [[0,0,0,0,0,0]]")),
+            err_path(base, &m("kind = \"wobbly\"")),
+            "target.motion.kind"
+        );
+        assert_eq!(
+            err_path(base, &m("kind = \"constant\"")),
+            "target.motion.twist"
+        );
+        assert_eq!(
+            err_path(base, &m("kind = \"static\"\ntwist = [0,0,0,0,0,0]")),
+            "target.motion.twist"
+        );
+        assert_eq!(
+            err_path(
+                base,
+                &m("kind = \"piecewise\"\ntimes = [0.0, 1.0]\ntwists = [[0,0,0,0,0,0]]")
+            ),
             "target.motion.twists"
         );
         assert_eq!(
@@ -926,7 +1091,11 @@ mod tests {
         let s = with(base, &m("kind = \"piecewise\"\ntimes = [0.0, 1.0]\ntwists = [[0,0,0,0,0,0],[0.01,0,0,0,0,0]]")).unwrap();
         assert_eq!(s.target_motion.velocity(0.5)[0], 0.0);
         assert_eq!(s.target_motion.velocity(1.5)[0], 0.01);
-        let s = with(base, &m("kind = \"sinusoidal\"\namplitude = [0.01,0,0,0,0,0]\nfrequency_hz = 0.5")).unwrap();
+        let s = with(
+            base,
+            &m("kind = \"sinusoidal\"\namplitude = [0.01,0,0,0,0,0]\nfrequency_hz = 0.5"),
+        )
+        .unwrap();
         assert!((s.target_motion.velocity(0.5)[0] - 0.01).abs() < 1e-15);
     }
 

@@ -24,8 +24,16 @@ fn passivity_run_of_the_seed_scenario_converges() {
     let r = simulate(&seed_with(&[]), PASSIVITY).unwrap();
     let m = &r.metrics;
     assert_eq!(m.status, "ok", "{}", m.status_detail);
-    assert!(m.final_position_error_m < 1e-6, "{}", m.final_position_error_m);
-    assert!(m.final_rotation_error_rad < 1e-6, "{}", m.final_rotation_error_rad);
+    assert!(
+        m.final_position_error_m < 1e-6,
+        "{}",
+        m.final_position_error_m
+    );
+    assert!(
+        m.final_rotation_error_rad < 1e-6,
+        "{}",
+        m.final_rotation_error_rad
+    );
     assert!(m.convergence_time_s.is_some());
     assert_eq!(r.log.len(), 3001);
     assert!(m.max_orthonormality_error < 1e-12);
@@ -38,7 +46,12 @@ fn energy_never_rises_under_the_passivity_law() {
     let r = simulate(&seed_with(&[]), PASSIVITY).unwrap();
     let v = &r.log.energy;
     for k in 1..v.len() {
-        assert!(v[k] <= v[k - 1] * (1.0 + 1e-9) + 1e-15, "V rose at k = {k}: {} -> {}", v[k - 1], v[k]);
+        assert!(
+            v[k] <= v[k - 1] * (1.0 + 1e-9) + 1e-15,
+            "V rose at k = {k}: {} -> {}",
+            v[k - 1],
+            v[k]
+        );
     }
     assert!(v[v.len() - 1] < 1e-12 * v[0]);
 }
@@ -53,7 +66,12 @@ fn energy_never_rises_with_an_initial_estimation_error() {
     let v = &r.log.energy;
     assert!(v[0] > 0.01);
     for k in 1..v.len() {
-        assert!(v[k] <= v[k - 1] * (1.0 + 1e-6) + 1e-15, "V rose at k = {k}: {} -> {}", v[k - 1], v[k]);
+        assert!(
+            v[k] <= v[k - 1] * (1.0 + 1e-6) + 1e-15,
+            "V rose at k = {k}: {} -> {}",
+            v[k - 1],
+            v[k]
+        );
     }
 }
 
@@ -100,8 +118,16 @@ fn a_point_driven_through_the_image_plane_stops_the_run_with_metrics_so_far() {
     ]);
     let r = simulate(&s, PASSIVITY).unwrap();
     let m = &r.metrics;
-    assert_eq!(m.status, "image_plane", "{} {:?}", m.status_detail, m.depth_range_m);
-    assert!(m.status_detail.contains("image plane"), "{}", m.status_detail);
+    assert_eq!(
+        m.status, "image_plane",
+        "{} {:?}",
+        m.status_detail, m.depth_range_m
+    );
+    assert!(
+        m.status_detail.contains("image plane"),
+        "{}",
+        m.status_detail
+    );
     assert!(m.simulated_time_s > 0.0 && m.simulated_time_s < 0.1);
     assert!(!r.log.is_empty() && r.log.t.iter().all(|t| *t <= m.simulated_time_s));
     assert!(m.integrated_cost.is_finite() && m.fov_violation_fraction.is_finite());
@@ -110,14 +136,20 @@ fn a_point_driven_through_the_image_plane_stops_the_run_with_metrics_so_far() {
 
 #[test]
 fn same_scenario_and_seed_give_identical_results() {
-    let s = seed_with(&[("image_noise_std = 0.0", "image_noise_std = 1e-6"), ("seed = 0", "seed = 42")]);
+    let s = seed_with(&[
+        ("image_noise_std = 0.0", "image_noise_std = 1e-6"),
+        ("seed = 0", "seed = 42"),
+    ]);
     let a = simulate(&s, PASSIVITY).unwrap();
     let b = simulate(&s, PASSIVITY).unwrap();
     assert_eq!(a.log.f, b.log.f);
     assert_eq!(a.log.g_co, b.log.g_co);
     assert_eq!(a.log.u, b.log.u);
     assert_eq!(a.metrics.integrated_cost, b.metrics.integrated_cost);
-    let other = seed_with(&[("image_noise_std = 0.0", "image_noise_std = 1e-6"), ("seed = 0", "seed = 43")]);
+    let other = seed_with(&[
+        ("image_noise_std = 0.0", "image_noise_std = 1e-6"),
+        ("seed = 0", "seed = 43"),
+    ]);
     let c = simulate(&other, PASSIVITY).unwrap();
     assert_ne!(a.log.f, c.log.f);
 }

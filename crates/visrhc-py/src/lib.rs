@@ -1,1 +1,616 @@
-//! PyO3 bindings (filled in later).
+//! `visrhc._core`: the thin PyO3 layer over `visrhc-core`.
+//!
+//! Poses cross as 4×4 float arrays, twists as `[v, ω]` 6-arrays, point sets as
+//! `(m, 3)` arrays. Every entry point converts bad input into a `ValueError` that names
+//! the argument, scenario problems into `ScenarioError` (a `ValueError`) naming the
+//! field, and catches any panic of the core as a `RuntimeError`, so no panic reaches
+//! Python.
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use nalgebra::{Matrix3, Matrix4, Vector2, Vector3, Vector6};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
+    PyUntypedArrayMethods,
+};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use visrhc_core::camera::{is_rotation, Camera};
+use visrhc_core::lie::{self, Pose, Twist};
+use visrhc_core::scenario::{ControllerKind, Scenario, ScenarioSpec};
+use visrhc_core::sim::{self, DesiredKind, SimOptions};
+
+pyo3::create_exception!(
+    _core,
+    ScenarioError,
+    PyValueError,
+    "A scenario that cannot be used; the message names the field."
+);
+
+/// Runs `f`, turning a panic of the core into a `RuntimeError`.
+fn guard<T>(what: &str, f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(r) => r,
+        Err(e) => {
+            let msg = e
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| e.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(PyRuntimeError::new_err(format!(
+                "internal error in {what}: {msg}"
+            )))
+        }
+    }
+}
+
+fn value_error(name: &str, reason: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(format!("{name}: {reason}"))
+}
+
+fn all_finite<'a>(name: &str, it: impl IntoIterator<Item = &'a f64>) -> PyResult<()> {
+    if it.into_iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(value_error(name, "contains a non-finite value"))
+    }
+}
+
+fn pose_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Pose> {
+    let shape = a.shape();
+    if shape != [4, 4] {
+        return Err(value_error(
+            name,
+            format!("must be a 4×4 homogeneous matrix, got shape {shape:?}"),
+        ));
+    }
+    let v = a.as_array();
+    all_finite(name, v.iter())?;
+    let m = Matrix4::from_fn(|r, c| v[[r, c]]);
+    let bottom = [m[(3, 0)], m[(3, 1)], m[(3, 2)], m[(3, 3)]];
+    if bottom != [0.0, 0.0, 0.0, 1.0] {
+        return Err(value_error(
+            name,
+            format!("last row must be [0, 0, 0, 1], got {bottom:?}"),
+        ));
+    }
+    let g = Pose::from_matrix(&m);
+    if !is_rotation(&g.rot, 1e-6) {
+        return Err(value_error(
+            name,
+            "the upper-left 3×3 block is not a rotation matrix (RᵀR = I, det R = 1)",
+        ));
+    }
+    Ok(g)
+}
+
+fn rot_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Matrix3<f64>> {
+    let shape = a.shape();
+    if shape != [3, 3] {
+        return Err(value_error(
+            name,
+            format!("must be a 3×3 rotation matrix, got shape {shape:?}"),
+        ));
+    }
+    let v = a.as_array();
+    all_finite(name, v.iter())?;
+    let r = Matrix3::from_fn(|i, j| v[[i, j]]);
+    if !is_rotation(&r, 1e-6) {
+        return Err(value_error(
+            name,
+            "is not a rotation matrix (RᵀR = I, det R = 1)",
+        ));
+    }
+    Ok(r)
+}
+
+fn vec_arg<const N: usize>(name: &str, a: &PyReadonlyArray1<f64>) -> PyResult<[f64; N]> {
+    let v = a.as_array();
+    if v.len() != N {
+        return Err(value_error(
+            name,
+            format!("must have {N} entries, got {}", v.len()),
+        ));
+    }
+    all_finite(name, v.iter())?;
+    let mut out = [0.0; N];
+    for (o, x) in out.iter_mut().zip(v.iter()) {
+        *o = *x;
+    }
+    Ok(out)
+}
+
+fn twist_arg(name: &str, a: &PyReadonlyArray1<f64>) -> PyResult<Twist> {
+    Ok(Vector6::from(vec_arg::<6>(name, a)?))
+}
+
+fn points_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Vec<Vector3<f64>>> {
+    let shape = a.shape();
+    if shape.len() != 2 || shape[1] != 3 || shape[0] == 0 {
+        return Err(value_error(
+            name,
+            format!("must be an (m, 3) array with m ≥ 1, got shape {shape:?}"),
+        ));
+    }
+    let v = a.as_array();
+    all_finite(name, v.iter())?;
+    Ok((0..shape[0])
+        .map(|i| Vector3::new(v[[i, 0]], v[[i, 1]], v[[i, 2]]))
+        .collect())
+}
+
+fn pose_out<'py>(py: Python<'py>, g: &Pose) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let m = g.to_matrix();
+    let v: Vec<f64> = (0..16).map(|k| m[(k / 4, k % 4)]).collect();
+    v.into_pyarray(py).reshape([4, 4])
+}
+
+fn mat_out<'py>(
+    py: Python<'py>,
+    data: Vec<f64>,
+    rows: usize,
+    cols: usize,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    data.into_pyarray(py).reshape([rows, cols])
+}
+
+fn vec_out<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_slice(py, v)
+}
+
+// ---------------------------------------------------------------- SE(3)
+
+/// `exp(V^)` of a twist `[v, ω]`, as a 4×4 pose.
+#[pyfunction]
+fn se3_exp<'py>(
+    py: Python<'py>,
+    twist: PyReadonlyArray1<f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let v = twist_arg("twist", &twist)?;
+    pose_out(py, &Pose::exp(&v))
+}
+
+/// The twist `[v, ω]` (‖ω‖ ≤ π) whose exponential is `pose`.
+#[pyfunction]
+fn se3_log<'py>(
+    py: Python<'py>,
+    pose: PyReadonlyArray2<f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let g = pose_arg("pose", &pose)?;
+    Ok(vec_out(py, g.log().as_slice()))
+}
+
+/// `Ad(g) = [[R, p^R], [0, R]]` (6×6).
+#[pyfunction]
+fn adjoint<'py>(
+    py: Python<'py>,
+    pose: PyReadonlyArray2<f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let a = pose_arg("pose", &pose)?.adjoint();
+    mat_out(py, (0..36).map(|k| a[(k / 6, k % 6)]).collect(), 6, 6)
+}
+
+/// `g⁻¹`.
+#[pyfunction]
+fn se3_inverse<'py>(
+    py: Python<'py>,
+    pose: PyReadonlyArray2<f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    pose_out(py, &pose_arg("pose", &pose)?.inverse())
+}
+
+/// `g₁ g₂`.
+#[pyfunction]
+fn se3_compose<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArray2<f64>,
+    b: PyReadonlyArray2<f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    pose_out(py, &pose_arg("a", &a)?.compose(&pose_arg("b", &b)?))
+}
+
+/// The error vector `e(g) = [p, e_R(R)]`.
+#[pyfunction]
+fn error_vector<'py>(
+    py: Python<'py>,
+    pose: PyReadonlyArray2<f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    Ok(vec_out(
+        py,
+        pose_arg("pose", &pose)?.error_vector().as_slice(),
+    ))
+}
+
+/// The pose rebuilt from an error vector `[p, e_R]` by eq. 11 (valid for θ ≤ π/2).
+#[pyfunction]
+fn pose_from_error_vector<'py>(
+    py: Python<'py>,
+    e: PyReadonlyArray1<f64>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let e = twist_arg("e", &e)?;
+    if e.fixed_rows::<3>(3).norm() > 1.0 {
+        return Err(value_error("e", "‖e_R‖ must be ≤ 1 (θ ≤ π/2, eq. 11)"));
+    }
+    pose_out(py, &Pose::from_error_vector(&e))
+}
+
+/// `φ(R) = tr(I − R)/2`.
+#[pyfunction]
+fn phi(rotation: PyReadonlyArray2<f64>) -> PyResult<f64> {
+    Ok(lie::phi(&rot_arg("rotation", &rotation)?))
+}
+
+/// `hat(w)` (3×3).
+#[pyfunction]
+fn hat<'py>(py: Python<'py>, w: PyReadonlyArray1<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let m = lie::hat(&Vector3::from(vec_arg::<3>("w", &w)?));
+    mat_out(py, (0..9).map(|k| m[(k / 3, k % 3)]).collect(), 3, 3)
+}
+
+/// `vee(M)` of a 3×3 matrix (its skew part).
+#[pyfunction]
+fn vee<'py>(py: Python<'py>, m: PyReadonlyArray2<f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    if m.shape() != [3, 3] {
+        return Err(value_error(
+            "m",
+            format!("must be 3×3, got shape {:?}", m.shape()),
+        ));
+    }
+    let v = m.as_array();
+    let w = lie::vee(&Matrix3::from_fn(|i, j| v[[i, j]]));
+    Ok(vec_out(py, w.as_slice()))
+}
+
+// ---------------------------------------------------------------- camera
+
+/// A pinhole camera (eq. 3) with the field of view `D`.
+#[pyclass(name = "Camera", module = "visrhc._core", frozen, from_py_object)]
+#[derive(Clone)]
+struct PyCamera {
+    inner: Camera,
+}
+
+fn bounds_arg(name: &str, b: (f64, f64)) -> PyResult<(f64, f64)> {
+    if !(b.0.is_finite() && b.1.is_finite()) {
+        return Err(value_error(name, "must be finite"));
+    }
+    if !(b.0 < b.1) {
+        return Err(value_error(
+            name,
+            format!("must be (min, max) with min < max, got {b:?}"),
+        ));
+    }
+    Ok(b)
+}
+
+#[pymethods]
+impl PyCamera {
+    #[new]
+    #[pyo3(signature = (focal_length, fov_x, fov_y))]
+    fn new(focal_length: f64, fov_x: (f64, f64), fov_y: (f64, f64)) -> PyResult<Self> {
+        if !(focal_length.is_finite() && focal_length > 0.0) {
+            return Err(value_error(
+                "focal_length",
+                format!("must be a finite number > 0, got {focal_length}"),
+            ));
+        }
+        Ok(Self {
+            inner: Camera::new(
+                focal_length,
+                bounds_arg("fov_x", fov_x)?,
+                bounds_arg("fov_y", fov_y)?,
+            ),
+        })
+    }
+
+    #[getter]
+    fn focal_length(&self) -> f64 {
+        self.inner.focal_length
+    }
+    #[getter]
+    fn fov_x(&self) -> (f64, f64) {
+        self.inner.fov_x
+    }
+    #[getter]
+    fn fov_y(&self) -> (f64, f64) {
+        self.inner.fov_y
+    }
+
+    /// The image `(m, 2)` of the object-frame `points` seen from `pose` = g_co (eq. 3).
+    /// A point on the image plane (z = 0) is an error.
+    fn project<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyReadonlyArray2<f64>,
+        points: PyReadonlyArray2<f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let g = pose_arg("pose", &pose)?;
+        let pts = points_arg("points", &points)?;
+        let mut out = Vec::with_capacity(2 * pts.len());
+        for (i, p) in pts.iter().enumerate() {
+            let (f, z) = self.inner.project_point(&g, p);
+            if z.abs() <= visrhc_core::camera::MIN_DEPTH {
+                return Err(value_error(
+                    "points",
+                    format!("point {i} lies on the image plane (z = {z:.3e} m)"),
+                ));
+            }
+            out.push(f.x);
+            out.push(f.y);
+        }
+        mat_out(py, out, pts.len(), 2)
+    }
+
+    /// The stacked image Jacobian `J_L` (2m × 6) of eq. 32–33, rows x1, y1, x2, y2, …
+    fn image_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyReadonlyArray2<f64>,
+        points: PyReadonlyArray2<f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let g = pose_arg("pose", &pose)?;
+        let pts = points_arg("points", &points)?;
+        let mut out = Vec::with_capacity(12 * pts.len());
+        for (i, p) in pts.iter().enumerate() {
+            if g.act(p).z.abs() <= visrhc_core::camera::MIN_DEPTH {
+                return Err(value_error(
+                    "points",
+                    format!("point {i} lies on the image plane"),
+                ));
+            }
+            let j = self.inner.point_jacobian(&g, p);
+            for r in 0..2 {
+                for c in 0..6 {
+                    out.push(j[(r, c)]);
+                }
+            }
+        }
+        mat_out(py, out, 2 * pts.len(), 6)
+    }
+
+    /// `(m,)` booleans: is each feature strictly inside `D` (and off the image plane)?
+    fn in_view<'py>(
+        &self,
+        py: Python<'py>,
+        pose: PyReadonlyArray2<f64>,
+        points: PyReadonlyArray2<f64>,
+    ) -> PyResult<Bound<'py, PyArray1<bool>>> {
+        let g = pose_arg("pose", &pose)?;
+        let pts = points_arg("points", &points)?;
+        let v: Vec<bool> = pts
+            .iter()
+            .map(|p| {
+                let (f, z) = self.inner.project_point(&g, p);
+                z.abs() > visrhc_core::camera::MIN_DEPTH
+                    && self.inner.contains(&Vector2::new(f.x, f.y))
+            })
+            .collect();
+        Ok(PyArray1::from_vec(py, v))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Camera(focal_length={}, fov_x={:?}, fov_y={:?})",
+            self.inner.focal_length, self.inner.fov_x, self.inner.fov_y
+        )
+    }
+}
+
+// ---------------------------------------------------------------- scenario and simulation
+
+/// A checked scenario (see `scenarios/seed.toml` for the format).
+#[pyclass(name = "Scenario", module = "visrhc._core", frozen)]
+struct PyScenario {
+    inner: Scenario,
+}
+
+#[pymethods]
+impl PyScenario {
+    /// Parses and checks TOML text; raises `ScenarioError` naming the field.
+    #[staticmethod]
+    fn from_toml(text: &str) -> PyResult<Self> {
+        guard("Scenario.from_toml", || {
+            Scenario::from_toml_str(text)
+                .map(|inner| Self { inner })
+                .map_err(|e| ScenarioError::new_err(e.to_string()))
+        })
+    }
+
+    /// Builds a scenario from nested dicts and lists shaped like the TOML file.
+    #[staticmethod]
+    fn from_dict(d: &Bound<'_, PyAny>) -> PyResult<Self> {
+        guard("Scenario.from_dict", || {
+            let mut de = pythonize::Depythonizer::from_object(d);
+            let spec: ScenarioSpec = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+                let path = e.path().to_string();
+                ScenarioError::new_err(format!(
+                    "{}: {}",
+                    if path == "." { "scenario".into() } else { path },
+                    e.into_inner()
+                ))
+            })?;
+            Scenario::from_spec(spec)
+                .map(|inner| Self { inner })
+                .map_err(|e| ScenarioError::new_err(e.to_string()))
+        })
+    }
+
+    /// The scenario as nested dicts and lists (the shape of the TOML file).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        pythonize::pythonize(py, &self.inner.spec)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    }
+
+    /// The scenario as TOML text (defaults filled in).
+    fn to_toml(&self) -> String {
+        self.inner.to_toml_string()
+    }
+
+    #[getter]
+    fn name(&self) -> Option<String> {
+        self.inner.spec.name.clone()
+    }
+    #[getter]
+    fn controller(&self) -> &'static str {
+        self.inner.controller.name()
+    }
+    #[getter]
+    fn desired_motion(&self) -> &'static str {
+        DesiredKind::of(&self.inner).name()
+    }
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.inner.warnings.clone()
+    }
+    #[getter]
+    fn num_steps(&self) -> usize {
+        self.inner.num_steps()
+    }
+    #[getter]
+    fn period(&self) -> f64 {
+        self.inner.spec.simulation.period
+    }
+    #[getter]
+    fn camera(&self) -> PyCamera {
+        PyCamera {
+            inner: self.inner.camera,
+        }
+    }
+    #[getter]
+    fn points<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let v: Vec<f64> = self
+            .inner
+            .points
+            .iter()
+            .flat_map(|p| [p.x, p.y, p.z])
+            .collect();
+        mat_out(py, v, self.inner.points.len(), 3)
+    }
+    #[getter]
+    fn initial_pose<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        pose_out(py, &self.inner.g_co0)
+    }
+    #[getter]
+    fn initial_estimate<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        pose_out(py, &self.inner.g_co0_estimate)
+    }
+    #[getter]
+    fn goal_pose<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        pose_out(py, &self.inner.g_cdf)
+    }
+}
+
+fn parse_choice<T>(
+    name: &str,
+    v: Option<&str>,
+    parse: fn(&str) -> Option<T>,
+    allowed: &str,
+) -> PyResult<Option<T>> {
+    match v {
+        None => Ok(None),
+        Some(s) => parse(s)
+            .map(Some)
+            .ok_or_else(|| value_error(name, format!("must be one of {allowed}, got {s:?}"))),
+    }
+}
+
+/// Runs a scenario; returns `{"metrics_json": str, "arrays": {name: ndarray}}`.
+/// `progress(step, total)` is called every few hundred steps; returning False cancels.
+#[pyfunction]
+#[pyo3(signature = (scenario, controller=None, desired=None, progress=None))]
+fn simulate<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    controller: Option<&str>,
+    desired: Option<&str>,
+    progress: Option<Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let opts = SimOptions {
+        controller: parse_choice(
+            "controller",
+            controller,
+            ControllerKind::parse,
+            "\"passivity\", \"rhc\"",
+        )?,
+        desired: parse_choice(
+            "desired",
+            desired,
+            DesiredKind::parse,
+            "\"navigation\", \"constant\"",
+        )?,
+    };
+    let mut callback_error: Option<PyErr> = None;
+    let result = guard("simulate", || {
+        let mut cb = |k: usize, n: usize| -> bool {
+            match &progress {
+                None => true,
+                Some(f) => match f.call1((k, n)) {
+                    Ok(r) => r.extract::<bool>().unwrap_or(true) || r.is_none(),
+                    Err(e) => {
+                        callback_error = Some(e);
+                        false
+                    }
+                },
+            }
+        };
+        sim::simulate_with_progress(&scenario.inner, opts, &mut cb)
+            .map_err(|e| ScenarioError::new_err(e.to_string()))
+    })?;
+    if let Some(e) = callback_error {
+        return Err(e);
+    }
+    let metrics = serde_json_string(&result.metrics)?;
+    let log = result.log;
+    let n = log.len();
+    let m = log.m;
+    let arrays = PyDict::new(py);
+    arrays.set_item("t", vec_out(py, &log.t))?;
+    arrays.set_item("f", log.f.into_pyarray(py).reshape([n, m, 2])?)?;
+    arrays.set_item("f_bar", log.f_bar.into_pyarray(py).reshape([n, m, 2])?)?;
+    arrays.set_item("f_cd", log.f_cd.into_pyarray(py).reshape([n, m, 2])?)?;
+    arrays.set_item("g_co", log.g_co.into_pyarray(py).reshape([n, 4, 4])?)?;
+    arrays.set_item(
+        "g_co_est",
+        log.g_co_est.into_pyarray(py).reshape([n, 4, 4])?,
+    )?;
+    arrays.set_item("g_cd", log.g_cd.into_pyarray(py).reshape([n, 4, 4])?)?;
+    arrays.set_item("x", mat_out(py, log.x, n, 12)?)?;
+    arrays.set_item("u", mat_out(py, log.u, n, 12)?)?;
+    arrays.set_item("V_wc", mat_out(py, log.v_wc, n, 6)?)?;
+    arrays.set_item("V_cd", mat_out(py, log.v_cd, n, 6)?)?;
+    arrays.set_item("V", vec_out(py, &log.energy))?;
+    arrays.set_item("stage_cost", vec_out(py, &log.stage_cost))?;
+    arrays.set_item("residual", vec_out(py, &log.residual))?;
+    arrays.set_item("fallback", PyArray1::from_vec(py, log.fallback))?;
+    arrays.set_item("phi", vec_out(py, &log.phi))?;
+    let out = PyDict::new(py);
+    out.set_item("metrics_json", metrics)?;
+    out.set_item("arrays", arrays)?;
+    Ok(out)
+}
+
+fn serde_json_string<T: serde::Serialize>(v: &T) -> PyResult<String> {
+    serde_json::to_string(v)
+        .map_err(|e| PyRuntimeError::new_err(format!("internal error serialising metrics: {e}")))
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;
+    m.add_class::<PyCamera>()?;
+    m.add_class::<PyScenario>()?;
+    m.add_function(wrap_pyfunction!(se3_exp, m)?)?;
+    m.add_function(wrap_pyfunction!(se3_log, m)?)?;
+    m.add_function(wrap_pyfunction!(se3_inverse, m)?)?;
+    m.add_function(wrap_pyfunction!(se3_compose, m)?)?;
+    m.add_function(wrap_pyfunction!(adjoint, m)?)?;
+    m.add_function(wrap_pyfunction!(error_vector, m)?)?;
+    m.add_function(wrap_pyfunction!(pose_from_error_vector, m)?)?;
+    m.add_function(wrap_pyfunction!(phi, m)?)?;
+    m.add_function(wrap_pyfunction!(hat, m)?)?;
+    m.add_function(wrap_pyfunction!(vee, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    Ok(())
+}

@@ -108,7 +108,10 @@ impl MetricsAccumulator {
     pub fn sample(&mut self, t: f64, g_co: &Pose, g_co_est: &Pose, f: &[Vector2<f64>]) {
         self.samples += 1;
         self.last_t = t;
-        let margin = f.iter().map(|p| self.camera.margin(p)).fold(f64::INFINITY, f64::min);
+        let margin = f
+            .iter()
+            .map(|p| self.camera.margin(p))
+            .fold(f64::INFINITY, f64::min);
         if !(margin > 0.0) {
             self.violating += 1;
         }
@@ -145,7 +148,11 @@ impl MetricsAccumulator {
             self.fallbacks += 1;
         }
         if residual.is_nan() || !(residual <= self.max_residual) {
-            self.max_residual = if residual.is_nan() { f64::NAN } else { residual };
+            self.max_residual = if residual.is_nan() {
+                f64::NAN
+            } else {
+                residual
+            };
         }
     }
 
@@ -167,7 +174,11 @@ impl MetricsAccumulator {
                 updates: n,
                 fallbacks: self.fallbacks,
                 max_residual: self.max_residual,
-                update_us_p50: if n == 0 { f64::NAN } else { self.update_us[n / 2] },
+                update_us_p50: if n == 0 {
+                    f64::NAN
+                } else {
+                    self.update_us[n / 2]
+                },
                 update_us_max: self.update_us.last().copied().unwrap_or(f64::NAN),
             }
         });
@@ -184,7 +195,11 @@ impl MetricsAccumulator {
                 self.violating as f64 / self.samples as f64
             },
             min_fov_margin: self.min_margin,
-            convergence_time_s: if status == "ok" { self.converged_since } else { None },
+            convergence_time_s: if status == "ok" {
+                self.converged_since
+            } else {
+                None
+            },
             final_position_error_m: self.last_position_error,
             final_rotation_error_rad: self.last_rotation_error,
             final_estimation_position_error_m: self.last_estimation.0,

@@ -80,15 +80,23 @@ pub const PROGRESS_EVERY: usize = 250;
 
 fn build_controller(s: &Scenario, kind: ControllerKind) -> Result<Controller, ScenarioError> {
     match kind {
-        ControllerKind::Passivity => Ok(Controller::Passivity(PassivityController::new(s.passivity_gains))),
-        ControllerKind::Rhc => Err(ScenarioError::new("controller", "the rhc controller is not available in this build")),
+        ControllerKind::Passivity => Ok(Controller::Passivity(PassivityController::new(
+            s.passivity_gains,
+        ))),
+        ControllerKind::Rhc => Err(ScenarioError::new(
+            "controller",
+            "the rhc controller is not available in this build",
+        )),
     }
 }
 
 fn build_desired(s: &Scenario, kind: DesiredKind) -> Result<DesiredMotion, ScenarioError> {
     match kind {
         DesiredKind::Constant => Ok(DesiredMotion::Constant { g_cdf: s.g_cdf }),
-        DesiredKind::Navigation => Err(ScenarioError::new("planner", "the navigation planner is not available in this build")),
+        DesiredKind::Navigation => Err(ScenarioError::new(
+            "planner",
+            "the navigation planner is not available in this build",
+        )),
     }
 }
 
@@ -110,7 +118,13 @@ pub fn simulate_with_progress(
     let log_every = sim.log_every;
 
     let mut plant = Plant::new(s.g_co0, s.target_motion.clone());
-    let mut camera = Measurement::new(s.camera, s.points.clone(), s.depth_sign, sim.image_noise_std, sim.seed);
+    let mut camera = Measurement::new(
+        s.camera,
+        s.points.clone(),
+        s.depth_sign,
+        sim.image_noise_std,
+        sim.seed,
+    );
     let mut servo = ServoLoop::new(
         s.camera,
         s.points.clone(),
@@ -156,11 +170,17 @@ pub fn simulate_with_progress(
                 break;
             }
             Err(ServoFault::Estimate(ProjectionFault::NonFinite { index })) => {
-                status = ("non_finite", format!("estimated feature {index} is not finite at t = {t:.4} s"));
+                status = (
+                    "non_finite",
+                    format!("estimated feature {index} is not finite at t = {t:.4} s"),
+                );
                 break;
             }
             Err(ServoFault::NonFinite(what)) => {
-                status = ("non_finite", format!("{what} is not finite at t = {t:.4} s"));
+                status = (
+                    "non_finite",
+                    format!("{what} is not finite at t = {t:.4} s"),
+                );
                 break;
             }
         };
@@ -171,7 +191,10 @@ pub fn simulate_with_progress(
         let l = servo.weights().stage_cost(&out.error, &out.control.u);
         acc.sample(t, plant.pose(), servo.observer().estimate(), camera.truth());
         if k % log_every == 0 || k == n {
-            let have_cd = s.camera.project_into(&out.g_cd, &s.points, s.depth_sign, &mut f_cd).is_ok();
+            let have_cd = s
+                .camera
+                .project_into(&out.g_cd, &s.points, s.depth_sign, &mut f_cd)
+                .is_ok();
             if !have_cd {
                 f_cd.iter_mut().for_each(|p| *p = Vector2::repeat(f64::NAN));
             }

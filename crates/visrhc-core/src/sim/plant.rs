@@ -39,7 +39,9 @@ impl Plant {
         let left = Pose::exp(&(v_wc * -dt));
         self.g_co = left.compose(&self.g_co);
         if !self.target.is_static() {
-            self.g_co = self.g_co.compose(&Pose::exp(&(self.target.velocity(t) * dt)));
+            self.g_co = self
+                .g_co
+                .compose(&Pose::exp(&(self.target.velocity(t) * dt)));
         }
         self.g_co.renormalize();
     }
@@ -58,13 +60,21 @@ pub struct Measurement {
 }
 
 impl Measurement {
-    pub fn new(camera: Camera, points: Vec<Vector3<f64>>, depth_sign: f64, noise_std: f64, seed: u64) -> Self {
+    pub fn new(
+        camera: Camera,
+        points: Vec<Vector3<f64>>,
+        depth_sign: f64,
+        noise_std: f64,
+        seed: u64,
+    ) -> Self {
         let m = points.len();
         Self {
             camera,
             points,
             depth_sign,
-            noise: (noise_std > 0.0).then(|| Normal::new(0.0, noise_std).ok()).flatten(),
+            noise: (noise_std > 0.0)
+                .then(|| Normal::new(0.0, noise_std).ok())
+                .flatten(),
             rng: ChaCha8Rng::seed_from_u64(seed),
             truth: vec![Vector2::zeros(); m],
             measured: vec![Vector2::zeros(); m],

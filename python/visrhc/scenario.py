@@ -1,0 +1,179 @@
+"""Scenarios: load, inspect, vary and run them.
+
+A scenario is a TOML file (``scenarios/seed.toml`` documents every field). Parsing and
+every check happen in the Rust core, so the command line, the Python API and the
+benchmarks read a file the same way; a problem raises :class:`ScenarioError` whose
+message starts with the field path.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from visrhc import _core
+from visrhc._core import ScenarioError
+from visrhc.result import SimulationResult
+
+ProgressCallback = Callable[[int, int], bool | None]
+
+
+class Scenario:
+    """A checked scenario. Build one with :meth:`load`, :meth:`from_toml` or :meth:`from_dict`."""
+
+    def __init__(self, core: _core.Scenario, path: Path | None = None):
+        self._core = core
+        self.path = path
+
+    # -- construction ----------------------------------------------------------------
+    @classmethod
+    def load(cls, path: str | Path) -> Scenario:
+        """Reads and checks a TOML scenario file."""
+        p = Path(path)
+        try:
+            text = p.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise ScenarioError(f"{p}: no such scenario file") from None
+        except IsADirectoryError:
+            raise ScenarioError(f"{p}: is a directory, not a scenario file") from None
+        except UnicodeDecodeError as e:
+            raise ScenarioError(f"{p}: not UTF-8 text ({e.reason})") from None
+        except OSError as e:
+            raise ScenarioError(f"{p}: cannot be read ({e.strerror})") from None
+        return cls(_core.Scenario.from_toml(text), p)
+
+    @classmethod
+    def from_toml(cls, text: str) -> Scenario:
+        return cls(_core.Scenario.from_toml(text))
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Scenario:
+        return cls(_core.Scenario.from_dict(_plain(d)))
+
+    @classmethod
+    def seed(cls) -> Scenario:
+        """The paper's Section VI scenario, as shipped in ``scenarios/seed.toml``."""
+        return cls.load(_seed_path())
+
+    # -- views -----------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        return self._core.to_dict()
+
+    def to_toml(self) -> str:
+        return self._core.to_toml()
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(self.to_toml(), encoding="utf-8")
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> Scenario:
+        """A copy with dotted-path fields replaced, e.g.
+        ``{"simulation.seed": 3, "initial.position": [0.1, 0.2, -1.3]}``; checked again."""
+        d = copy.deepcopy(self.to_dict())
+        for key, value in overrides.items():
+            node = d
+            parts = key.split(".")
+            for part in parts[:-1]:
+                node = node.setdefault(part, {})
+                if not isinstance(node, dict):
+                    raise ScenarioError(f"{key}: {part} is not a table")
+            node[parts[-1]] = _plain(value)
+        out = Scenario.from_dict(d)
+        out.path = self.path
+        return out
+
+    @property
+    def name(self) -> str | None:
+        return self._core.name
+
+    @property
+    def controller(self) -> str:
+        """The controller the scenario asks for: ``rhc`` or ``passivity``."""
+        return self._core.controller
+
+    @property
+    def desired_motion(self) -> str:
+        """``navigation`` (the planner of Sec. V) or ``constant`` (g_cd = g_cdf)."""
+        return self._core.desired_motion
+
+    @property
+    def camera(self) -> _core.Camera:
+        return self._core.camera
+
+    @property
+    def points(self) -> np.ndarray:
+        return self._core.points
+
+    @property
+    def initial_pose(self) -> np.ndarray:
+        return self._core.initial_pose
+
+    @property
+    def initial_estimate(self) -> np.ndarray:
+        return self._core.initial_estimate
+
+    @property
+    def goal_pose(self) -> np.ndarray:
+        return self._core.goal_pose
+
+    @property
+    def period(self) -> float:
+        return self._core.period
+
+    @property
+    def num_steps(self) -> int:
+        return self._core.num_steps
+
+    @property
+    def warnings(self) -> list[str]:
+        return self._core.warnings
+
+    def __repr__(self) -> str:
+        return (
+            f"Scenario(name={self.name!r}, controller={self.controller!r}, "
+            f"desired_motion={self.desired_motion!r}, steps={self.num_steps})"
+        )
+
+
+def simulate(
+    scenario: Scenario,
+    controller: str | None = None,
+    desired: str | None = None,
+    progress: ProgressCallback | None = None,
+) -> SimulationResult:
+    """Runs the closed loop in Rust and returns its history and metrics.
+
+    ``controller`` (``"rhc"`` / ``"passivity"``) and ``desired`` (``"navigation"`` /
+    ``"constant"``) override the scenario's choices. A run that faults (a feature
+    reaching the image plane, a non-finite value) is not an exception: it ends early
+    with ``result.metrics["status"]`` naming the fault and the history up to it.
+    """
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"scenario: expected visrhc.Scenario, got {type(scenario).__name__}")
+    raw = _core.simulate(scenario._core, controller=controller, desired=desired, progress=progress)
+    return SimulationResult.from_core(raw, scenario)
+
+
+def _seed_path() -> Path:
+    here = Path(__file__).resolve()
+    for base in [here.parent, *here.parents]:
+        p = base / "scenarios" / "seed.toml"
+        if p.is_file():
+            return p
+    raise ScenarioError("scenarios/seed.toml: not found next to the installed package")
+
+
+def _plain(v: Any) -> Any:
+    """numpy values into plain Python ones, so that the core's reader accepts them."""
+    if isinstance(v, Mapping):
+        return {str(k): _plain(x) for k, x in v.items()}
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, list | tuple):
+        return [_plain(x) for x in v]
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
