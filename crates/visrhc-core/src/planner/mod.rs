@@ -1,0 +1,575 @@
+//! The desired-motion block of the paper's Fig. 3: the image-space navigation
+//! function-based path planner of Sec. V (eqs. 29–44), and the constant desired motion
+//! of the "previous" method it is compared with.
+//!
+//! The planner integrates `ġ_cd = g_cd V_cd^` with (eq. 34)
+//! `V_cd = −k_cd J_L†(g_cd) ∇ϕ(f_cd)`, `f_cd = f(g_cd)`, where `J_L` is the image
+//! Jacobian of eqs. 29–33 ([`Camera::point_jacobian`]) and `ϕ` the navigation function of
+//! eqs. 36–41 ([`navigation`]). Sampling is zero-order hold on the group:
+//! `g_cd ← g_cd exp(V_cd δ)` with `V_cd` held over the step, then `R_cd` is
+//! re-orthonormalised.
+//!
+//! Monitors (Theorem 2 and its proof, eqs. 42–44): `ϕ(f_cd)` must not increase,
+//! `f_cd` must stay in `D`. By eq. 43 the decrease rate is
+//! `ϕ̇ = −k_cd ∇ϕᵀ J_L J_L† ∇ϕ = −k_cd ‖P ∇ϕ‖²`, `P = J_L J_L†` the projector on the
+//! range of `J_L`. Theorem 2 assumes `∇ϕ ∉ NS(J_Lᵀ)`; where that fails the planner has
+//! met a spurious minimum. The planner watches the dimensionless *progress*
+//! `‖P∇ϕ‖/‖∇ϕ‖ ∈ [0, 1]` (the cosine of the angle between `∇ϕ` and the range of `J_L`):
+//! when it falls below [`NavigationSettings::stall_gradient_tol`] while `ϕ` is still above
+//! [`NavigationSettings::stall_phi_goal`], the planner reports a stall, holds `g_cd`
+//! (`V_cd = 0`) from then on, and never reports convergence.
+//!
+//! Why this measure and not `‖J_Lᵀ∇ϕ‖` relative to its initial value: it is invariant to
+//! `k_cd`, to the units of `f` and to the scale of `K_s`; it needs no reference sample, so
+//! a planner started on a spurious minimum is caught at `t = 0`; and near the true goal it
+//! does not vanish (there `∇ϕ → 0` and `P∇ϕ → 0` together), so slow convergence is not
+//! mistaken for a stall. Since `ϕ̇ = −k_cd ‖∇ϕ‖² · progress²`, progress `10⁻⁴` means `ϕ`
+//! falls `10⁸` times slower than the gradient allows.
+
+pub mod navigation;
+
+pub use navigation::{Domain, Evaluation, NavigationFunction};
+
+use nalgebra::{DMatrix, Vector2, Vector3};
+
+use crate::camera::{is_rotation, pinv_sym6_apply, Camera, ProjectionFault, MIN_DEPTH};
+use crate::lie::{Pose, Twist};
+
+/// A planner configuration error: the field (`planner.kappa`, `planner.k_cd`,
+/// `planner.K_s`, `goal`, `initial`, …) and what is wrong with it.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct PlannerError {
+    pub field: &'static str,
+    pub message: String,
+}
+
+impl PlannerError {
+    pub fn new(field: &'static str, message: impl Into<String>) -> Self {
+        Self {
+            field,
+            message: message.into(),
+        }
+    }
+}
+
+impl From<(&'static str, String)> for PlannerError {
+    fn from((field, message): (&'static str, String)) -> Self {
+        Self { field, message }
+    }
+}
+
+/// The settings of the navigation-function planner.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NavigationSettings {
+    /// `κ` of eq. 37 (≥ ½; see [`navigation`]). Default 1.
+    pub kappa: f64,
+    /// `k_cd > 0` of eq. 34. Default `2e-5` (SPEC: `f` is in metres).
+    pub k_cd: f64,
+    /// `K_s` of eq. 39, `2m × 2m` symmetric positive definite; `None` is `I_{2m}`.
+    pub k_s: Option<DMatrix<f64>>,
+    /// Stall threshold on the progress `‖P∇ϕ‖/‖∇ϕ‖` (module docs), in `[0, 1)`.
+    /// Default `1e-4`: the seed run never goes below 0.2 (see the tests), a planner
+    /// sitting on a spurious minimum shows ~1e-16.
+    pub stall_gradient_tol: f64,
+    /// `ϕ` at or below which the planner has arrived, in `[0, 1)`. Default `1e-6`:
+    /// `ϕ ≥ ½ λ_min(K_s) ‖η − η_f‖² / (1 + ϕ̄)` and `|s_j| ≥ |η_j − η_fj|`, so with
+    /// `K_s = I` it puts every image coordinate within `√(2·10⁻⁶) ≈ 1.4·10⁻³` of its goal
+    /// in normalised units, i.e. 0.07 % of the image width (≈ 3 µm on the seed's 4.6 mm
+    /// sensor, sub-pixel). Below it a vanishing progress is not a stall.
+    pub stall_phi_goal: f64,
+    /// Per-step increase of `ϕ` tolerated by the monotonicity monitor (eq. 44), absolute.
+    /// Default `1e-12`. Under ZOH with `V_cd` held over `δ` the change per step is
+    /// `−k_cd δ ‖P∇ϕ‖² + O(δ² ‖V_cd‖²)`, and both terms vanish together (`V_cd = −k_cd
+    /// J_L† P∇ϕ`), so for a stable step only rounding (≈ 1e-16 ϕ) can make it positive.
+    pub monotone_tol: f64,
+}
+
+impl Default for NavigationSettings {
+    fn default() -> Self {
+        Self {
+            kappa: 1.0,
+            k_cd: 2e-5,
+            k_s: None,
+            stall_gradient_tol: 1e-4,
+            stall_phi_goal: 1e-6,
+            monotone_tol: 1e-12,
+        }
+    }
+}
+
+impl NavigationSettings {
+    /// Checks the settings for `m` features: `κ` finite and ≥ ½, `k_cd` finite and > 0,
+    /// `K_s` `2m × 2m` symmetric positive definite, the monitor thresholds in range.
+    pub fn validate(&self, m: usize) -> Result<(), (&'static str, String)> {
+        if m == 0 {
+            return Err(("points", "needs at least one feature point".into()));
+        }
+        navigation::check_kappa(self.kappa)?;
+        if !(self.k_cd.is_finite() && self.k_cd > 0.0) {
+            return Err((
+                "planner.k_cd",
+                format!("must be finite and > 0, got {}", self.k_cd),
+            ));
+        }
+        if let Some(k) = &self.k_s {
+            navigation::check_k_s(k, 2 * m)?;
+        }
+        let unit = |v: f64| v.is_finite() && (0.0..1.0).contains(&v);
+        if !unit(self.stall_gradient_tol) {
+            return Err((
+                "planner.stall_gradient_tol",
+                format!("must be in [0, 1), got {}", self.stall_gradient_tol),
+            ));
+        }
+        if !unit(self.stall_phi_goal) {
+            return Err((
+                "planner.stall_phi_goal",
+                format!("must be in [0, 1), got {}", self.stall_phi_goal),
+            ));
+        }
+        if !(self.monotone_tol.is_finite() && self.monotone_tol >= 0.0) {
+            return Err((
+                "planner.monotone_tol",
+                format!("must be finite and >= 0, got {}", self.monotone_tol),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Why the planner stopped moving `g_cd` other than by a stall.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PlannerFault {
+    /// A point of `f(g_cd)` reached the image plane or became non-finite.
+    Projection(ProjectionFault),
+    /// `f_cd` left the interior of `D` (Theorem 2 violated numerically).
+    Domain(Domain),
+}
+
+/// The planner's monitors (Theorem 2, eqs. 42–44), cumulative over the run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlannerStatus {
+    /// Time of the present sample.
+    pub t: f64,
+    /// Samples advanced so far.
+    pub steps: usize,
+    /// `ϕ(f_cd)` at the present sample.
+    pub phi: f64,
+    /// `ϕ(f_cd)` never rose by more than `monotone_tol` from one sample to the next.
+    pub phi_monotone: bool,
+    /// The largest per-step change `ϕ_{k+1} − ϕ_k` seen (negative when ϕ always fell).
+    pub max_phi_increase: f64,
+    /// Every feature of `f_cd` was strictly inside `D` at every sample.
+    pub always_in_view: bool,
+    /// Minimum over samples and features of [`Camera::margin`] of `f_cd`.
+    pub min_margin: f64,
+    /// The progress `‖P∇ϕ‖/‖∇ϕ‖` at the present sample (1 at the goal itself).
+    pub progress: f64,
+    /// The smallest progress seen while `ϕ` was above `stall_phi_goal`.
+    pub min_progress: f64,
+    /// `(t, ϕ)` when a stall at a spurious minimum was detected; `g_cd` is held since.
+    pub stalled: Option<(f64, f64)>,
+    /// The first time `ϕ ≤ stall_phi_goal` (never set once stalled).
+    pub converged: Option<f64>,
+    /// `(t, fault)` when `f_cd` could not be evaluated inside `D`; `g_cd` is held since.
+    pub fault: Option<(f64, PlannerFault)>,
+}
+
+/// The navigation-function path planner of Sec. V: `g_cd(t)` and `V_cd(t)` (eq. 34).
+#[derive(Clone, Debug)]
+pub struct NavigationPlanner {
+    camera: Camera,
+    points: Vec<Vector3<f64>>,
+    nav: NavigationFunction,
+    settings: NavigationSettings,
+    depth_sign: f64,
+    g_cdf: Pose,
+    g_cd: Pose,
+    v_cd: Twist,
+    /// `f_cd = f(g_cd)`.
+    features: Vec<Vector2<f64>>,
+    /// `∇ϕ(f_cd)`.
+    grad: Vec<Vector2<f64>>,
+    margin: f64,
+    status: PlannerStatus,
+}
+
+fn check_pose(field: &'static str, g: &Pose) -> Result<(), PlannerError> {
+    if !g.is_finite() {
+        return Err(PlannerError::new(field, "pose has a non-finite entry"));
+    }
+    if !is_rotation(&g.rot, 1e-6) {
+        return Err(PlannerError::new(
+            field,
+            "rotation is not orthonormal with det 1",
+        ));
+    }
+    Ok(())
+}
+
+impl NavigationPlanner {
+    /// A planner from `g_cd0` (normally `ḡ_co(0)`) to `g_cdf` for the object `points`.
+    ///
+    /// The side of the camera the points are on is the sign of their `z` at `g_cd0`
+    /// (all must agree). Errors: `camera.*`, `points`, `planner.*` (see
+    /// [`NavigationSettings::validate`]), `goal` (bad pose, a point not in front of the
+    /// camera, or `f(g_cdf)` on or outside the boundary of `D`), `initial` (bad pose,
+    /// points on both sides of or on the image plane, `f(g_cd0)` not inside `D`).
+    pub fn new(
+        camera: Camera,
+        points: Vec<Vector3<f64>>,
+        g_cdf: Pose,
+        g_cd0: Pose,
+        settings: NavigationSettings,
+    ) -> Result<Self, PlannerError> {
+        navigation::check_camera(&camera)?;
+        settings.validate(points.len())?;
+        if let Some(i) = points.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
+            return Err(PlannerError::new(
+                "points",
+                format!("point {i} is not finite"),
+            ));
+        }
+        check_pose("goal", &g_cdf)?;
+        check_pose("initial", &g_cd0)?;
+        let m = points.len();
+        // The side of the camera the object is on, from the initial desired pose.
+        let z0: Vec<f64> = points.iter().map(|p| g_cd0.act(p).z).collect();
+        let depth_sign = if z0[0] > 0.0 { 1.0 } else { -1.0 };
+        if let Some(i) = z0.iter().position(|z| !(z * depth_sign > MIN_DEPTH)) {
+            return Err(PlannerError::new(
+                "initial",
+                format!(
+                    "point {i} has z = {} at g_cd0 but point 0 has z = {}: the points must \
+                     all be on one side of the camera, off the image plane",
+                    z0[i], z0[0]
+                ),
+            ));
+        }
+        let mut f_goal = vec![Vector2::zeros(); m];
+        camera
+            .project_into(&g_cdf, &points, depth_sign, &mut f_goal)
+            .map_err(|e| {
+                PlannerError::new(
+                    "goal",
+                    format!("the points must be in front of the camera at g_cdf: {e:?}"),
+                )
+            })?;
+        let k_s = settings
+            .k_s
+            .clone()
+            .unwrap_or_else(|| DMatrix::identity(2 * m, 2 * m));
+        let nav = NavigationFunction::new(&camera, &f_goal, settings.kappa, &k_s)?;
+        let mut features = vec![Vector2::zeros(); m];
+        camera
+            .project_into(&g_cd0, &points, depth_sign, &mut features)
+            .map_err(|e| PlannerError::new("initial", format!("projection fault {e:?}")))?;
+        if let Some(i) = features.iter().position(|f| !camera.contains(f)) {
+            return Err(PlannerError::new(
+                "initial",
+                format!(
+                    "initial desired image feature {i} = ({}, {}) is not inside D",
+                    features[i].x, features[i].y
+                ),
+            ));
+        }
+        let mut planner = Self {
+            camera,
+            points,
+            nav,
+            settings,
+            depth_sign,
+            g_cdf,
+            g_cd: g_cd0,
+            v_cd: Twist::zeros(),
+            features,
+            grad: vec![Vector2::zeros(); m],
+            margin: f64::INFINITY,
+            status: PlannerStatus {
+                t: 0.0,
+                steps: 0,
+                phi: 1.0,
+                phi_monotone: true,
+                max_phi_increase: f64::NEG_INFINITY,
+                always_in_view: true,
+                min_margin: f64::INFINITY,
+                progress: 1.0,
+                min_progress: 1.0,
+                stalled: None,
+                converged: None,
+                fault: None,
+            },
+        };
+        planner.refresh();
+        if let Some((_, fault)) = planner.status.fault {
+            return Err(PlannerError::new(
+                "initial",
+                format!("the initial desired image is not inside D: {fault:?}"),
+            ));
+        }
+        Ok(planner)
+    }
+
+    /// `(g_cd, V_cd)` for the present sample (eq. 34). No allocation.
+    pub fn current(&self) -> (Pose, Twist) {
+        (self.g_cd, self.v_cd)
+    }
+
+    /// One zero-order-hold sample: `g_cd ← g_cd exp(V_cd dt)`, re-orthonormalise `R_cd`,
+    /// then `V_cd` and the monitors at the new sample. No allocation. A `dt` that is not
+    /// finite and positive leaves the planner unchanged.
+    pub fn advance(&mut self, dt: f64) {
+        if !(dt.is_finite() && dt > 0.0) {
+            return;
+        }
+        if self.holding() {
+            self.status.t += dt;
+            self.status.steps += 1;
+            return;
+        }
+        self.g_cd = self.g_cd * Pose::exp(&(self.v_cd * dt));
+        self.g_cd.renormalize();
+        self.status.t += dt;
+        self.status.steps += 1;
+        self.refresh();
+    }
+
+    /// Is `g_cd` held (after a stall or a fault)?
+    pub fn holding(&self) -> bool {
+        self.status.stalled.is_some() || self.status.fault.is_some()
+    }
+
+    /// `f_cd`, `∇ϕ`, `V_cd` and the monitors at `g_cd` and `status.t`.
+    fn refresh(&mut self) {
+        let t = self.status.t;
+        let prev_phi = self.status.phi;
+        let first = self.status.steps == 0;
+        let st = &mut self.status;
+        if let Err(e) = self.camera.project_into(
+            &self.g_cd,
+            &self.points,
+            self.depth_sign,
+            &mut self.features,
+        ) {
+            st.fault.get_or_insert((t, PlannerFault::Projection(e)));
+            st.always_in_view = false;
+            st.phi = 1.0;
+            self.v_cd = Twist::zeros();
+            return;
+        }
+        self.margin = self
+            .features
+            .iter()
+            .map(|f| self.camera.margin(f))
+            .fold(f64::INFINITY, f64::min);
+        st.min_margin = st.min_margin.min(self.margin);
+        if !self.features.iter().all(|f| self.camera.contains(f)) {
+            st.always_in_view = false;
+        }
+        let ev = self.nav.evaluate(&self.features, &mut self.grad);
+        if !first {
+            let inc = ev.phi - prev_phi;
+            st.max_phi_increase = st.max_phi_increase.max(inc);
+            if !(inc <= self.settings.monotone_tol) {
+                st.phi_monotone = false;
+            }
+        }
+        st.phi = ev.phi;
+        if !ev.domain.is_interior() {
+            st.fault.get_or_insert((t, PlannerFault::Domain(ev.domain)));
+            st.always_in_view = false;
+            self.v_cd = Twist::zeros();
+            return;
+        }
+        // J_Lᵀ∇ϕ and J_L†∇ϕ from one pass over the features (eq. 34).
+        let (jtj, jtg) = self
+            .camera
+            .normal_equations(&self.g_cd, &self.points, &self.grad);
+        let w = pinv_sym6_apply(&jtj, &jtg);
+        let g2: f64 = self.grad.iter().map(|g| g.norm_squared()).sum();
+        // ‖P∇ϕ‖² = (J_Lᵀ∇ϕ)ᵀ (J_LᵀJ_L)† J_Lᵀ∇ϕ (eq. 43).
+        st.progress = if g2 > 0.0 {
+            (jtg.dot(&w).max(0.0) / g2).sqrt().min(1.0)
+        } else {
+            1.0
+        };
+        let goal = self.settings.stall_phi_goal;
+        if ev.phi <= goal {
+            if st.stalled.is_none() && st.converged.is_none() {
+                st.converged = Some(t);
+            }
+        } else {
+            st.min_progress = st.min_progress.min(st.progress);
+            if st.progress <= self.settings.stall_gradient_tol && st.stalled.is_none() {
+                st.stalled = Some((t, ev.phi));
+            }
+        }
+        self.v_cd = if st.stalled.is_some() {
+            Twist::zeros()
+        } else {
+            -self.settings.k_cd * w
+        };
+    }
+
+    pub fn status(&self) -> &PlannerStatus {
+        &self.status
+    }
+
+    /// `f_cd = f(g_cd)` at the present sample.
+    pub fn features(&self) -> &[Vector2<f64>] {
+        &self.features
+    }
+
+    /// `∇ϕ(f_cd)` at the present sample (eq. 41).
+    pub fn gradient(&self) -> &[Vector2<f64>] {
+        &self.grad
+    }
+
+    /// The minimum [`Camera::margin`] of `f_cd` at the present sample.
+    pub fn margin(&self) -> f64 {
+        self.margin
+    }
+
+    pub fn navigation_function(&self) -> &NavigationFunction {
+        &self.nav
+    }
+
+    pub fn settings(&self) -> &NavigationSettings {
+        &self.settings
+    }
+
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    pub fn points(&self) -> &[Vector3<f64>] {
+        &self.points
+    }
+
+    pub fn g_cdf(&self) -> Pose {
+        self.g_cdf
+    }
+
+    /// The sign of `z` in front of the camera (−1 in the seed scenario).
+    pub fn depth_sign(&self) -> f64 {
+        self.depth_sign
+    }
+}
+
+/// The desired motion fed to the controller (paper Fig. 3): either the constant
+/// `g_cd ≡ g_cdf, V_cd = 0` of the "previous" method, or the planner of Sec. V.
+#[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)] // built once per run; boxing buys nothing
+pub enum DesiredMotion {
+    Constant { g_cdf: Pose },
+    Navigation(NavigationPlanner),
+}
+
+impl DesiredMotion {
+    /// `(g_cd, V_cd)` for the present sample. No allocation.
+    pub fn current(&self) -> (Pose, Twist) {
+        match self {
+            DesiredMotion::Constant { g_cdf } => (*g_cdf, Twist::zeros()),
+            DesiredMotion::Navigation(p) => p.current(),
+        }
+    }
+
+    /// Advance one sample of `dt` (`ġ_cd = g_cd V_cd^`, ZOH); a no-op when constant.
+    pub fn advance(&mut self, dt: f64) {
+        if let DesiredMotion::Navigation(p) = self {
+            p.advance(dt);
+        }
+    }
+
+    /// The planner's monitors, if there is a planner.
+    pub fn status(&self) -> Option<&PlannerStatus> {
+        match self {
+            DesiredMotion::Constant { .. } => None,
+            DesiredMotion::Navigation(p) => Some(p.status()),
+        }
+    }
+
+    /// The final desired pose.
+    pub fn g_cdf(&self) -> Pose {
+        match self {
+            DesiredMotion::Constant { g_cdf } => *g_cdf,
+            DesiredMotion::Navigation(p) => p.g_cdf(),
+        }
+    }
+}
+
+/// The planner's path sampled every `dt`, `t = 0, dt, …, duration` (`k`-th entries belong
+/// together; `v_cd[k]` is applied over `[t_k, t_{k+1})`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlannedPath {
+    pub t: Vec<f64>,
+    pub g_cd: Vec<Pose>,
+    pub v_cd: Vec<Twist>,
+    /// `ϕ(f_cd)`.
+    pub phi: Vec<f64>,
+    /// The minimum [`Camera::margin`] of `f_cd`.
+    pub margin: Vec<f64>,
+    /// The monitors at the end.
+    pub status: PlannerStatus,
+}
+
+/// Most samples [`plan_path`] will produce.
+pub const MAX_PATH_SAMPLES: usize = 10_000_000;
+
+/// Runs [`NavigationPlanner`] offline for `duration` seconds at period `dt`.
+pub fn plan_path(
+    camera: Camera,
+    points: Vec<Vector3<f64>>,
+    g_cdf: Pose,
+    g_cd0: Pose,
+    settings: NavigationSettings,
+    duration: f64,
+    dt: f64,
+) -> Result<PlannedPath, PlannerError> {
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(PlannerError::new(
+            "dt",
+            format!("must be finite and > 0, got {dt}"),
+        ));
+    }
+    if !(duration.is_finite() && duration >= 0.0) {
+        return Err(PlannerError::new(
+            "duration",
+            format!("must be finite and >= 0, got {duration}"),
+        ));
+    }
+    let steps = (duration / dt).round();
+    if !(steps < MAX_PATH_SAMPLES as f64) {
+        return Err(PlannerError::new(
+            "duration",
+            format!("duration/dt = {steps} samples exceeds {MAX_PATH_SAMPLES}"),
+        ));
+    }
+    let steps = steps as usize;
+    let mut planner = NavigationPlanner::new(camera, points, g_cdf, g_cd0, settings)?;
+    let mut path = PlannedPath {
+        t: Vec::with_capacity(steps + 1),
+        g_cd: Vec::with_capacity(steps + 1),
+        v_cd: Vec::with_capacity(steps + 1),
+        phi: Vec::with_capacity(steps + 1),
+        margin: Vec::with_capacity(steps + 1),
+        status: *planner.status(),
+    };
+    for k in 0..=steps {
+        if k > 0 {
+            planner.advance(dt);
+        }
+        let (g, v) = planner.current();
+        path.t.push(k as f64 * dt);
+        path.g_cd.push(g);
+        path.v_cd.push(v);
+        path.phi.push(planner.status().phi);
+        path.margin.push(planner.margin());
+    }
+    path.status = *planner.status();
+    Ok(path)
+}
+
+#[cfg(test)]
+mod tests;
