@@ -26,6 +26,9 @@
 //! mistaken for a stall. Since `ϕ̇ = −k_cd ‖∇ϕ‖² · progress²`, progress `10⁻⁴` means `ϕ`
 //! falls `10⁸` times slower than the gradient allows.
 
+// `!(x > 0.0)` is used on purpose throughout: it rejects NaN, `x <= 0.0` would not.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod navigation;
 
 pub use navigation::{Domain, Evaluation, NavigationFunction};
@@ -69,7 +72,7 @@ pub struct NavigationSettings {
     /// `K_s` of eq. 39, `2m × 2m` symmetric positive definite; `None` is `I_{2m}`.
     pub k_s: Option<DMatrix<f64>>,
     /// Stall threshold on the progress `‖P∇ϕ‖/‖∇ϕ‖` (module docs), in `[0, 1)`.
-    /// Default `1e-4`: the seed run never goes below 0.2 (see the tests), a planner
+    /// Default `1e-4`: the seed run never goes below 0.96 (see the tests), a planner
     /// sitting on a spurious minimum shows ~1e-16.
     pub stall_gradient_tol: f64,
     /// `ϕ` at or below which the planner has arrived, in `[0, 1)`. Default `1e-6`:
@@ -138,13 +141,17 @@ impl NavigationSettings {
     }
 }
 
-/// Why the planner stopped moving `g_cd` other than by a stall.
+/// Why a ZOH step was rejected (the planner then holds the last admissible `g_cd`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum PlannerFault {
     /// A point of `f(g_cd)` reached the image plane or became non-finite.
     Projection(ProjectionFault),
-    /// `f_cd` left the interior of `D` (Theorem 2 violated numerically).
+    /// `f_cd` would have left the interior of `D` (Theorem 2 violated numerically).
     Domain(Domain),
+    /// `ϕ` would have risen from `before` to `after` (more than `monotone_tol`). Seen when
+    /// the flow escapes to a spurious minimum at infinite depth (`J_L → 0`,
+    /// `‖V_cd‖ → ∞`), where the ZOH step stops being a descent step.
+    PhiIncrease { before: f64, after: f64 },
 }
 
 /// The planner's monitors (Theorem 2, eqs. 42–44), cumulative over the run.
@@ -172,7 +179,8 @@ pub struct PlannerStatus {
     pub stalled: Option<(f64, f64)>,
     /// The first time `ϕ ≤ stall_phi_goal` (never set once stalled).
     pub converged: Option<f64>,
-    /// `(t, fault)` when `f_cd` could not be evaluated inside `D`; `g_cd` is held since.
+    /// `(t, fault)` when the step to `t` was rejected (image not strictly inside `D`, or
+    /// `ϕ` rising); `g_cd` is held at the last admissible sample since.
     pub fault: Option<(f64, PlannerFault)>,
 }
 
@@ -301,13 +309,13 @@ impl NavigationPlanner {
                 fault: None,
             },
         };
-        planner.refresh();
-        if let Some((_, fault)) = planner.status.fault {
-            return Err(PlannerError::new(
+        let ev = planner.admissible(&g_cd0).map_err(|fault| {
+            PlannerError::new(
                 "initial",
                 format!("the initial desired image is not inside D: {fault:?}"),
-            ));
-        }
+            )
+        })?;
+        planner.commit(ev);
         Ok(planner)
     }
 
@@ -319,69 +327,94 @@ impl NavigationPlanner {
     /// One zero-order-hold sample: `g_cd ← g_cd exp(V_cd dt)`, re-orthonormalise `R_cd`,
     /// then `V_cd` and the monitors at the new sample. No allocation. A `dt` that is not
     /// finite and positive leaves the planner unchanged.
+    ///
+    /// A step whose image would not be strictly inside `D` (or not projectable), or whose
+    /// `ϕ` would rise by more than `monotone_tol` (eq. 44 broken by the discretization),
+    /// is rejected: `g_cd` stays at the last admissible sample, `V_cd = 0` from then on,
+    /// and [`PlannerStatus::fault`] records why. So the `g_cd` handed out is always in
+    /// view with `ϕ` non-increasing; the monitors describe that committed path.
     pub fn advance(&mut self, dt: f64) {
         if !(dt.is_finite() && dt > 0.0) {
             return;
         }
-        if self.holding() {
-            self.status.t += dt;
-            self.status.steps += 1;
-            return;
-        }
-        self.g_cd = self.g_cd * Pose::exp(&(self.v_cd * dt));
-        self.g_cd.renormalize();
         self.status.t += dt;
         self.status.steps += 1;
-        self.refresh();
+        if self.holding() {
+            return;
+        }
+        let mut next = self.g_cd * Pose::exp(&(self.v_cd * dt));
+        next.renormalize();
+        let phi_before = self.status.phi;
+        let tol = self.settings.monotone_tol;
+        let checked = self.admissible(&next).and_then(|ev| {
+            if ev.phi <= phi_before + tol {
+                Ok(ev)
+            } else {
+                Err(PlannerFault::PhiIncrease {
+                    before: phi_before,
+                    after: ev.phi,
+                })
+            }
+        });
+        match checked {
+            Ok(ev) => {
+                self.g_cd = next;
+                self.commit(ev);
+            }
+            Err(fault) => {
+                self.status.fault = Some((self.status.t, fault));
+                self.v_cd = Twist::zeros();
+                // Restore f_cd, ∇ϕ at the held g_cd (admissible when it was committed).
+                let g = self.g_cd;
+                let _ = self.admissible(&g);
+            }
+        }
     }
 
-    /// Is `g_cd` held (after a stall or a fault)?
+    /// Is `g_cd` held (after a stall or a rejected step)?
     pub fn holding(&self) -> bool {
         self.status.stalled.is_some() || self.status.fault.is_some()
     }
 
-    /// `f_cd`, `∇ϕ`, `V_cd` and the monitors at `g_cd` and `status.t`.
-    fn refresh(&mut self) {
+    /// `f(g)` and `∇ϕ(f(g))` into the buffers, and `ϕ`, if `f(g)` is strictly inside `D`.
+    fn admissible(&mut self, g: &Pose) -> Result<Evaluation, PlannerFault> {
+        self.camera
+            .project_into(g, &self.points, self.depth_sign, &mut self.features)
+            .map_err(PlannerFault::Projection)?;
+        if let Some(i) = self.features.iter().position(|f| !self.camera.contains(f)) {
+            let f = self.features[i];
+            let x_out = !(self.camera.fov_x.0 < f.x && f.x < self.camera.fov_x.1);
+            return Err(PlannerFault::Domain(Domain::Outside {
+                coordinate: 2 * i + usize::from(!x_out),
+            }));
+        }
+        let ev = self.nav.evaluate(&self.features, &mut self.grad);
+        if ev.domain.is_interior() {
+            Ok(ev)
+        } else {
+            Err(PlannerFault::Domain(ev.domain))
+        }
+    }
+
+    /// `V_cd` (eq. 34) and the monitors at the admissible sample `g_cd`, `status.t`.
+    fn commit(&mut self, ev: Evaluation) {
         let t = self.status.t;
-        let prev_phi = self.status.phi;
         let first = self.status.steps == 0;
         let st = &mut self.status;
-        if let Err(e) = self.camera.project_into(
-            &self.g_cd,
-            &self.points,
-            self.depth_sign,
-            &mut self.features,
-        ) {
-            st.fault.get_or_insert((t, PlannerFault::Projection(e)));
-            st.always_in_view = false;
-            st.phi = 1.0;
-            self.v_cd = Twist::zeros();
-            return;
-        }
         self.margin = self
             .features
             .iter()
             .map(|f| self.camera.margin(f))
             .fold(f64::INFINITY, f64::min);
         st.min_margin = st.min_margin.min(self.margin);
-        if !self.features.iter().all(|f| self.camera.contains(f)) {
-            st.always_in_view = false;
-        }
-        let ev = self.nav.evaluate(&self.features, &mut self.grad);
         if !first {
-            let inc = ev.phi - prev_phi;
+            let inc = ev.phi - st.phi;
             st.max_phi_increase = st.max_phi_increase.max(inc);
             if !(inc <= self.settings.monotone_tol) {
                 st.phi_monotone = false;
             }
         }
         st.phi = ev.phi;
-        if !ev.domain.is_interior() {
-            st.fault.get_or_insert((t, PlannerFault::Domain(ev.domain)));
-            st.always_in_view = false;
-            self.v_cd = Twist::zeros();
-            return;
-        }
         // J_Lᵀ∇ϕ and J_L†∇ϕ from one pass over the features (eq. 34).
         let (jtj, jtg) = self
             .camera
@@ -394,8 +427,7 @@ impl NavigationPlanner {
         } else {
             1.0
         };
-        let goal = self.settings.stall_phi_goal;
-        if ev.phi <= goal {
+        if ev.phi <= self.settings.stall_phi_goal {
             if st.stalled.is_none() && st.converged.is_none() {
                 st.converged = Some(t);
             }

@@ -95,12 +95,12 @@ pub(crate) fn check_kappa(kappa: f64) -> Result<(), (&'static str, String)> {
     Ok(())
 }
 
+/// A symmetrised `K_s` and its lower Cholesky factor.
+type CheckedKs = (DMatrix<f64>, DMatrix<f64>);
+
 /// Checks that `K_s` is `n × n`, finite, symmetric and positive definite, and returns
 /// its symmetrised copy and lower Cholesky factor.
-pub(crate) fn check_k_s(
-    k_s: &DMatrix<f64>,
-    n: usize,
-) -> Result<(DMatrix<f64>, DMatrix<f64>), (&'static str, String)> {
+pub(crate) fn check_k_s(k_s: &DMatrix<f64>, n: usize) -> Result<CheckedKs, (&'static str, String)> {
     const F: &str = "planner.K_s";
     if k_s.nrows() != n || k_s.ncols() != n {
         return Err((

@@ -1,5 +1,6 @@
 use super::*;
-use std::f64::consts::FRAC_PI_2;
+use nalgebra::DVector;
+use std::f64::consts::{FRAC_PI_2, PI};
 
 fn seed_camera() -> Camera {
     Camera::new(0.008, (-0.0023, 0.0023), (-0.0026, 0.0026))
@@ -25,9 +26,12 @@ fn seed_g_cdf() -> Pose {
     )
 }
 
-#[test]
-fn explore_seed() {
-    let path = plan_path(
+fn rotation_error(a: &Pose, b: &Pose) -> f64 {
+    crate::lie::so3_log(&(a.rot.transpose() * b.rot)).norm()
+}
+
+fn seed_path() -> PlannedPath {
+    plan_path(
         seed_camera(),
         seed_points(),
         seed_g_cdf(),
@@ -36,33 +40,403 @@ fn explore_seed() {
         6.0,
         0.002,
     )
+    .unwrap()
+}
+
+/// The seed scenario (SPEC.md): Theorem 2's monitors hold at every 2 ms sample, the
+/// planner reaches g_cdf, and the camera backs away once (depth grows, then shrinks).
+#[test]
+fn seed_planner_keeps_phi_monotone_and_features_in_view_and_reaches_goal() {
+    let path = seed_path();
+    let st = path.status;
+    assert_eq!(path.t.len(), 3001);
+    assert!(st.phi_monotone && st.always_in_view, "{st:?}");
+    assert_eq!(st.fault, None);
+    assert_eq!(st.stalled, None);
+    // Strictly decreasing ϕ at every step (measured max increase ≈ −1.9e-11).
+    assert!(st.max_phi_increase < 0.0, "{}", st.max_phi_increase);
+    assert!(path.phi.windows(2).all(|w| w[1] <= w[0]));
+    // Every feature inside D at every sample (measured min margin 0.0442).
+    assert!(path.margin.iter().all(|&m| m > 0.04), "{}", st.min_margin);
+    assert!((st.min_margin - 0.0442).abs() < 1e-3, "{}", st.min_margin);
+    // The progress never comes near the stall threshold (measured min 0.965).
+    assert!(st.min_progress > 0.9, "{}", st.min_progress);
+    // At 6 s: ϕ ≈ 1.25e-9, ‖p − p_cdf‖ ≈ 8.3e-5 m, rotation error ≈ 1.4e-4 rad.
+    let g_end = *path.g_cd.last().unwrap();
+    let dp = (g_end.pos - seed_g_cdf().pos).norm();
+    let dr = rotation_error(&seed_g_cdf(), &g_end);
+    assert!(st.phi < 1e-8, "{}", st.phi);
+    assert!(dp < 2e-4 && dr < 3e-4, "dp {dp}, dr {dr}");
+    let t_conv = st.converged.expect("converged");
+    assert!((4.5..6.0).contains(&t_conv), "{t_conv}");
+    // Depth |z|: 1.35 → max ≈ 2.89 near t ≈ 2.2 s → back to 1.35 (dips to ≈ 1.276
+    // around t ≈ 4.2 s on the way).
+    let depth: Vec<f64> = path.g_cd.iter().map(|g| -g.pos.z).collect();
+    let (k_max, d_max) = depth
+        .iter()
+        .copied()
+        .enumerate()
+        .fold((0, 0.0), |a, (k, d)| if d > a.1 { (k, d) } else { a });
+    let d_min = depth.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!((2.8..3.0).contains(&d_max), "{d_max}");
+    assert!((1.5..3.0).contains(&path.t[k_max]), "{}", path.t[k_max]);
+    assert!(
+        depth[..k_max].windows(2).all(|w| w[1] >= w[0]),
+        "depth grows first"
+    );
+    assert!((1.25..1.35).contains(&d_min), "{d_min}");
+    assert!((depth[3000] - 1.35).abs() < 2e-4, "{}", depth[3000]);
+    // Every sample's rotation stays orthonormal.
+    assert!(path.g_cd.iter().all(|g| g.orthonormality_error() < 1e-12));
+}
+
+/// `V_cd` is eq. 34 and `current`/`advance` integrate `ġ_cd = g_cd V_cd^` by ZOH.
+#[test]
+fn planner_velocity_is_eq_34_and_advance_is_zoh_on_the_group() {
+    let mut p = NavigationPlanner::new(
+        seed_camera(),
+        seed_points(),
+        seed_g_cdf(),
+        seed_g_cd0(),
+        NavigationSettings::default(),
+    )
     .unwrap();
-    let n = path.t.len();
-    for k in (0..n).step_by(150) {
-        let g = path.g_cd[k];
-        let e = (seed_g_cdf().inverse() * g).log();
-        println!(
-            "t {:.3} z {:.5} p {:.4?} phi {:.3e} margin {:.4} |V| {:.3e} err {:.3e}",
-            path.t[k],
-            g.pos.z,
-            g.pos.as_slice(),
-            path.phi[k],
-            path.margin[k],
-            path.v_cd[k].norm(),
-            e.norm()
+    assert_eq!(p.depth_sign(), -1.0);
+    let (g0, v0) = p.current();
+    assert_eq!(g0, seed_g_cd0());
+    let cam = seed_camera();
+    let mut f = vec![Vector2::zeros(); 4];
+    cam.project_into(&g0, &seed_points(), -1.0, &mut f).unwrap();
+    let mut grad = vec![Vector2::zeros(); 4];
+    p.navigation_function().gradient(&f, &mut grad);
+    let expect = -2e-5 * cam.pinv_apply(&g0, &seed_points(), &grad);
+    assert!(
+        (v0 - expect).norm() < 1e-14 * expect.norm(),
+        "{v0} vs {expect}"
+    );
+    p.advance(0.002);
+    let (g1, _) = p.current();
+    let zoh = g0 * Pose::exp(&(v0 * 0.002));
+    assert!((g1.pos - zoh.pos).norm() < 1e-14 && (g1.rot - zoh.rot).norm() < 1e-12);
+    // ϕ̇ ≈ −k_cd ‖P∇ϕ‖² (eq. 43): the first step's decrease to first order.
+    let phi1 = p.status().phi;
+    let phi0 = p.navigation_function().phi(&f);
+    let (_, jtg) = cam.normal_equations(&g0, &seed_points(), &grad);
+    let rate = jtg.dot(&(-v0));
+    assert!(
+        ((phi1 - phi0) / 0.002 + rate).abs() < 0.05 * rate,
+        "{} vs {}",
+        (phi1 - phi0) / 0.002,
+        -rate
+    );
+    // Invalid dt changes nothing.
+    for dt in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        p.advance(dt);
+    }
+    assert_eq!(p.current().0, g1);
+    assert_eq!(p.status().steps, 1);
+}
+
+#[test]
+fn constant_desired_motion_holds_the_final_pose() {
+    let mut d = DesiredMotion::Constant {
+        g_cdf: seed_g_cdf(),
+    };
+    d.advance(0.002);
+    assert_eq!(d.current(), (seed_g_cdf(), Twist::zeros()));
+    assert!(d.status().is_none());
+    assert_eq!(d.g_cdf(), seed_g_cdf());
+    let p = NavigationPlanner::new(
+        seed_camera(),
+        seed_points(),
+        seed_g_cdf(),
+        seed_g_cd0(),
+        NavigationSettings::default(),
+    )
+    .unwrap();
+    let mut d = DesiredMotion::Navigation(p.clone());
+    let mut q = p;
+    for _ in 0..10 {
+        d.advance(0.002);
+        q.advance(0.002);
+    }
+    assert_eq!(d.current(), q.current());
+    assert_eq!(d.status(), Some(q.status()));
+    assert_eq!(d.g_cdf(), seed_g_cdf());
+}
+
+/// A `K_s` built so that `∇ϕ(f(g*))` lies in `NS(J_Lᵀ(g*))` at the seed's initial pose
+/// `g*` (Theorem 2's assumption fails there): `g*` is an equilibrium of eq. 35 with
+/// `ϕ > 0`, a spurious minimum. The planner started there reports a stall at t = 0 and
+/// holds `g_cd`, and never reports convergence.
+#[test]
+fn stall_is_reported_where_gradient_is_in_null_space_of_jacobian_transpose() {
+    let cam = seed_camera();
+    let pts = seed_points();
+    let g_star = seed_g_cd0();
+    let mut f = vec![Vector2::zeros(); 4];
+    let mut f_goal = vec![Vector2::zeros(); 4];
+    cam.project_into(&g_star, &pts, -1.0, &mut f).unwrap();
+    cam.project_into(&seed_g_cdf(), &pts, -1.0, &mut f_goal)
+        .unwrap();
+    // κ = 1: s_j and the diagonal chain factor d_j of eq. 41 at f(g*).
+    let (mut s, mut d) = (DVector::zeros(8), DVector::zeros(8));
+    for j in 0..8 {
+        let (lo, hi) = if j % 2 == 0 { cam.fov_x } else { cam.fov_y };
+        let eta = |v: f64| (2.0 * v - (hi + lo)) / (hi - lo);
+        let (e, ef) = (eta(f[j / 2][j % 2]), eta(f_goal[j / 2][j % 2]));
+        s[j] = (e - ef) / (1.0 - e * e).sqrt();
+        d[j] = (1.0 - e * ef) / (1.0 - e * e).powf(1.5) * 2.0 / (hi - lo);
+    }
+    // n ∈ NS(J_Lᵀ): the part of a fixed vector orthogonal to the range of J_L.
+    let mut jl = DMatrix::zeros(8, 6);
+    for (i, p) in pts.iter().enumerate() {
+        jl.view_mut((2 * i, 0), (2, 6))
+            .copy_from(&cam.point_jacobian(&g_star, p));
+    }
+    let r = DVector::from_vec(vec![1.0, -2.0, 0.5, 1.5, -1.0, 0.3, 2.0, -0.7]);
+    let proj = &jl * (jl.transpose() * &jl).try_inverse().unwrap() * jl.transpose();
+    let n = &r - &proj * &r;
+    assert!((jl.transpose() * &n).norm() < 1e-9 * n.norm() * jl.norm());
+    // K_s s = u := n ./ d, SPD: K = u uᵀ/(uᵀs) + I − s sᵀ/(sᵀs), needs uᵀs > 0.
+    let mut u = n.component_div(&d);
+    assert!(u.dot(&s).abs() > 1e-9 * u.norm() * s.norm());
+    // Scale (and sign) so that uᵀs = 2: ϕ̄ = ½ sᵀK s = ½ uᵀs = 1, ϕ(f(g*)) = ½.
+    u *= 2.0 / u.dot(&s);
+    let k =
+        &u * u.transpose() / u.dot(&s) + DMatrix::identity(8, 8) - &s * s.transpose() / s.dot(&s);
+    let k = (&k + k.transpose()) * 0.5;
+    let settings = NavigationSettings {
+        k_s: Some(k),
+        ..Default::default()
+    };
+    let mut p =
+        NavigationPlanner::new(cam, pts, seed_g_cdf(), g_star, settings).expect("valid K_s");
+    let st = *p.status();
+    let phi0 = st.phi;
+    assert!((phi0 - 0.5).abs() < 1e-12, "{phi0}");
+    assert!(st.progress < 1e-8, "{}", st.progress);
+    assert_eq!(st.stalled, Some((0.0, phi0)));
+    assert_eq!(p.current().1, Twist::zeros());
+    for _ in 0..500 {
+        p.advance(0.002);
+    }
+    let st = *p.status();
+    assert_eq!(p.current(), (g_star, Twist::zeros()));
+    assert_eq!(st.stalled, Some((0.0, phi0)));
+    assert_eq!(st.converged, None);
+    assert!(p.holding());
+    assert!((st.t - 1.0).abs() < 1e-9);
+}
+
+/// m = 4 coplanar symmetric points, goal rotated by π about the optical axis: `∇ϕ` pulls
+/// the image toward its centre, so the flow of eq. 35 retreats to a spurious minimum at
+/// infinite depth (`J_L → 0`, `‖V_cd‖` blows up in finite time). The ZOH step stops
+/// being a descent step near 20 m depth; the planner rejects it, holds the last
+/// admissible `g_cd` and never reports convergence or a feature out of view.
+#[test]
+fn escape_to_infinite_depth_is_caught_not_reported_as_convergence() {
+    let pts = vec![
+        Vector3::new(0.1, 0.1, 0.0),
+        Vector3::new(-0.1, 0.1, 0.0),
+        Vector3::new(-0.1, -0.1, 0.0),
+        Vector3::new(0.1, -0.1, 0.0),
+    ];
+    let g0 = Pose::from_parts(Vector3::new(0.0, 0.0, -1.35), Vector3::zeros());
+    let gf = Pose::from_parts(Vector3::new(0.0, 0.0, -1.35), Vector3::new(0.0, 0.0, PI));
+    let path = plan_path(
+        seed_camera(),
+        pts,
+        gf,
+        g0,
+        NavigationSettings::default(),
+        6.0,
+        0.002,
+    )
+    .unwrap();
+    let st = path.status;
+    assert!(st.phi_monotone && st.always_in_view, "{st:?}");
+    assert_eq!(st.converged, None);
+    let (t_fault, fault) = st.fault.expect("escape caught");
+    assert!(
+        matches!(fault, PlannerFault::PhiIncrease { .. }),
+        "{fault:?}"
+    );
+    assert!((0.3..0.6).contains(&t_fault), "{t_fault}");
+    let g_end = *path.g_cd.last().unwrap();
+    assert!(-g_end.pos.z > 10.0, "{}", g_end.pos.z);
+    assert!(st.phi > 0.2, "{}", st.phi);
+    assert_eq!(*path.v_cd.last().unwrap(), Twist::zeros());
+}
+
+fn new_planner(settings: NavigationSettings) -> Result<NavigationPlanner, PlannerError> {
+    NavigationPlanner::new(
+        seed_camera(),
+        seed_points(),
+        seed_g_cdf(),
+        seed_g_cd0(),
+        settings,
+    )
+}
+
+#[test]
+fn settings_validation_names_the_field() {
+    let field = |s: NavigationSettings| new_planner(s).unwrap_err().field;
+    let d = NavigationSettings::default;
+    assert!(d().validate(4).is_ok());
+    for kappa in [0.0, -1.0, 0.3, f64::NAN, f64::INFINITY] {
+        assert_eq!(field(NavigationSettings { kappa, ..d() }), "planner.kappa");
+    }
+    assert!(new_planner(NavigationSettings { kappa: 1.5, ..d() }).is_ok());
+    for k_cd in [0.0, -2e-5, f64::NAN, f64::INFINITY] {
+        assert_eq!(field(NavigationSettings { k_cd, ..d() }), "planner.k_cd");
+    }
+    let wrong = NavigationSettings {
+        k_s: Some(DMatrix::identity(6, 6)),
+        ..d()
+    };
+    let e = new_planner(wrong).unwrap_err();
+    assert_eq!(e.field, "planner.K_s");
+    assert!(e.message.contains("8x8"), "{e}");
+    let mut asym = DMatrix::identity(8, 8);
+    asym[(0, 3)] = 0.5;
+    assert_eq!(
+        field(NavigationSettings {
+            k_s: Some(asym),
+            ..d()
+        }),
+        "planner.K_s"
+    );
+    let indef = DMatrix::from_diagonal(&DVector::from_vec(vec![1., 1., 1., -1., 1., 1., 1., 1.]));
+    assert_eq!(
+        field(NavigationSettings {
+            k_s: Some(indef),
+            ..d()
+        }),
+        "planner.K_s"
+    );
+    let mut nonsq = DMatrix::identity(8, 8);
+    nonsq = nonsq.insert_column(8, 0.0);
+    assert_eq!(
+        field(NavigationSettings {
+            k_s: Some(nonsq),
+            ..d()
+        }),
+        "planner.K_s"
+    );
+    for v in [-0.1, 1.0, f64::NAN] {
+        assert_eq!(
+            field(NavigationSettings {
+                stall_gradient_tol: v,
+                ..d()
+            }),
+            "planner.stall_gradient_tol"
+        );
+        assert_eq!(
+            field(NavigationSettings {
+                stall_phi_goal: v,
+                ..d()
+            }),
+            "planner.stall_phi_goal"
         );
     }
-    println!("{:#?}", path.status);
-    let zs: Vec<f64> = path.g_cd.iter().map(|g| g.pos.z).collect();
-    println!(
-        "z min {} max {}",
-        zs.iter().cloned().fold(f64::INFINITY, f64::min),
-        zs.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+    for v in [-1e-12, f64::INFINITY] {
+        assert_eq!(
+            field(NavigationSettings {
+                monotone_tol: v,
+                ..d()
+            }),
+            "planner.monotone_tol"
+        );
+    }
+    assert_eq!(d().validate(0).unwrap_err().0, "points");
+    // The error prints as "field: message".
+    let e = new_planner(NavigationSettings { k_cd: 0.0, ..d() }).unwrap_err();
+    assert!(e.to_string().starts_with("planner.k_cd: "), "{e}");
+}
+
+#[test]
+fn goal_initial_points_and_camera_are_validated() {
+    let cam = seed_camera();
+    let s = NavigationSettings::default;
+    let mk = |cam: Camera, pts: Vec<Vector3<f64>>, gf: Pose, g0: Pose| {
+        NavigationPlanner::new(cam, pts, gf, g0, s()).unwrap_err()
+    };
+    // Final desired image on / outside the boundary of D: x of feature 0 exactly at f_xM.
+    let goal_px = |x: f64| {
+        // Shift the goal so that feature 0 projects to x exactly.
+        let g = seed_g_cdf();
+        let pc = g.act(&seed_points()[0]);
+        let mut g2 = g;
+        g2.pos.x += x * pc.z / 0.008 - pc.x;
+        g2
+    };
+    let e = mk(cam, seed_points(), goal_px(0.0023), seed_g_cd0());
+    assert_eq!(e.field, "goal", "{e}");
+    let e = mk(cam, seed_points(), goal_px(0.003), seed_g_cd0());
+    assert_eq!(e.field, "goal", "{e}");
+    // Goal behind the camera (object on the +z side there).
+    let behind = Pose::from_parts(Vector3::new(0.0, 0.0, 1.35), Vector3::zeros());
+    assert_eq!(mk(cam, seed_points(), behind, seed_g_cd0()).field, "goal");
+    // Non-finite and non-rotation goal / initial poses.
+    let mut nan = seed_g_cdf();
+    nan.pos.x = f64::NAN;
+    assert_eq!(mk(cam, seed_points(), nan, seed_g_cd0()).field, "goal");
+    let mut skew = seed_g_cdf();
+    skew.rot *= 1.1;
+    assert_eq!(mk(cam, seed_points(), skew, seed_g_cd0()).field, "goal");
+    assert_eq!(mk(cam, seed_points(), seed_g_cdf(), nan).field, "initial");
+    // Initial desired image outside D (camera too close and off-centre).
+    let near = Pose::from_parts(Vector3::new(0.2, 0.2, -0.3), Vector3::zeros());
+    assert_eq!(mk(cam, seed_points(), seed_g_cdf(), near).field, "initial");
+    // Points on both sides of the camera at g_cd0.
+    let straddle = Pose::from_parts(Vector3::new(0.0, 0.0, 0.05), Vector3::zeros());
+    let e = mk(cam, seed_points(), seed_g_cdf(), straddle);
+    assert_eq!(e.field, "initial", "{e}");
+    // Points.
+    assert_eq!(mk(cam, vec![], seed_g_cdf(), seed_g_cd0()).field, "points");
+    let mut bad = seed_points();
+    bad[2].y = f64::INFINITY;
+    assert_eq!(mk(cam, bad, seed_g_cdf(), seed_g_cd0()).field, "points");
+    // Camera.
+    let flipped = Camera::new(0.008, (0.0023, -0.0023), (-0.0026, 0.0026));
+    assert_eq!(
+        mk(flipped, seed_points(), seed_g_cdf(), seed_g_cd0()).field,
+        "camera.fov_x"
     );
-    let gf = path.g_cd[n - 1];
-    println!(
-        "final pos err {:e} rot err {:e}",
-        (gf.pos - seed_g_cdf().pos).norm(),
-        crate::lie::so3_log(&(seed_g_cdf().rot.transpose() * gf.rot)).norm()
-    );
+    // plan_path's own arguments.
+    let pp = |duration: f64, dt: f64| {
+        plan_path(
+            cam,
+            seed_points(),
+            seed_g_cdf(),
+            seed_g_cd0(),
+            s(),
+            duration,
+            dt,
+        )
+    };
+    for dt in [0.0, -0.002, f64::NAN] {
+        assert_eq!(pp(1.0, dt).unwrap_err().field, "dt");
+    }
+    for duration in [-1.0, f64::INFINITY, 1e9] {
+        assert_eq!(pp(duration, 0.002).unwrap_err().field, "duration");
+    }
+    let empty = pp(0.0, 0.002).unwrap();
+    assert_eq!(empty.t, vec![0.0]);
+    assert_eq!(empty.g_cd, vec![seed_g_cd0()]);
+}
+
+/// Per-step cost of `advance` (run with `--release -- --ignored --nocapture`).
+#[test]
+#[ignore]
+fn time_per_step() {
+    let mut p = new_planner(NavigationSettings::default()).unwrap();
+    let n = 3000;
+    let t0 = std::time::Instant::now();
+    for _ in 0..n {
+        p.advance(0.002);
+    }
+    let dt = t0.elapsed().as_secs_f64() / n as f64;
+    println!("advance: {:.2} us/step, phi {:e}", dt * 1e6, p.status().phi);
 }
