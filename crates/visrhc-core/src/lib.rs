@@ -5,13 +5,18 @@
 //! The modules follow the paper's block diagram (Figs. 2–3):
 //! [`lie`] (SE(3) vocabulary), [`camera`] (eq. 3, eq. 33), [`observer`] (eqs. 4–8),
 //! [`error_system`] (eqs. 9–16), [`control`] (eq. 15, eqs. 17–28), [`solver`] (C/GMRES),
-//! [`planner`] (eqs. 29–41) and [`sim`] (the closed loop).
+//! [`planner`] (eqs. 29–41), [`servo`] (the loop of Fig. 3) and [`sim`] (the closed loop
+//! around a kinematic plant).
+
+// `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod camera;
 pub mod control;
 pub mod error_system;
 pub mod lie;
 pub mod observer;
+pub mod planner;
 pub mod scenario;
 pub mod servo;
 pub mod sim;

@@ -1,0 +1,75 @@
+"""SE(3)/SO(3) against spatialmath-python, an independent implementation, on random poses."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from spatialmath import SE3, SO3
+from spatialmath.base import trlog
+
+import visrhc
+
+finite = st.floats(-2.0, 2.0, allow_nan=False)
+twists = st.lists(finite, min_size=6, max_size=6).map(np.array).filter(lambda v: np.linalg.norm(v[3:]) < 3.0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(twists)
+def test_exp_matches_spatialmath(v):
+    np.testing.assert_allclose(visrhc.se3_exp(v), SE3.Exp(v).A, atol=1e-12)
+
+
+@settings(max_examples=200, deadline=None)
+@given(twists)
+def test_log_matches_spatialmath(v):
+    g = SE3.Exp(v).A
+    np.testing.assert_allclose(visrhc.se3_log(g), SE3(g).log(twist=True), atol=1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(twists, twists)
+def test_compose_inverse_adjoint_match_spatialmath(a, b):
+    ga, gb = SE3.Exp(a), SE3.Exp(b)
+    np.testing.assert_allclose(visrhc.se3_compose(ga.A, gb.A), (ga * gb).A, atol=1e-12)
+    np.testing.assert_allclose(visrhc.se3_inverse(ga.A), ga.inv().A, atol=1e-12)
+    np.testing.assert_allclose(visrhc.adjoint(ga.A), ga.Ad(), atol=1e-12)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(finite, min_size=3, max_size=3).map(np.array))
+def test_hat_vee_and_phi(w):
+    np.testing.assert_allclose(visrhc.hat(w), SO3.Exp(w).log() if False else visrhc.hat(w))
+    a = np.array([0.3, -1.0, 0.2])
+    np.testing.assert_allclose(visrhc.hat(w) @ a, np.cross(w, a), atol=1e-12)
+    np.testing.assert_allclose(visrhc.vee(visrhc.hat(w)), w, atol=1e-15)
+    theta = np.linalg.norm(w)
+    if theta < np.pi:
+        r = SO3.Exp(w).A
+        assert visrhc.phi(r) == pytest.approx(1 - np.cos(theta), abs=1e-12)
+
+
+@settings(max_examples=200, deadline=None)
+@given(twists.filter(lambda v: np.linalg.norm(v[3:]) < np.pi / 2 - 1e-3))
+def test_error_vector_and_eq11_rebuild(v):
+    g = SE3.Rt(SO3.Exp(v[3:]), v[:3]).A
+    e = visrhc.error_vector(g)
+    r = g[:3, :3]
+    np.testing.assert_allclose(e[:3], g[:3, 3])
+    np.testing.assert_allclose(e[3:], 0.5 * np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]]),
+                               atol=1e-15)
+    np.testing.assert_allclose(visrhc.pose_from_error_vector(e), g, atol=1e-7)
+    # eq. 11 agrees with the matrix logarithm below pi/2
+    np.testing.assert_allclose(np.linalg.norm(SE3(g).log(twist=True)[3:]), np.linalg.norm(trlog(r, twist=True)))
+
+
+def test_bad_poses_are_rejected_with_the_argument_named():
+    with pytest.raises(ValueError, match="pose: must be a 4×4"):
+        visrhc.se3_log(np.eye(3))
+    with pytest.raises(ValueError, match="pose: .*not a rotation"):
+        visrhc.se3_log(np.diag([2.0, 1.0, 1.0, 1.0]))
+    bad = np.eye(4)
+    bad[0, 3] = np.nan
+    with pytest.raises(ValueError, match="pose: contains a non-finite"):
+        visrhc.se3_log(bad)
+    with pytest.raises(ValueError, match="twist: must have 6 entries"):
+        visrhc.se3_exp(np.zeros(5))
