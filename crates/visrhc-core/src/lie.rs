@@ -89,10 +89,11 @@ pub fn rotation_error(r: &Matrix3<f64>) -> Vector3<f64> {
     vee(r)
 }
 
-/// Rotation error function `φ(R) = tr(I − R)/2 = 1 − cos θ` (paper eq. 14).
+/// Rotation error function `φ(R) = tr(I − R)/2 = 1 − cos θ` (paper eq. 14), never
+/// below 0 (rounding of `tr R` near the identity could make it −1e-16).
 #[inline]
 pub fn phi(r: &Matrix3<f64>) -> f64 {
-    0.5 * (3.0 - r.trace())
+    (0.5 * (3.0 - r.trace())).max(0.0)
 }
 
 /// Rebuild of eq. 11: the rotation vector `ξθ = asin(‖e_R‖)/‖e_R‖ · e_R` from `e_R`.

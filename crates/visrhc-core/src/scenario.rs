@@ -4,13 +4,14 @@
 //! reason. Unknown keys are rejected, so a misspelt key never silently falls back to a
 //! default. `scenarios/seed.toml` holds the paper's Section VI scenario (SPEC.md).
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::{DMatrix, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::camera::{Camera, MIN_DEPTH};
 use crate::control::CostWeights;
 use crate::error_system::Vector12;
 use crate::lie::{Pose, Twist};
+use crate::planner::{NavigationPlanner, NavigationSettings};
 
 /// A scenario that cannot be used, with the field at fault.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -196,6 +197,9 @@ pub struct PlannerSpec {
     /// Stall detector: ϕ at or below this is the goal, not a stall.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stall_phi_goal: Option<f64>,
+    /// Largest per-step rise of ϕ still counted as non-increasing (rounding).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub monotone_tol: Option<f64>,
 }
 
 /// A whole scenario file, as written.
@@ -424,6 +428,11 @@ impl Scenario {
         }
         if let Some(p) = &spec.planner {
             check_planner_kind(p)?;
+            if p.kind == "navigation" {
+                let settings = navigation_settings(p, points.len())?;
+                NavigationPlanner::new(camera, points.clone(), g_cdf, g_co0_estimate, settings)
+                    .map_err(|e| ScenarioError::new(e.field, e.message))?;
+            }
         }
         let controller = match &spec.controller {
             Some(c) => ControllerKind::parse(c).ok_or_else(|| {
@@ -456,6 +465,15 @@ impl Scenario {
             controller,
             warnings,
         })
+    }
+
+    /// The settings of the navigation planner (the `[planner]` table, defaults where
+    /// it is absent or silent).
+    pub fn navigation_settings(&self) -> NavigationSettings {
+        match &self.spec.planner {
+            Some(p) => navigation_settings(p, self.points.len()).unwrap_or_default(),
+            None => NavigationSettings::default(),
+        }
     }
 
     /// The number of feature points `m`.
@@ -855,6 +873,51 @@ fn check_rhc(r: &RhcSpec, period: f64) -> Result<(), ScenarioError> {
     Ok(())
 }
 
+/// The planner settings of a `[planner]` table; `K_s` rows are checked for shape here,
+/// the values by [`NavigationSettings::validate`].
+fn navigation_settings(p: &PlannerSpec, m: usize) -> Result<NavigationSettings, ScenarioError> {
+    let d = NavigationSettings::default();
+    let k_s = match &p.k_s {
+        None => None,
+        Some(rows) => {
+            let n = 2 * m;
+            if rows.len() != n {
+                return Err(ScenarioError::new(
+                    "planner.K_s",
+                    format!(
+                        "must be {n}×{n} (2m × 2m for m = {m} features), got {} rows",
+                        rows.len()
+                    ),
+                ));
+            }
+            for (i, r) in rows.iter().enumerate() {
+                if r.len() != n {
+                    return Err(ScenarioError::new(
+                        format!("planner.K_s[{i}]"),
+                        format!(
+                            "must have {n} entries (2m for m = {m} features), got {}",
+                            r.len()
+                        ),
+                    ));
+                }
+                finite_all(&format!("planner.K_s[{i}]"), r)?;
+            }
+            Some(DMatrix::from_fn(n, n, |i, j| rows[i][j]))
+        }
+    };
+    let s = NavigationSettings {
+        kappa: p.kappa.unwrap_or(d.kappa),
+        k_cd: p.k_cd.unwrap_or(d.k_cd),
+        k_s,
+        stall_gradient_tol: p.stall_gradient_tol.unwrap_or(d.stall_gradient_tol),
+        stall_phi_goal: p.stall_phi_goal.unwrap_or(d.stall_phi_goal),
+        monotone_tol: p.monotone_tol.unwrap_or(d.monotone_tol),
+    };
+    s.validate(m)
+        .map_err(|(field, reason)| ScenarioError::new(field, reason))?;
+    Ok(s)
+}
+
 fn check_planner_kind(p: &PlannerSpec) -> Result<(), ScenarioError> {
     match p.kind.as_str() {
         "navigation" | "constant" => Ok(()),
@@ -1034,7 +1097,14 @@ mod tests {
         let relaxed = SEED
             .replacen("position = [0.2, 0.2, -1.35]", out, 1)
             .replacen("require_in_view = true", "require_in_view = false", 1);
-        assert!(Scenario::from_toml_str(&relaxed).is_ok());
+        // The navigation planner still needs its initial image inside D (Theorem 2) …
+        assert_eq!(
+            Scenario::from_toml_str(&relaxed).unwrap_err().path,
+            "initial"
+        );
+        // … constant desired motion does not.
+        let constant = relaxed.replacen("kind = \"navigation\"", "kind = \"constant\"", 1);
+        assert!(Scenario::from_toml_str(&constant).is_ok());
     }
 
     #[test]
@@ -1059,6 +1129,52 @@ mod tests {
         assert_eq!(err_path("horizon = 0.02", "horizon = 0.0"), "rhc.horizon");
         assert_eq!(err_path("alpha = 100.0", "alpha = nan"), "rhc.alpha");
         assert_eq!(err_path("steps = 10", "steps = -3"), "rhc.steps");
+    }
+
+    #[test]
+    fn planner_parameters_are_range_checked() {
+        assert_eq!(err_path("kappa = 1.0", "kappa = 0.0"), "planner.kappa");
+        assert_eq!(err_path("kappa = 1.0", "kappa = -1.0"), "planner.kappa");
+        assert_eq!(err_path("k_cd = 2e-5", "k_cd = 0.0"), "planner.k_cd");
+        assert_eq!(err_path("k_cd = 2e-5", "k_cd = nan"), "planner.k_cd");
+        assert_eq!(
+            err_path("k_cd = 2e-5", "k_cd = 2e-5\nK_s = [[1.0, 0.0], [0.0, 1.0]]"),
+            "planner.K_s"
+        );
+        let eye = |n: usize, bad: Option<(usize, usize, f64)>| {
+            let rows: Vec<String> = (0..n)
+                .map(|i| {
+                    let r: Vec<String> = (0..n)
+                        .map(|j| {
+                            let v = match bad {
+                                Some((a, b, v)) if (a, b) == (i, j) => v,
+                                _ => f64::from(u8::from(i == j)),
+                            };
+                            format!("{v:?}")
+                        })
+                        .collect();
+                    format!("[{}]", r.join(", "))
+                })
+                .collect();
+            format!("k_cd = 2e-5\nK_s = [{}]", rows.join(", "))
+        };
+        // Not symmetric.
+        assert_eq!(
+            err_path("k_cd = 2e-5", &eye(8, Some((0, 1, 0.5)))),
+            "planner.K_s"
+        );
+        // Not positive definite.
+        assert_eq!(
+            err_path("k_cd = 2e-5", &eye(8, Some((3, 3, -1.0)))),
+            "planner.K_s"
+        );
+        // A ragged row.
+        let ragged =
+            eye(8, None).replacen("[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]", "[1.0, 0.0]", 1);
+        assert_eq!(err_path("k_cd = 2e-5", &ragged), "planner.K_s[0]");
+        assert!(with("k_cd = 2e-5", &eye(8, None)).is_ok());
+        // Non-integer κ is fine.
+        assert!(with("kappa = 1.0", "kappa = 1.5").is_ok());
     }
 
     #[test]

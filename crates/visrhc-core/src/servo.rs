@@ -16,6 +16,7 @@ use crate::control::CostWeights;
 use crate::error_system::{camera_command, ErrorState, Vector12};
 use crate::lie::{Pose, Twist};
 use crate::observer::VisualMotionObserver;
+use crate::planner::DesiredMotion;
 
 /// The controller block.
 #[derive(Debug, Clone)]
@@ -55,25 +56,6 @@ impl Controller {
     }
 }
 
-/// The desired-motion block.
-#[derive(Debug, Clone)]
-pub enum DesiredMotion {
-    /// `g_cd ≡ g_cdf`, `V_cd = 0`: the "previous method" of the paper.
-    Constant { g_cdf: Pose },
-}
-
-impl DesiredMotion {
-    /// `(g_cd, V_cd)` at the present sample.
-    pub fn current(&self) -> (Pose, Twist) {
-        match self {
-            Self::Constant { g_cdf } => (*g_cdf, Twist::zeros()),
-        }
-    }
-
-    /// Moves `g_cd` over one hold period.
-    pub fn advance(&mut self, _t: f64, _dt: f64) {}
-}
-
 /// A sample's outputs of the servo loop, one named value per arrow of Fig. 3.
 #[derive(Clone, Copy, Debug)]
 pub struct ServoOutput {
@@ -85,6 +67,8 @@ pub struct ServoOutput {
     pub v_wc: Twist,
     /// The estimation error vector `e_e` (eq. 6).
     pub e_e: Twist,
+    /// `ϕ(f_cd)` of the navigation planner (NaN for constant desired motion).
+    pub phi: f64,
 }
 
 /// Why the loop cannot produce a command.
@@ -179,13 +163,14 @@ impl ServoLoop {
             v_cd,
             v_wc,
             e_e,
+            phi: self.desired.status().map_or(f64::NAN, |s| s.phi),
         })
     }
 
     /// Moves the observer (eq. 4, driven by `u_e`) and the desired motion over `dt`.
-    pub fn advance(&mut self, t: f64, out: &ServoOutput, dt: f64) {
+    pub fn advance(&mut self, out: &ServoOutput, dt: f64) {
         let u_e: Twist = out.control.u.fixed_rows::<6>(6).into_owned();
         self.observer.propagate(&out.v_wc, &u_e, dt);
-        self.desired.advance(t, dt);
+        self.desired.advance(dt);
     }
 }

@@ -61,6 +61,20 @@ pub struct Metrics {
     pub planner: Option<PlannerMetrics>,
 }
 
+/// What the run itself knows at its end, beside the accumulated figures.
+#[derive(Debug, Clone)]
+pub struct RunSummary {
+    pub status: &'static str,
+    pub status_detail: String,
+    pub controller: &'static str,
+    pub desired_motion: &'static str,
+    pub steps: usize,
+    pub warnings: Vec<String>,
+    /// Report `solver.*` figures.
+    pub solver: bool,
+    pub planner: Option<PlannerMetrics>,
+}
+
 /// Accumulates [`Metrics`] over the samples of a run.
 #[derive(Debug, Clone)]
 pub struct MetricsAccumulator {
@@ -156,17 +170,17 @@ impl MetricsAccumulator {
         }
     }
 
-    pub fn finish(
-        mut self,
-        status: &str,
-        status_detail: String,
-        controller: &str,
-        desired_motion: &str,
-        steps: usize,
-        warnings: Vec<String>,
-        solver: bool,
-        planner: Option<PlannerMetrics>,
-    ) -> Metrics {
+    pub fn finish(mut self, run: RunSummary) -> Metrics {
+        let RunSummary {
+            status,
+            status_detail,
+            controller,
+            desired_motion,
+            steps,
+            warnings,
+            solver,
+            planner,
+        } = run;
         let solver = solver.then(|| {
             let n = self.update_us.len();
             self.update_us.sort_by(f64::total_cmp);

@@ -19,11 +19,12 @@ use nalgebra::Vector2;
 
 use crate::camera::ProjectionFault;
 use crate::control::passivity::PassivityController;
+use crate::planner::{DesiredMotion, NavigationPlanner};
 use crate::scenario::{ControllerKind, Scenario, ScenarioError};
-use crate::servo::{Controller, DesiredMotion, ServoFault, ServoLoop};
+use crate::servo::{Controller, ServoFault, ServoLoop};
 
 pub use log::Log;
-pub use metrics::{Metrics, MetricsAccumulator};
+pub use metrics::{Metrics, MetricsAccumulator, PlannerMetrics, RunSummary};
 use plant::{Measurement, Plant};
 
 /// The desired-motion choice of a run.
@@ -93,11 +94,28 @@ fn build_controller(s: &Scenario, kind: ControllerKind) -> Result<Controller, Sc
 fn build_desired(s: &Scenario, kind: DesiredKind) -> Result<DesiredMotion, ScenarioError> {
     match kind {
         DesiredKind::Constant => Ok(DesiredMotion::Constant { g_cdf: s.g_cdf }),
-        DesiredKind::Navigation => Err(ScenarioError::new(
-            "planner",
-            "the navigation planner is not available in this build",
-        )),
+        // g_cd(0) = ḡ_co(0) (SPEC.md, Sec. V).
+        DesiredKind::Navigation => NavigationPlanner::new(
+            s.camera,
+            s.points.clone(),
+            s.g_cdf,
+            s.g_co0_estimate,
+            s.navigation_settings(),
+        )
+        .map(DesiredMotion::Navigation)
+        .map_err(|e| ScenarioError::new(e.field, e.message)),
     }
+}
+
+fn planner_metrics(d: &DesiredMotion) -> Option<PlannerMetrics> {
+    d.status().map(|st| PlannerMetrics {
+        stalled: st.stalled.is_some(),
+        stall_time_s: st.stalled.map(|s| s.0),
+        stall_phi: st.stalled.map(|s| s.1),
+        final_phi: st.phi,
+        phi_monotone: st.phi_monotone,
+        desired_always_in_view: st.always_in_view,
+    })
 }
 
 /// Runs a scenario. `progress(step, total)` is called every [`PROGRESS_EVERY`] steps;
@@ -208,7 +226,7 @@ pub fn simulate_with_progress(
                 out: &out,
                 energy: out.error.energy(),
                 stage_cost: l,
-                phi: f64::NAN,
+                phi: out.phi,
             });
         }
         if k == n {
@@ -216,19 +234,19 @@ pub fn simulate_with_progress(
         }
         acc.add_cost(l, dt);
         plant.advance(t, &out.v_wc, dt);
-        servo.advance(t, &out, dt);
+        servo.advance(&out, dt);
     }
 
-    let metrics = acc.finish(
-        status.0,
-        status.1,
-        controller_kind.name(),
-        desired_kind.name(),
-        n,
-        s.warnings.clone(),
-        has_solver,
-        None,
-    );
+    let metrics = acc.finish(RunSummary {
+        status: status.0,
+        status_detail: status.1,
+        controller: controller_kind.name(),
+        desired_motion: desired_kind.name(),
+        steps: n,
+        warnings: s.warnings.clone(),
+        solver: has_solver,
+        planner: planner_metrics(servo.desired()),
+    });
     Ok(SimResult { metrics, log })
 }
 
