@@ -11,3 +11,4 @@ pub mod camera;
 pub mod control;
 pub mod error_system;
 pub mod lie;
+pub mod solver;

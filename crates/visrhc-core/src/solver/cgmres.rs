@@ -1,0 +1,700 @@
+//! Single-shooting C/GMRES (Ohtsuka 2004), generic over an [`OcpProblem`]: the
+//! real-time solver of the paper's FHOCP (eqs. 17–19), applied every `δ` (eq. 20).
+//!
+//! The horizon `T(t) = T_f (1 − e^{−α (t − t₀)})` (fixed `T_f` when `α ≤ 0`) is split
+//! into `N` steps `Δτ = T/N`; the unknowns are `U = (u₀ … u_{N−1})`. For given
+//! `(U, x, t)` the optimality residual `F(U, x, t) ∈ R^{N·NU}` is
+//!
+//! - forward Euler for the state: `x₀ = x`, `x_{i+1} = x_i + Δτ f(t_i, x_i, u_i)`;
+//! - backward sweep for the costate: `λ_N = ∂φ_T/∂x(x_N)`,
+//!   `λ_i = λ_{i+1} + Δτ H_x(t_i, x_i, u_i, λ_{i+1})`;
+//! - `F_i = H_u(t_i, x_i, u_i, λ_{i+1})`,
+//!
+//! which are exactly the KKT conditions of the Euler-discretized problem
+//! `min Σ Δτ l(x_i, u_i) + φ_T(x_N)`. Instead of solving `F = 0` at every sample,
+//! C/GMRES imposes `Ḟ = −ζ F`, i.e. `F_U U̇ = −ζ F − F_x ẋ − F_t`, approximates the
+//! products with `F_U`, `F_x` and `F_t` by forward differences of step `h`, solves
+//! for `U̇` by `kmax` iterations of GMRES warm-started from the previous `U̇`, and
+//! moves `U ← U + δ U̇`.
+//!
+//! Every buffer is allocated in [`Cgmres::new`]; [`Cgmres::update`] allocates nothing
+//! (tested with a counting global allocator in `tests/cgmres_no_alloc.rs`).
+
+use nalgebra::SVector;
+
+use super::gmres::{Gmres, GmresReport};
+use super::{require_positive, OcpProblem, SettingsError};
+
+/// The largest Krylov dimension used by the Newton–GMRES initialization on the full
+/// horizon (the number of unknowns when that is smaller).
+pub const NEWTON_KRYLOV_MAX: usize = 120;
+
+/// Newton iterations of the zero-horizon initialization. `H_u` is affine in `u` for
+/// input-affine problems with quadratic input cost, so two are exact in practice.
+const ZERO_HORIZON_NEWTON_ITERATIONS: usize = 8;
+
+/// The settings of [`Cgmres`]. The defaults are the seed scenario's (SPEC.md).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CgmresSettings {
+    /// `T_f` (s), the final horizon length; default 0.02.
+    pub horizon: f64,
+    /// `N`, the number of horizon steps; default 10.
+    pub steps: usize,
+    /// `α` (1/s), the rate of the horizon ramp `T(t) = T_f (1 − e^{−α t})`; `α ≤ 0`
+    /// means a fixed horizon `T_f`. Default 100.
+    pub alpha: f64,
+    /// `ζ` (1/s), the stabilization of `Ḟ = −ζ F`; default 500 = 1/δ.
+    pub zeta: f64,
+    /// `h`, the forward-difference step; default 1e-6.
+    pub fd_step: f64,
+    /// GMRES iterations per update; default 5. At most `N · NU` (the number of unknowns).
+    pub kmax: usize,
+    /// `δ` (s), the sampling period (the step of `U ← U + δ U̇`); default 0.002.
+    pub sampling_period: f64,
+}
+
+impl Default for CgmresSettings {
+    fn default() -> Self {
+        Self {
+            horizon: 0.02,
+            steps: 10,
+            alpha: 100.0,
+            zeta: 500.0,
+            fd_step: 1e-6,
+            kmax: 5,
+            sampling_period: 0.002,
+        }
+    }
+}
+
+impl CgmresSettings {
+    /// Checks every field for a problem with `nu` inputs, naming the first bad one:
+    /// `N ≥ 1`, `1 ≤ kmax ≤ N·nu`, `ζ, h, T_f, δ > 0`, all values finite.
+    pub fn validate(&self, nu: usize) -> Result<(), SettingsError> {
+        require_positive("horizon", self.horizon)?;
+        if self.steps < 1 {
+            return Err(SettingsError::new(
+                "steps",
+                format!("must be at least 1, got {}", self.steps),
+            ));
+        }
+        if !self.alpha.is_finite() {
+            return Err(SettingsError::new(
+                "alpha",
+                format!(
+                    "must be finite (≤ 0 for a fixed horizon), got {}",
+                    self.alpha
+                ),
+            ));
+        }
+        require_positive("zeta", self.zeta)?;
+        require_positive("fd_step", self.fd_step)?;
+        let unknowns = self.steps.saturating_mul(nu);
+        if self.kmax < 1 || self.kmax > unknowns {
+            return Err(SettingsError::new(
+                "kmax",
+                format!(
+                    "must be between 1 and {unknowns} (the number of unknowns), got {}",
+                    self.kmax
+                ),
+            ));
+        }
+        require_positive("sampling_period", self.sampling_period)?;
+        Ok(())
+    }
+}
+
+/// What one [`Cgmres::update`] did (reported on every call, acados-style).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CgmresReport {
+    /// `‖F(U, x, t)‖` of the updated `U` at the given `(t, x)`: the optimality
+    /// residual of the inputs [`Cgmres::first_input`] now returns. Non-finite when
+    /// the input or the solver state was.
+    pub residual: f64,
+    /// `‖b − F_U U̇‖` of the GMRES solve (forward-difference operator).
+    pub gmres_residual: f64,
+    /// `‖b − F_U U̇_prev‖`, the residual of the warm start.
+    pub gmres_initial_residual: f64,
+    /// GMRES iterations performed (`kmax` unless it broke down early).
+    pub gmres_iterations: usize,
+    /// The horizon length `T(t)` used.
+    pub horizon: f64,
+}
+
+/// What an initialization did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct InitReport {
+    /// `‖H_u(t₀, x₀, u, ∂φ_T/∂x(x₀))‖` of the zero-horizon solution.
+    pub zero_horizon_residual: f64,
+    /// `‖F(U, x₀, t₀)‖` on the horizon `T(t₀)` after the initialization.
+    pub residual: f64,
+    /// Newton iterations on the full horizon (0 without [`Cgmres::init_newton`]).
+    pub newton_iterations: usize,
+}
+
+/// The C/GMRES solver of the problem `P` with `NX` states and `NU` inputs.
+#[derive(Clone, Debug)]
+pub struct Cgmres<P, const NX: usize, const NU: usize> {
+    problem: P,
+    settings: CgmresSettings,
+    /// The time the horizon ramp starts from (set by `init`).
+    t0: f64,
+    /// `U`, `N · NU` entries, `u_i = u[i·NU .. (i+1)·NU]`.
+    u: Vec<f64>,
+    /// `U̇`, the warm start of GMRES.
+    udot: Vec<f64>,
+    /// Scratch: `F` at various points, the shifted `U`, the GMRES right-hand side.
+    f: Vec<f64>,
+    f_xh: Vec<f64>,
+    f_tmp: Vec<f64>,
+    u_tmp: Vec<f64>,
+    r0: Vec<f64>,
+    /// The predicted states `x_0 … x_N`.
+    xs: Vec<SVector<f64, NX>>,
+    gmres: Gmres,
+}
+
+/// `F(U, x, t)` (module doc): forward Euler, backward costate sweep, stacked `H_u`.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn residual<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize>(
+    p: &P,
+    xs: &mut [SVector<f64, NX>],
+    t: f64,
+    dtau: f64,
+    x0: &SVector<f64, NX>,
+    u: &[f64],
+    out: &mut [f64],
+) {
+    let n = xs.len() - 1;
+    xs[0] = *x0;
+    let mut dx = SVector::<f64, NX>::zeros();
+    for (i, ui) in u.chunks_exact(NU).take(n).enumerate() {
+        let ui = SVector::<f64, NU>::from_column_slice(ui);
+        let xi = xs[i];
+        p.state_eq(t + i as f64 * dtau, &xi, &ui, &mut dx);
+        xs[i + 1] = xi + dx * dtau;
+    }
+    let mut lambda = SVector::<f64, NX>::zeros();
+    p.terminal_grad(t + n as f64 * dtau, &xs[n], &mut lambda);
+    let mut hx = SVector::<f64, NX>::zeros();
+    let mut hu = SVector::<f64, NU>::zeros();
+    for (i, (ui, oi)) in u
+        .chunks_exact(NU)
+        .zip(out.chunks_exact_mut(NU))
+        .take(n)
+        .enumerate()
+        .rev()
+    {
+        let uv = SVector::<f64, NU>::from_column_slice(ui);
+        p.hx_hu(t + i as f64 * dtau, &xs[i], &uv, &lambda, &mut hx, &mut hu);
+        oi.copy_from_slice(hu.as_slice());
+        lambda += hx * dtau;
+    }
+}
+
+#[inline]
+fn norm(a: &[f64]) -> f64 {
+    a.iter().map(|v| v * v).sum::<f64>().sqrt()
+}
+
+impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> {
+    /// Validates the settings and allocates every buffer. `U` starts at zero; call
+    /// [`Cgmres::init`] before the first update.
+    pub fn new(problem: P, settings: CgmresSettings) -> Result<Self, SettingsError> {
+        settings.validate(NU)?;
+        let n = settings.steps;
+        let dim = n * NU;
+        let krylov = dim.min(NEWTON_KRYLOV_MAX.max(settings.kmax)).max(NU);
+        Ok(Self {
+            problem,
+            settings,
+            t0: 0.0,
+            u: vec![0.0; dim],
+            udot: vec![0.0; dim],
+            f: vec![0.0; dim],
+            f_xh: vec![0.0; dim],
+            f_tmp: vec![0.0; dim],
+            u_tmp: vec![0.0; dim],
+            r0: vec![0.0; dim],
+            xs: vec![SVector::zeros(); n + 1],
+            gmres: Gmres::new(dim, krylov),
+        })
+    }
+
+    pub fn settings(&self) -> &CgmresSettings {
+        &self.settings
+    }
+
+    pub fn problem(&self) -> &P {
+        &self.problem
+    }
+
+    /// The horizon length `T(t) = T_f (1 − e^{−α (t − t₀)})`, or `T_f` when `α ≤ 0`.
+    #[inline]
+    pub fn horizon_at(&self, t: f64) -> f64 {
+        let s = &self.settings;
+        if s.alpha > 0.0 {
+            s.horizon * (1.0 - (-s.alpha * (t - self.t0).max(0.0)).exp())
+        } else {
+            s.horizon
+        }
+    }
+
+    /// The optimal input sequence `U = (u₀ … u_{N−1})`, flat, `u_i = U[i·NU..(i+1)·NU]`.
+    pub fn inputs(&self) -> &[f64] {
+        &self.u
+    }
+
+    /// The input to apply now, `u₀` (eq. 20).
+    #[inline]
+    pub fn first_input(&self) -> SVector<f64, NU> {
+        SVector::from_column_slice(&self.u[..NU])
+    }
+
+    /// `‖F(U, x, t)‖` of the current `U` (no state change apart from scratch).
+    pub fn optimality_residual(&mut self, t: f64, x: &SVector<f64, NX>) -> f64 {
+        let dtau = self.horizon_at(t) / self.settings.steps as f64;
+        residual(
+            &self.problem,
+            &mut self.xs,
+            t,
+            dtau,
+            x,
+            &self.u,
+            &mut self.f,
+        );
+        norm(&self.f)
+    }
+
+    /// Initialization from the zero-horizon problem: solves
+    /// `H_u(t₀, x₀, u, ∂φ_T/∂x(x₀)) = 0` by Newton–GMRES from `u = 0`, sets every
+    /// `u_i` to that `u`, `U̇ = 0`, and restarts the horizon ramp at `t₀`.
+    /// With `α > 0`, `T(t₀) = 0` and this is the exact solution at `t₀`.
+    pub fn init(&mut self, t0: f64, x0: &SVector<f64, NX>) -> InitReport {
+        self.t0 = t0;
+        let h = self.settings.fd_step;
+        let mut lambda = SVector::<f64, NX>::zeros();
+        self.problem.terminal_grad(t0, x0, &mut lambda);
+        let mut u = SVector::<f64, NU>::zeros();
+        let mut hu = SVector::<f64, NU>::zeros();
+        self.problem.hu(t0, x0, &u, &lambda, &mut hu);
+        let mut res = hu.norm();
+        let tol = 1e-14 * (1.0 + res);
+        for _ in 0..ZERO_HORIZON_NEWTON_ITERATIONS {
+            if res <= tol || res.is_nan() {
+                break;
+            }
+            let problem = &self.problem;
+            let hu0 = hu;
+            let r0 = -hu;
+            let mut d = SVector::<f64, NU>::zeros();
+            let mut up = SVector::<f64, NU>::zeros();
+            let mut hp = SVector::<f64, NU>::zeros();
+            self.gmres.solve_from_residual(
+                NU,
+                |v, out| {
+                    for k in 0..NU {
+                        up[k] = u[k] + h * v[k];
+                    }
+                    problem.hu(t0, x0, &up, &lambda, &mut hp);
+                    for k in 0..NU {
+                        out[k] = (hp[k] - hu0[k]) / h;
+                    }
+                },
+                r0.as_slice(),
+                d.as_mut_slice(),
+            );
+            let cand = u + d;
+            self.problem.hu(t0, x0, &cand, &lambda, &mut hp);
+            let cres = hp.norm();
+            if cres >= res || cres.is_nan() {
+                break; // no more progress: at rounding level (or non-finite)
+            }
+            u = cand;
+            hu = hp;
+            res = cres;
+        }
+        for ui in self.u.chunks_exact_mut(NU) {
+            ui.copy_from_slice(u.as_slice());
+        }
+        self.udot.fill(0.0);
+        let residual = self.optimality_residual(t0, x0);
+        InitReport {
+            zero_horizon_residual: res,
+            residual,
+            newton_iterations: 0,
+        }
+    }
+
+    /// [`Cgmres::init`] followed by Newton–GMRES on the full horizon `T(t₀)`:
+    /// `F_U d = −F` by forward-difference GMRES with up to `min(N·NU, 120)` Krylov
+    /// vectors, `U ← U + d`, until `‖F‖ ≤ tolerance` or `max_iterations`. A Newton
+    /// step that does not reduce `‖F‖` is rejected and ends the iteration.
+    pub fn init_newton(
+        &mut self,
+        t0: f64,
+        x0: &SVector<f64, NX>,
+        tolerance: f64,
+        max_iterations: usize,
+    ) -> InitReport {
+        let mut rep = self.init(t0, x0);
+        let h = self.settings.fd_step;
+        let dtau = self.horizon_at(t0) / self.settings.steps as f64;
+        let kmax = self.gmres.kmax_max();
+        let mut res = rep.residual;
+        while rep.newton_iterations < max_iterations && res > tolerance {
+            let Self {
+                problem,
+                u,
+                f,
+                f_tmp,
+                u_tmp,
+                r0,
+                xs,
+                gmres,
+                udot,
+                ..
+            } = self;
+            // f holds F(U) from the last evaluation.
+            for (r, fi) in r0.iter_mut().zip(f.iter()) {
+                *r = -fi;
+            }
+            udot.fill(0.0); // the Newton step d
+            gmres.solve_from_residual(
+                kmax,
+                |v, out| {
+                    for ((ut, ui), vi) in u_tmp.iter_mut().zip(u.iter()).zip(v) {
+                        *ut = ui + h * vi;
+                    }
+                    residual(problem, xs, t0, dtau, x0, u_tmp, out);
+                    for (o, fi) in out.iter_mut().zip(f.iter()) {
+                        *o = (*o - fi) / h;
+                    }
+                },
+                r0,
+                udot,
+            );
+            for ((ut, ui), di) in u_tmp.iter_mut().zip(u.iter()).zip(udot.iter()) {
+                *ut = ui + di;
+            }
+            residual(problem, xs, t0, dtau, x0, u_tmp, f_tmp);
+            let cres = norm(f_tmp);
+            if cres >= res || cres.is_nan() {
+                break;
+            }
+            u.copy_from_slice(u_tmp);
+            f.copy_from_slice(f_tmp);
+            res = cres;
+            rep.newton_iterations += 1;
+        }
+        self.udot.fill(0.0);
+        rep.residual = self.optimality_residual(t0, x0);
+        rep
+    }
+
+    /// One C/GMRES step at the sample `(t, x)`: solves
+    /// `F_U U̇ = −ζ F − F_x ẋ − F_t` by forward differences
+    /// (`ẋ = f(t, x, u₀)`, `(x_h, t_h) = (x + h ẋ, t + h)`):
+    ///
+    /// `r₀ = (1/h − ζ) F(U, x, t) − F(U + h U̇, x_h, t_h)/h`,
+    /// `A v = (F(U + h v, x_h, t_h) − F(U, x_h, t_h))/h`,
+    ///
+    /// then `U ← U + δ U̇` and reports `‖F(U, x, t)‖` of the new `U`. Allocates nothing,
+    /// never panics; a non-finite `x` gives a non-finite residual (and leaves `U`
+    /// non-finite: call [`Cgmres::init`] again).
+    pub fn update(&mut self, t: f64, x: &SVector<f64, NX>) -> CgmresReport {
+        let s = self.settings;
+        let h = s.fd_step;
+        let n = s.steps as f64;
+        let horizon = self.horizon_at(t);
+        let dtau = horizon / n;
+        let t_h = t + h;
+        let dtau_h = self.horizon_at(t_h) / n;
+        let Self {
+            problem,
+            u,
+            udot,
+            f,
+            f_xh,
+            f_tmp,
+            u_tmp,
+            r0,
+            xs,
+            gmres,
+            ..
+        } = self;
+
+        residual(problem, xs, t, dtau, x, u, f);
+        let mut dx = SVector::<f64, NX>::zeros();
+        let u0 = SVector::<f64, NU>::from_column_slice(&u[..NU]);
+        problem.state_eq(t, x, &u0, &mut dx);
+        let x_h = x + dx * h;
+        residual(problem, xs, t_h, dtau_h, &x_h, u, f_xh);
+        for ((ut, ui), di) in u_tmp.iter_mut().zip(u.iter()).zip(udot.iter()) {
+            *ut = ui + h * di;
+        }
+        residual(problem, xs, t_h, dtau_h, &x_h, u_tmp, f_tmp);
+        let inv_h = 1.0 / h;
+        for ((r, fi), fti) in r0.iter_mut().zip(f.iter()).zip(f_tmp.iter()) {
+            *r = (inv_h - s.zeta) * fi - fti * inv_h;
+        }
+        let g: GmresReport = gmres.solve_from_residual(
+            s.kmax,
+            |v, out| {
+                for ((ut, ui), vi) in u_tmp.iter_mut().zip(u.iter()).zip(v) {
+                    *ut = ui + h * vi;
+                }
+                residual(problem, xs, t_h, dtau_h, &x_h, u_tmp, out);
+                for (o, fi) in out.iter_mut().zip(f_xh.iter()) {
+                    *o = (*o - fi) * inv_h;
+                }
+            },
+            r0,
+            udot,
+        );
+        for (ui, di) in u.iter_mut().zip(udot.iter()) {
+            *ui += s.sampling_period * di;
+        }
+        residual(problem, xs, t, dtau, x, u, f);
+        CgmresReport {
+            residual: norm(f),
+            gmres_residual: g.residual,
+            gmres_initial_residual: g.initial_residual,
+            gmres_iterations: g.iterations,
+            horizon,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{SMatrix, SVector};
+
+    type M3 = SMatrix<f64, 3, 3>;
+    type M32 = SMatrix<f64, 3, 2>;
+    type M2 = SMatrix<f64, 2, 2>;
+
+    /// `ẋ = A x + B u`, `l = ½xᵀQx + ½uᵀRu`, `φ_T = ½xᵀSx`.
+    struct Lq {
+        a: M3,
+        b: M32,
+        q: M3,
+        r: M2,
+        s: M3,
+    }
+
+    fn lq() -> Lq {
+        Lq {
+            a: M3::new(0.0, 1.0, 0.0, -1.0, -0.3, 0.5, 0.2, 0.0, -0.4),
+            b: M32::new(0.0, 0.0, 1.0, 0.0, 0.3, 1.0),
+            q: M3::from_diagonal(&SVector::<f64, 3>::new(2.0, 1.0, 0.5)),
+            r: M2::new(0.5, 0.1, 0.1, 1.5),
+            s: M3::from_diagonal(&SVector::<f64, 3>::new(3.0, 2.0, 1.0)),
+        }
+    }
+
+    impl OcpProblem<3, 2> for Lq {
+        fn state_eq(
+            &self,
+            _t: f64,
+            x: &SVector<f64, 3>,
+            u: &SVector<f64, 2>,
+            out: &mut SVector<f64, 3>,
+        ) {
+            *out = self.a * x + self.b * u;
+        }
+        fn terminal_grad(&self, _t: f64, x: &SVector<f64, 3>, out: &mut SVector<f64, 3>) {
+            *out = self.s * x;
+        }
+        fn hx(
+            &self,
+            _t: f64,
+            x: &SVector<f64, 3>,
+            _u: &SVector<f64, 2>,
+            l: &SVector<f64, 3>,
+            out: &mut SVector<f64, 3>,
+        ) {
+            *out = self.q * x + self.a.transpose() * l;
+        }
+        fn hu(
+            &self,
+            _t: f64,
+            _x: &SVector<f64, 3>,
+            u: &SVector<f64, 2>,
+            l: &SVector<f64, 3>,
+            out: &mut SVector<f64, 2>,
+        ) {
+            *out = self.r * u + self.b.transpose() * l;
+        }
+    }
+
+    /// The optimum of the Euler-discretized LQ problem by the Riccati recursion
+    /// (independent of the solver): `u_i = −K_i x_i`.
+    fn riccati(p: &Lq, x0: &SVector<f64, 3>, horizon: f64, n: usize) -> Vec<f64> {
+        let dt = horizon / n as f64;
+        let ad = M3::identity() + p.a * dt;
+        let bd = p.b * dt;
+        let mut pm = p.s;
+        let mut gains = vec![SMatrix::<f64, 2, 3>::zeros(); n];
+        for i in (0..n).rev() {
+            let k = (p.r * dt + bd.transpose() * pm * bd).try_inverse().unwrap()
+                * bd.transpose()
+                * pm
+                * ad;
+            pm = p.q * dt + ad.transpose() * pm * (ad - bd * k);
+            gains[i] = k;
+        }
+        let mut x = *x0;
+        let mut u = Vec::new();
+        for k in &gains {
+            let ui = -(k * x);
+            u.extend_from_slice(ui.as_slice());
+            x = ad * x + bd * ui;
+        }
+        u
+    }
+
+    fn dist(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y) * (x - y))
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    fn fixed(n: usize, kmax: usize) -> CgmresSettings {
+        CgmresSettings {
+            horizon: 1.0,
+            steps: n,
+            alpha: 0.0,
+            zeta: 100.0,
+            fd_step: 1e-6,
+            kmax,
+            sampling_period: 0.01,
+        }
+    }
+
+    #[test]
+    fn zero_horizon_init_solves_h_u_with_the_terminal_costate() {
+        let p = lq();
+        let x0 = SVector::<f64, 3>::new(1.0, -0.5, 0.8);
+        // u = −R⁻¹ Bᵀ S x₀.
+        let expect = -(p.r.try_inverse().unwrap() * p.b.transpose() * p.s * x0);
+        let mut s = CgmresSettings::default();
+        s.kmax = 4;
+        let mut c = Cgmres::new(lq(), s).unwrap();
+        let rep = c.init(0.0, &x0);
+        for ui in c.inputs().chunks_exact(2) {
+            assert!(dist(ui, expect.as_slice()) < 1e-12 * expect.norm());
+        }
+        // α > 0: T(t₀) = 0, so the zero-horizon solution is exact on the horizon.
+        assert!(rep.residual < 1e-12, "{rep:?}");
+    }
+
+    #[test]
+    fn newton_init_matches_the_riccati_optimum() {
+        let x0 = SVector::<f64, 3>::new(1.0, -0.5, 0.8);
+        let n = 8;
+        let mut c = Cgmres::new(lq(), fixed(n, 4)).unwrap();
+        let rep = c.init_newton(0.0, &x0, 1e-12, 10);
+        let exact = riccati(&lq(), &x0, 1.0, n);
+        let err = dist(c.inputs(), &exact);
+        assert!(err < 1e-8, "‖U − U*‖ = {err:e}, {rep:?}");
+        assert!(
+            rep.newton_iterations >= 1 && rep.residual < 1e-10,
+            "{rep:?}"
+        );
+    }
+
+    /// With the plant integrated by the same Euler step the solver predicts with and
+    /// the full Krylov space, the continuation is exact for an LQ problem: each update
+    /// lands on the Riccati optimum of the next state.
+    #[test]
+    fn continuation_tracks_the_riccati_optimum_exactly() {
+        let p = lq();
+        let n = 8;
+        let mut c = Cgmres::new(lq(), fixed(n, 2 * n)).unwrap();
+        let mut x = SVector::<f64, 3>::new(1.0, -0.5, 0.8);
+        c.init_newton(0.0, &x, 1e-12, 10);
+        let mut worst: f64 = 0.0;
+        for k in 0..100 {
+            let t = k as f64 * 0.01;
+            let u0 = c.first_input();
+            let rep = c.update(t, &x);
+            assert_eq!(rep.gmres_iterations, 2 * n);
+            x += (p.a * x + p.b * u0) * 0.01;
+            let exact = riccati(&p, &x, 1.0, n);
+            worst = worst.max(dist(c.inputs(), &exact));
+        }
+        assert!(worst < 1e-8, "worst ‖U − U*(x)‖ = {worst:e}");
+    }
+
+    /// With few GMRES iterations and a ramped horizon the solution still converges
+    /// to the optimum once the horizon has settled (`Ḟ = −ζF`).
+    #[test]
+    fn ramped_horizon_with_few_iterations_converges_to_the_optimum() {
+        let p = lq();
+        let n = 8;
+        let mut s = fixed(n, 4);
+        s.alpha = 10.0;
+        let mut c = Cgmres::new(lq(), s).unwrap();
+        let mut x = SVector::<f64, 3>::new(1.0, -0.5, 0.8);
+        c.init(0.0, &x);
+        let mut last = CgmresReport::default();
+        for k in 0..300 {
+            let rep = c.update(k as f64 * 0.01, &x);
+            x += (p.a * x + p.b * c.first_input()) * 0.01;
+            last = rep;
+        }
+        let exact = riccati(&p, &x, c.horizon_at(3.0), n);
+        let err = dist(c.inputs(), &exact) / (exact.iter().map(|v| v * v).sum::<f64>().sqrt());
+        assert!(err < 1e-3, "relative error {err:e}, {last:?}");
+    }
+
+    #[test]
+    fn settings_validation_names_the_field() {
+        let ok = CgmresSettings::default();
+        assert!(ok.validate(12).is_ok());
+        let field = |f: fn(&mut CgmresSettings)| {
+            let mut s = ok;
+            f(&mut s);
+            s.validate(12).unwrap_err().field
+        };
+        assert_eq!(field(|s| s.steps = 0), "steps");
+        assert_eq!(field(|s| s.kmax = 0), "kmax");
+        assert_eq!(field(|s| s.kmax = 121), "kmax");
+        assert_eq!(field(|s| s.zeta = 0.0), "zeta");
+        assert_eq!(field(|s| s.fd_step = -1e-6), "fd_step");
+        assert_eq!(field(|s| s.horizon = 0.0), "horizon");
+        assert_eq!(field(|s| s.sampling_period = 0.0), "sampling_period");
+        assert_eq!(field(|s| s.alpha = f64::NAN), "alpha");
+        assert_eq!(field(|s| s.horizon = f64::INFINITY), "horizon");
+        let mut s = ok;
+        s.kmax = 0;
+        assert_eq!(
+            s.validate(12).unwrap_err().to_string(),
+            "`kmax`: must be between 1 and 120 (the number of unknowns), got 0"
+        );
+        s.kmax = 5;
+        s.alpha = -1.0; // fixed horizon: fine
+        assert!(s.validate(12).is_ok());
+        assert!(Cgmres::new(lq(), CgmresSettings { kmax: 21, ..ok }).is_err()); // 10·2 unknowns
+    }
+
+    #[test]
+    fn non_finite_state_gives_non_finite_residual_without_panic() {
+        let mut c = Cgmres::new(
+            lq(),
+            CgmresSettings {
+                kmax: 4,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        c.init(0.0, &SVector::<f64, 3>::new(1.0, 0.0, 0.0));
+        let rep = c.update(0.0, &SVector::<f64, 3>::new(f64::NAN, 0.0, 0.0));
+        assert!(!rep.residual.is_finite());
+    }
+}

@@ -1,0 +1,302 @@
+//! Matrix-free GMRES (Saad & Schultz 1986), the linear solver inside C/GMRES
+//! (Ohtsuka 2004): restart-free, at most `kmax` iterations, modified Gram–Schmidt
+//! Arnoldi, Givens rotations on the Hessenberg matrix. All workspaces are allocated
+//! by [`Gmres::new`]; [`Gmres::solve_from_residual`] allocates nothing.
+
+/// What one GMRES solve did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GmresReport {
+    /// Arnoldi iterations performed (≤ `kmax`; fewer only on an exact breakdown or a
+    /// zero or non-finite initial residual).
+    pub iterations: usize,
+    /// `‖r₀‖`, the residual of the initial guess.
+    pub initial_residual: f64,
+    /// `‖b − A x‖` of the returned `x`, as tracked by the Givens rotations (exact in
+    /// exact arithmetic).
+    pub residual: f64,
+}
+
+/// Preallocated GMRES workspace for systems of size up to `n_max` and up to
+/// `kmax_max` iterations.
+#[derive(Clone, Debug)]
+pub struct Gmres {
+    n_max: usize,
+    kmax_max: usize,
+    /// Krylov basis, `kmax_max + 1` vectors of length `n_max`, stored contiguously.
+    basis: Vec<f64>,
+    /// Hessenberg matrix, column-major, `kmax_max` columns of length `kmax_max + 1`.
+    hess: Vec<f64>,
+    cs: Vec<f64>,
+    sn: Vec<f64>,
+    g: Vec<f64>,
+    y: Vec<f64>,
+    /// Scratch for [`Gmres::solve`]'s initial residual.
+    r0: Vec<f64>,
+}
+
+/// `h_{k+1,k} ≤ BREAKDOWN ‖A v_k‖` counts as an exact breakdown: what is left of
+/// `A v_k` after orthogonalization is rounding noise.
+const BREAKDOWN: f64 = 1e-13;
+
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+#[inline]
+fn norm(a: &[f64]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// The rotation `(c, s)` with `[c s; −s c] [a; b] = [r; 0]`.
+#[inline]
+fn givens(a: f64, b: f64) -> (f64, f64) {
+    if b == 0.0 {
+        (1.0, 0.0)
+    } else {
+        let r = a.hypot(b);
+        (a / r, b / r)
+    }
+}
+
+impl Gmres {
+    /// Workspace for systems of size `n ≤ n_max` solved in `kmax ≤ kmax_max` iterations.
+    pub fn new(n_max: usize, kmax_max: usize) -> Self {
+        let kmax_max = kmax_max.max(1);
+        Self {
+            n_max,
+            kmax_max,
+            basis: vec![0.0; (kmax_max + 1) * n_max],
+            hess: vec![0.0; (kmax_max + 1) * kmax_max],
+            cs: vec![0.0; kmax_max],
+            sn: vec![0.0; kmax_max],
+            g: vec![0.0; kmax_max + 1],
+            y: vec![0.0; kmax_max],
+            r0: vec![0.0; n_max],
+        }
+    }
+
+    /// The largest system size this workspace takes.
+    pub fn n_max(&self) -> usize {
+        self.n_max
+    }
+
+    /// The largest iteration count this workspace takes.
+    pub fn kmax_max(&self) -> usize {
+        self.kmax_max
+    }
+
+    /// Solves `A x = b` from the initial guess in `x`, in at most `kmax` iterations
+    /// (clamped to the workspace and to `x.len()`). `apply(v, out)` writes `A v`.
+    /// Costs one extra `apply` for the initial residual.
+    pub fn solve<A: FnMut(&[f64], &mut [f64])>(
+        &mut self,
+        kmax: usize,
+        mut apply: A,
+        b: &[f64],
+        x: &mut [f64],
+    ) -> GmresReport {
+        let n = x.len().min(self.n_max).min(b.len());
+        let mut r0 = std::mem::take(&mut self.r0);
+        apply(&x[..n], &mut r0[..n]);
+        for (r, bi) in r0[..n].iter_mut().zip(b) {
+            *r = bi - *r;
+        }
+        let report = self.solve_from_residual(kmax, apply, &r0[..n], &mut x[..n]);
+        self.r0 = r0;
+        report
+    }
+
+    /// The GMRES correction: given `r0 = b − A x` for the current `x`, adds the
+    /// minimiser of `‖r0 − A d‖` over the Krylov space `K_k(A, r0)` to `x`
+    /// (C/GMRES computes `r0` directly from function values, saving one `apply`).
+    pub fn solve_from_residual<A: FnMut(&[f64], &mut [f64])>(
+        &mut self,
+        kmax: usize,
+        mut apply: A,
+        r0: &[f64],
+        x: &mut [f64],
+    ) -> GmresReport {
+        let n = x.len().min(self.n_max).min(r0.len());
+        let kmax = kmax.min(self.kmax_max).min(n);
+        let ld = self.kmax_max + 1; // leading dimension of `hess`
+        let beta = norm(&r0[..n]);
+        let mut report = GmresReport {
+            iterations: 0,
+            initial_residual: beta,
+            residual: beta,
+        };
+        if beta == 0.0 || !beta.is_finite() || kmax == 0 {
+            return report;
+        }
+        for (v, r) in self.basis[..n].iter_mut().zip(&r0[..n]) {
+            *v = r / beta;
+        }
+        self.g[..=kmax].fill(0.0);
+        self.g[0] = beta;
+        let mut m = 0;
+        for k in 0..kmax {
+            // w = A v_k, written into basis slot k + 1.
+            {
+                let (done, rest) = self.basis.split_at_mut((k + 1) * n);
+                apply(&done[k * n..], &mut rest[..n]);
+            }
+            // Modified Gram–Schmidt against v_0 … v_k.
+            let (done, rest) = self.basis.split_at_mut((k + 1) * n);
+            let w = &mut rest[..n];
+            let w_norm = norm(w);
+            let col = &mut self.hess[k * ld..(k + 1) * ld];
+            for (j, vj) in done.chunks_exact(n).enumerate() {
+                let hjk = dot(w, vj);
+                col[j] = hjk;
+                for (wi, vi) in w.iter_mut().zip(vj) {
+                    *wi -= hjk * vi;
+                }
+            }
+            let h_next = norm(w);
+            col[k + 1] = h_next;
+            // Previous rotations on the new column, then a new one to zero h_{k+1,k}.
+            for j in 0..k {
+                let (c, s) = (self.cs[j], self.sn[j]);
+                let (a, b) = (col[j], col[j + 1]);
+                col[j] = c * a + s * b;
+                col[j + 1] = -s * a + c * b;
+            }
+            let (c, s) = givens(col[k], col[k + 1]);
+            self.cs[k] = c;
+            self.sn[k] = s;
+            col[k] = c * col[k] + s * col[k + 1];
+            col[k + 1] = 0.0;
+            self.g[k + 1] = -s * self.g[k];
+            self.g[k] *= c;
+            m = k + 1;
+            report.residual = self.g[k + 1].abs();
+            // Breakdown: A v_k lies (to working precision) in the Krylov space, so the
+            // solution is in it too; or the operator gave non-finite values.
+            if h_next <= BREAKDOWN * w_norm || !h_next.is_finite() || col[k] == 0.0 {
+                break;
+            }
+            if k + 1 < kmax {
+                let inv = 1.0 / h_next;
+                for wi in w.iter_mut() {
+                    *wi *= inv;
+                }
+            }
+        }
+        report.iterations = m;
+        // Back substitution H y = g on the m × m upper triangle.
+        for i in (0..m).rev() {
+            let mut s = self.g[i];
+            for j in i + 1..m {
+                s -= self.hess[j * ld + i] * self.y[j];
+            }
+            let d = self.hess[i * ld + i];
+            self.y[i] = if d != 0.0 { s / d } else { 0.0 };
+        }
+        for (j, vj) in self.basis.chunks_exact(n).take(m).enumerate() {
+            let yj = self.y[j];
+            for (xi, vi) in x[..n].iter_mut().zip(vj) {
+                *xi += yj * vi;
+            }
+        }
+        report
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn random_system(n: usize, seed: u64) -> (DMatrix<f64>, DVector<f64>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        // Diagonally dominant but non-symmetric: well conditioned.
+        let a = DMatrix::from_fn(n, n, |i, j| {
+            rng.random_range(-1.0..1.0) + if i == j { 3.0 * n as f64 / 4.0 } else { 0.0 }
+        });
+        let b = DVector::from_fn(n, |_, _| rng.random_range(-1.0..1.0));
+        (a, b)
+    }
+
+    #[test]
+    fn full_gmres_matches_a_direct_solve() {
+        let n = 24;
+        let (a, b) = random_system(n, 7);
+        let exact = a.clone().lu().solve(&b).unwrap();
+        let mut g = Gmres::new(n, n);
+        let mut x = vec![0.3; n];
+        let rep = g.solve(
+            n,
+            |v, out| {
+                let av = &a * DVector::from_column_slice(v);
+                out.copy_from_slice(av.as_slice());
+            },
+            b.as_slice(),
+            &mut x,
+        );
+        let err = (DVector::from_column_slice(&x) - &exact).norm() / exact.norm();
+        assert!(err < 1e-12, "relative error {err:e}");
+        assert!(rep.residual < 1e-10 * rep.initial_residual);
+    }
+
+    #[test]
+    fn reported_residual_is_the_true_residual_and_never_grows() {
+        let n = 30;
+        let (a, b) = random_system(n, 11);
+        let mut g = Gmres::new(n, 10);
+        let mut last = f64::INFINITY;
+        for k in 1..=10 {
+            let mut x = vec![0.0; n];
+            let rep = g.solve(
+                k,
+                |v, out| {
+                    let av = &a * DVector::from_column_slice(v);
+                    out.copy_from_slice(av.as_slice());
+                },
+                b.as_slice(),
+                &mut x,
+            );
+            assert_eq!(rep.iterations, k);
+            let true_res = (&b - &a * DVector::from_column_slice(&x)).norm();
+            assert!((rep.residual - true_res).abs() < 1e-10 * b.norm(), "k={k}");
+            assert!(rep.residual <= last * (1.0 + 1e-12));
+            last = rep.residual;
+        }
+    }
+
+    #[test]
+    fn lucky_breakdown_stops_early_with_the_exact_answer() {
+        // A = diag(2, 2, 5, 5): the Krylov space of b = (1,1,1,1) has dimension 2.
+        let d = [2.0, 2.0, 5.0, 5.0];
+        let b = [1.0; 4];
+        let mut g = Gmres::new(4, 4);
+        let mut x = [0.0; 4];
+        let rep = g.solve(
+            4,
+            |v, out| {
+                for i in 0..4 {
+                    out[i] = d[i] * v[i];
+                }
+            },
+            &b,
+            &mut x,
+        );
+        assert_eq!(rep.iterations, 2);
+        for i in 0..4 {
+            assert!((x[i] - 1.0 / d[i]).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn non_finite_operator_does_not_panic() {
+        let mut g = Gmres::new(3, 3);
+        let mut x = [0.0; 3];
+        let rep = g.solve(3, |_, out| out.fill(f64::NAN), &[1.0, 2.0, 3.0], &mut x);
+        assert!(!rep.residual.is_finite() || rep.iterations <= 3);
+        let rep = g.solve_from_residual(3, |v, out| out.copy_from_slice(v), &[f64::NAN; 3], &mut x);
+        assert_eq!(rep.iterations, 0);
+        assert!(rep.residual.is_nan());
+    }
+}

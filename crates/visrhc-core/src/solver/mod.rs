@@ -1,0 +1,136 @@
+//! The optimal-control solver block (paper Sec. IV-B and Sec. VI: "C/GMRES [15]").
+//!
+//! Autogenu-style: a finite-horizon optimal control problem is one type implementing
+//! [`OcpProblem`] — its sizes fixed at compile time as const generics (`NX` states,
+//! `NU` inputs) and four functions (state equation, terminal gradient, `H_x`, `H_u`)
+//! that write into caller-provided fixed-size outputs, so the solver's hot loop has no
+//! allocation and no dynamic dispatch. [`cgmres::Cgmres`] is the generic
+//! continuation/GMRES solver of Ohtsuka (2004), [`gmres::Gmres`] its matrix-free
+//! linear solver.
+
+pub mod cgmres;
+pub mod gmres;
+
+use nalgebra::SVector;
+
+/// A finite-horizon optimal control problem
+/// `min ∫_t^{t+T} l(τ, x, u) dτ + φ_T(x(t+T))` s.t. `ẋ = f(τ, x, u)` (paper eq. 17),
+/// described by its Hamiltonian `H = l + λᵀ f`.
+///
+/// `NX` is the number of states and `NU` the number of inputs. Every function writes
+/// its result into `out` and must not allocate; non-finite inputs may give non-finite
+/// outputs but must not panic.
+pub trait OcpProblem<const NX: usize, const NU: usize> {
+    /// The state equation `ẋ = f(t, x, u)`.
+    fn state_eq(
+        &self,
+        t: f64,
+        x: &SVector<f64, NX>,
+        u: &SVector<f64, NU>,
+        out: &mut SVector<f64, NX>,
+    );
+
+    /// The terminal-cost gradient `∂φ_T/∂x (t, x)`: the costate at the end of the horizon.
+    fn terminal_grad(&self, t: f64, x: &SVector<f64, NX>, out: &mut SVector<f64, NX>);
+
+    /// `H_x(t, x, u, λ) = l_x + f_xᵀ λ`.
+    fn hx(
+        &self,
+        t: f64,
+        x: &SVector<f64, NX>,
+        u: &SVector<f64, NU>,
+        lambda: &SVector<f64, NX>,
+        out: &mut SVector<f64, NX>,
+    );
+
+    /// `H_u(t, x, u, λ) = l_u + f_uᵀ λ`.
+    fn hu(
+        &self,
+        t: f64,
+        x: &SVector<f64, NX>,
+        u: &SVector<f64, NU>,
+        lambda: &SVector<f64, NX>,
+        out: &mut SVector<f64, NU>,
+    );
+
+    /// `H_x` and `H_u` at the same point. The solver's backward sweep always needs
+    /// both; a problem can override this to share work between them.
+    #[inline]
+    fn hx_hu(
+        &self,
+        t: f64,
+        x: &SVector<f64, NX>,
+        u: &SVector<f64, NU>,
+        lambda: &SVector<f64, NX>,
+        hx: &mut SVector<f64, NX>,
+        hu: &mut SVector<f64, NU>,
+    ) {
+        self.hx(t, x, u, lambda, hx);
+        self.hu(t, x, u, lambda, hu);
+    }
+}
+
+/// A rejected setting: which field, and why.
+///
+/// Displays as "`kmax`: must be between 1 and 120 (the number of unknowns), got 0".
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("`{field}`: {reason}")]
+pub struct SettingsError {
+    /// The name of the offending field, as spelled in the settings struct.
+    pub field: &'static str,
+    /// What is wrong with it, including the value that was given.
+    pub reason: String,
+}
+
+impl SettingsError {
+    pub fn new(field: &'static str, reason: impl Into<String>) -> Self {
+        Self {
+            field,
+            reason: reason.into(),
+        }
+    }
+}
+
+/// `Ok` when `value` is finite and strictly positive; otherwise the error naming `field`.
+pub(crate) fn require_positive(field: &'static str, value: f64) -> Result<(), SettingsError> {
+    if !value.is_finite() {
+        return Err(SettingsError::new(
+            field,
+            format!("must be finite, got {value}"),
+        ));
+    }
+    if value <= 0.0 {
+        return Err(SettingsError::new(
+            field,
+            format!("must be positive, got {value}"),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn settings_error_names_the_field_and_the_value() {
+        let e = SettingsError::new(
+            "kmax",
+            "must be between 1 and 120 (the number of unknowns), got 0",
+        );
+        assert_eq!(
+            e.to_string(),
+            "`kmax`: must be between 1 and 120 (the number of unknowns), got 0"
+        );
+        assert_eq!(
+            require_positive("zeta", -1.0).unwrap_err().to_string(),
+            "`zeta`: must be positive, got -1"
+        );
+        assert_eq!(
+            require_positive("fd_step", f64::NAN)
+                .unwrap_err()
+                .to_string(),
+            "`fd_step`: must be finite, got NaN"
+        );
+    }
+}
