@@ -3,6 +3,7 @@
 //! eqs. 17–20, and the cost of eqs. 18–19 they are both measured by.
 
 pub mod passivity;
+pub mod rhc;
 pub mod rhc_problem;
 
 use crate::error_system::{ErrorState, Vector12};

@@ -107,9 +107,12 @@ impl CgmresSettings {
 /// What one [`Cgmres::update`] did (reported on every call, acados-style).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct CgmresReport {
-    /// `‖F(U, x, t)‖` of the updated `U` at the given `(t, x)`: the optimality
-    /// residual of the inputs [`Cgmres::first_input`] now returns. Non-finite when
-    /// the input or the solver state was.
+    /// `‖F(U, x̂, t + δ)‖` of the updated `U`, with `x̂ = x + δ f(t, x, u₀)` the
+    /// model's prediction of the next sample: the optimality residual of the updated
+    /// `U` at the sample it was computed for (`U ← U + δU̇` targets `t + δ`; evaluated
+    /// at `(t, x)` instead it would mostly measure that one-step lead, `≈ δ F_x ẋ`,
+    /// about ten times the tracking error on the seed loop). Non-finite when the
+    /// state or the solver state was.
     pub residual: f64,
     /// `‖b − F_U U̇‖` of the GMRES solve (forward-difference operator).
     pub gmres_residual: f64,
@@ -193,6 +196,16 @@ fn residual<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize>(
     }
 }
 
+/// `T(t) = T_f (1 − e^{−α (t − t₀)})`, or `T_f` when `α ≤ 0`.
+#[inline]
+fn horizon_at(s: &CgmresSettings, t0: f64, t: f64) -> f64 {
+    if s.alpha > 0.0 {
+        s.horizon * (1.0 - (-s.alpha * (t - t0).max(0.0)).exp())
+    } else {
+        s.horizon
+    }
+}
+
 #[inline]
 fn norm(a: &[f64]) -> f64 {
     a.iter().map(|v| v * v).sum::<f64>().sqrt()
@@ -233,12 +246,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
     /// The horizon length `T(t) = T_f (1 − e^{−α (t − t₀)})`, or `T_f` when `α ≤ 0`.
     #[inline]
     pub fn horizon_at(&self, t: f64) -> f64 {
-        let s = &self.settings;
-        if s.alpha > 0.0 {
-            s.horizon * (1.0 - (-s.alpha * (t - self.t0).max(0.0)).exp())
-        } else {
-            s.horizon
-        }
+        horizon_at(&self.settings, self.t0, t)
     }
 
     /// The optimal input sequence `U = (u₀ … u_{N−1})`, flat, `u_i = U[i·NU..(i+1)·NU]`.
@@ -400,7 +408,9 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
     /// `r₀ = (1/h − ζ) F(U, x, t) − F(U + h U̇, x_h, t_h)/h`,
     /// `A v = (F(U + h v, x_h, t_h) − F(U, x_h, t_h))/h`,
     ///
-    /// then `U ← U + δ U̇` and reports `‖F(U, x, t)‖` of the new `U`. Allocates nothing,
+    /// then `U ← U + δ U̇` and reports `‖F‖` of the new `U` at the predicted next
+    /// sample ([`CgmresReport::residual`]). Costs `kmax + 4` evaluations of `F`.
+    /// Allocates nothing,
     /// never panics; a non-finite `x` gives a non-finite residual (and leaves `U`
     /// non-finite: call [`Cgmres::init`] again).
     pub fn update(&mut self, t: f64, x: &SVector<f64, NX>) -> CgmresReport {
@@ -413,6 +423,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
         let dtau_h = self.horizon_at(t_h) / n;
         let Self {
             problem,
+            t0,
             u,
             udot,
             f,
@@ -456,7 +467,14 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
         for (ui, di) in u.iter_mut().zip(udot.iter()) {
             *ui += s.sampling_period * di;
         }
-        residual(problem, xs, t, dtau, x, u, f);
+        // The residual of the new U at the sample it was computed for: (t + δ, x̂),
+        // x̂ = x + δ f(t, x, u₀(new)), the model's prediction of the next state.
+        let t_next = t + s.sampling_period;
+        let u0 = SVector::<f64, NU>::from_column_slice(&u[..NU]);
+        problem.state_eq(t, x, &u0, &mut dx);
+        let x_next = x + dx * s.sampling_period;
+        let dtau_next = horizon_at(&s, *t0, t_next) / n;
+        residual(problem, xs, t_next, dtau_next, &x_next, u, f);
         CgmresReport {
             residual: norm(f),
             gmres_residual: g.residual,

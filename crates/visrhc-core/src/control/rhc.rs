@@ -1,0 +1,484 @@
+//! The visual motion observer-based stabilizing receding horizon controller
+//! (paper Sec. IV-B, eqs. 17–20, Theorem 1): one C/GMRES update of the FHOCP of
+//! [`super::rhc_problem`] per sample, first input applied (eq. 20), with the CLF law
+//! of Lemma 1, `u_k = (ρ/2) R⁻¹ x`, as the fallback whenever the solver's optimality
+//! residual is non-finite or too large.
+//!
+//! # Fallback and re-seeding
+//!
+//! When `‖F‖` (after the update) is non-finite or above
+//! [`RhcSettings::max_residual`], [`RhcController::update`] returns `u_k` with
+//! `fallback = true` and re-seeds the solver at the current sample as at the start:
+//! `U` = the zero-horizon solution at the current state (which *is* `u_k`, the input
+//! just applied), `U̇ = 0`, the horizon ramp restarted at the current time (so, with
+//! `α > 0`, the next update starts from `T ≈ 0` where that seed is exact and the
+//! continuation regrows the horizon), plus Newton–GMRES on the full horizon when
+//! [`RhcSettings::newton_init`] is set. A non-finite state cannot seed anything: the
+//! solver is then re-seeded at the next finite state instead. One bad step therefore
+//! never leaves a poisoned `U` or `U̇` behind.
+
+use super::rhc_problem::{prediction_state, RhcProblem};
+use super::CostWeights;
+use crate::error_system::{ErrorState, Vector12};
+use crate::solver::cgmres::{Cgmres, CgmresSettings, InitReport};
+use crate::solver::{require_positive, SettingsError};
+
+/// Newton–GMRES initialization: stop when `‖F‖` is below this…
+const NEWTON_TOLERANCE: f64 = 1e-10;
+/// …or after this many Newton steps.
+const NEWTON_ITERATIONS: usize = 10;
+
+/// The settings of the receding horizon controller. Defaults: the seed scenario's
+/// C/GMRES numbers (SPEC.md), `max_residual = 1`, no Newton initialization.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RhcSettings {
+    /// `T_f` (s), the final horizon length; default 0.02.
+    pub horizon: f64,
+    /// `N`, horizon steps; default 10.
+    pub steps: usize,
+    /// `α` (1/s), horizon ramp rate (`≤ 0`: fixed horizon); default 100.
+    pub alpha: f64,
+    /// `ζ` (1/s) of `Ḟ = −ζF`; default 500.
+    pub zeta: f64,
+    /// Forward-difference step `h`; default 1e-6.
+    pub fd_step: f64,
+    /// GMRES iterations per update, `1 ≤ kmax ≤ 12 N`; default 5.
+    pub kmax: usize,
+    /// The largest `‖F‖` whose first input is still applied; above it (or when `‖F‖`
+    /// is non-finite) the CLF law is applied instead. Default 1.0: `F` stacks
+    /// `H_u = 2R(u − u_opt-like)` over `N` steps, so with `R = I` and `N = 10`,
+    /// `‖F‖ = 1` means an RMS input error of about `1/(2√10) ≈ 0.16` per step — about
+    /// 5 % of the seed's initial input (`‖u_k(0)‖ ≈ 3.3`). On the seed closed loop
+    /// (tests below) `‖F‖` peaks at 0.02 with ρ = 6.5 and at 0.34 with ρ = 20, so the
+    /// bound only catches a solver that has really lost track.
+    pub max_residual: f64,
+    /// Newton–GMRES on the full horizon at (re-)initialization; default false (with
+    /// `α > 0` the zero-horizon start is already exact).
+    pub newton_init: bool,
+}
+
+impl Default for RhcSettings {
+    fn default() -> Self {
+        let c = CgmresSettings::default();
+        Self {
+            horizon: c.horizon,
+            steps: c.steps,
+            alpha: c.alpha,
+            zeta: c.zeta,
+            fd_step: c.fd_step,
+            kmax: c.kmax,
+            max_residual: 1.0,
+            newton_init: false,
+        }
+    }
+}
+
+impl RhcSettings {
+    /// The solver settings for sampling period `period`.
+    pub fn solver_settings(&self, period: f64) -> CgmresSettings {
+        CgmresSettings {
+            horizon: self.horizon,
+            steps: self.steps,
+            alpha: self.alpha,
+            zeta: self.zeta,
+            fd_step: self.fd_step,
+            kmax: self.kmax,
+            sampling_period: period,
+        }
+    }
+
+    /// Checks every field, naming the first bad one (the C/GMRES rules of
+    /// [`CgmresSettings::validate`] with 12 inputs, and `max_residual` finite, > 0).
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        self.solver_settings(1.0).validate(12)?;
+        require_positive("max_residual", self.max_residual)
+    }
+}
+
+/// What one controller step did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RhcStep {
+    /// The input `u = [u_c; u_e]` to apply over the next period (eq. 20, or `u_k`).
+    pub u: Vector12,
+    /// `‖F‖` of the solver after its update (non-finite on a non-finite state).
+    pub residual: f64,
+    /// True when `u` is the CLF law `u_k` because `residual` was non-finite or above
+    /// `max_residual`.
+    pub fallback: bool,
+    /// GMRES iterations of the update.
+    pub gmres_iterations: usize,
+}
+
+/// The stabilizing receding horizon controller of eqs. 17–20.
+#[derive(Clone, Debug)]
+pub struct RhcController {
+    solver: Cgmres<RhcProblem, 12, 12>,
+    settings: RhcSettings,
+    weights: CostWeights,
+    /// Set when the solver has no valid seed (never initialized, or the last
+    /// fallback happened at a non-finite state).
+    needs_init: bool,
+    fallbacks: usize,
+}
+
+fn check_weights(w: &CostWeights) -> Result<(), SettingsError> {
+    for (field, q) in [
+        ("q_pc", w.q_pc),
+        ("q_rc", w.q_rc),
+        ("q_pe", w.q_pe),
+        ("q_re", w.q_re),
+    ] {
+        if !(q.is_finite() && q >= 0.0) {
+            return Err(SettingsError::new(
+                field,
+                format!("must be finite and ≥ 0, got {q}"),
+            ));
+        }
+    }
+    for (i, r) in w.r.iter().enumerate() {
+        if !(r.is_finite() && *r > 0.0) {
+            return Err(SettingsError::new(
+                "r",
+                format!("entry {i} must be finite and positive (R > 0), got {r}"),
+            ));
+        }
+    }
+    require_positive("rho", w.rho)
+}
+
+impl RhcController {
+    /// Validates settings, weights and the period `δ` (field `period`) and allocates
+    /// everything the loop needs.
+    pub fn new(
+        settings: RhcSettings,
+        weights: CostWeights,
+        period: f64,
+    ) -> Result<Self, SettingsError> {
+        settings.validate()?;
+        check_weights(&weights)?;
+        require_positive("period", period)?;
+        let solver = Cgmres::new(RhcProblem::new(weights), settings.solver_settings(period))?;
+        Ok(Self {
+            solver,
+            settings,
+            weights,
+            needs_init: true,
+            fallbacks: 0,
+        })
+    }
+
+    pub fn settings(&self) -> &RhcSettings {
+        &self.settings
+    }
+
+    pub fn weights(&self) -> &CostWeights {
+        &self.weights
+    }
+
+    /// The solver, for inspection (`inputs()`, `horizon_at(t)`).
+    pub fn solver(&self) -> &Cgmres<RhcProblem, 12, 12> {
+        &self.solver
+    }
+
+    /// How many updates fell back to the CLF law so far.
+    pub fn fallbacks(&self) -> usize {
+        self.fallbacks
+    }
+
+    fn seed(&mut self, t: f64, z: &Vector12) -> InitReport {
+        self.needs_init = false;
+        if self.settings.newton_init {
+            self.solver
+                .init_newton(t, z, NEWTON_TOLERANCE, NEWTON_ITERATIONS)
+        } else {
+            self.solver.init(t, z)
+        }
+    }
+
+    /// Initializes the solver at `(t₀, s)`: zero-horizon solution (the CLF law),
+    /// horizon ramp starting at `t₀`, optional Newton–GMRES.
+    pub fn init(&mut self, t0: f64, s: &ErrorState) -> InitReport {
+        let z = prediction_state(s);
+        self.seed(t0, &z)
+    }
+
+    /// One sample: `z` from `s` (`r = so3_log(R)`), one C/GMRES update, the first
+    /// input (eq. 20) — or the CLF law with `fallback = true` (module doc). Allocates
+    /// nothing and never panics; a non-finite state gives a non-finite residual and
+    /// the fallback.
+    pub fn update(&mut self, t: f64, s: &ErrorState) -> RhcStep {
+        let z = prediction_state(s);
+        let finite = z.iter().all(|v| v.is_finite());
+        if self.needs_init && finite {
+            self.seed(t, &z);
+        }
+        let rep = self.solver.update(t, &z);
+        if rep.residual.is_finite() && rep.residual <= self.settings.max_residual {
+            return RhcStep {
+                u: self.solver.first_input(),
+                residual: rep.residual,
+                fallback: false,
+                gmres_iterations: rep.gmres_iterations,
+            };
+        }
+        self.fallbacks += 1;
+        if finite {
+            self.seed(t, &z);
+        } else {
+            self.needs_init = true;
+        }
+        RhcStep {
+            u: self.weights.clf_law(&s.x),
+            residual: rep.residual,
+            fallback: true,
+            gmres_iterations: rep.gmres_iterations,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lie::{Pose, Twist};
+    use nalgebra::Vector3;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use std::f64::consts::FRAC_PI_2;
+
+    const DELTA: f64 = 0.002;
+
+    fn seed_weights(rho: f64) -> CostWeights {
+        CostWeights {
+            q_pc: 10.0,
+            q_rc: 10.0,
+            q_pe: 10.0,
+            q_re: 10.0,
+            r: Vector12::repeat(1.0),
+            rho,
+        }
+    }
+
+    /// The seed's "previous" case: `g_ec = g_cdf⁻¹ g_co(0)`, `g_ee = I`.
+    fn seed_case() -> (Pose, Pose) {
+        let g_co = Pose::from_parts(Vector3::new(0.2, 0.2, -1.35), Vector3::zeros());
+        let g_cdf = Pose::from_parts(
+            Vector3::new(-0.23, -0.3, -1.35),
+            Vector3::new(0.0, 0.0, FRAC_PI_2),
+        );
+        (g_cdf.inverse().compose(&g_co), Pose::identity())
+    }
+
+    struct Run {
+        cost: f64,
+        final_error: f64,
+        settle_time: Option<f64>,
+        fallbacks: usize,
+        max_residual: f64,
+        mean_residual: f64,
+    }
+
+    /// Integrates the error system exactly (`g ← exp(−u^ δ) g`) for 6 s under the RHC
+    /// (`rhc = true`) or the CLF law; `∫ l dt` by the left rectangle rule (the input is
+    /// held over each period).
+    fn simulate(w: CostWeights, g_ec: Pose, g_ee: Pose, rhc: bool) -> Run {
+        let mut ctrl = RhcController::new(RhcSettings::default(), w, DELTA).unwrap();
+        let (mut g_ec, mut g_ee) = (g_ec, g_ee);
+        let steps = (6.0 / DELTA).round() as usize;
+        let mut run = Run {
+            cost: 0.0,
+            final_error: 0.0,
+            settle_time: None,
+            fallbacks: 0,
+            max_residual: 0.0,
+            mean_residual: 0.0,
+        };
+        ctrl.init(0.0, &ErrorState::from_poses(g_ec, g_ee));
+        for k in 0..=steps {
+            let t = k as f64 * DELTA;
+            let s = ErrorState::from_poses(g_ec, g_ee);
+            let err = s.x.norm();
+            if err < 1e-6 {
+                run.settle_time.get_or_insert(t);
+            } else {
+                run.settle_time = None;
+            }
+            run.final_error = err;
+            if k == steps {
+                break;
+            }
+            let u = if rhc {
+                let step = ctrl.update(t, &s);
+                run.fallbacks += step.fallback as usize;
+                run.max_residual = run.max_residual.max(step.residual);
+                run.mean_residual += step.residual / steps as f64;
+                step.u
+            } else {
+                w.clf_law(&s.x)
+            };
+            run.cost += w.stage_cost(&s, &u) * DELTA;
+            let uc = Twist::from_column_slice(&u.as_slice()[..6]);
+            let ue = Twist::from_column_slice(&u.as_slice()[6..]);
+            g_ec = Pose::exp(&(uc * -DELTA)).compose(&g_ec);
+            g_ee = Pose::exp(&(ue * -DELTA)).compose(&g_ee);
+        }
+        run
+    }
+
+    #[test]
+    fn closed_loop_converges_from_rotation_errors_up_to_half_pi_without_fallbacks() {
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let mut cases = vec![seed_case()];
+        let axis = |rng: &mut ChaCha8Rng| {
+            Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+            )
+            .normalize()
+        };
+        let pos = |rng: &mut ChaCha8Rng| {
+            Vector3::new(
+                rng.random_range(-0.5..0.5),
+                rng.random_range(-0.5..0.5),
+                rng.random_range(-0.5..0.5),
+            )
+        };
+        for i in 0..6 {
+            let (tc, te) = if i == 0 {
+                (FRAC_PI_2, FRAC_PI_2)
+            } else {
+                (
+                    rng.random_range(0.0..FRAC_PI_2),
+                    rng.random_range(0.0..FRAC_PI_2),
+                )
+            };
+            let (ac, ae) = (axis(&mut rng), axis(&mut rng));
+            cases.push((
+                Pose::from_parts(pos(&mut rng), ac * tc),
+                Pose::from_parts(pos(&mut rng), ae * te),
+            ));
+        }
+        for (i, (g_ec, g_ee)) in cases.into_iter().enumerate() {
+            let run = simulate(seed_weights(6.5), g_ec, g_ee, true);
+            println!(
+                "case {i}: final ‖x‖ = {:.2e}, below 1e-6 from t = {:?} s, ‖F‖ max {:.2e} mean {:.2e}, ∫l = {:.6}",
+                run.final_error, run.settle_time, run.max_residual, run.mean_residual, run.cost
+            );
+            assert_eq!(run.fallbacks, 0, "case {i}");
+            assert!(
+                run.final_error < 1e-6 && run.settle_time.is_some(),
+                "case {i}"
+            );
+        }
+    }
+
+    #[test]
+    fn rhc_cost_compared_with_the_clf_law_on_the_seed_case() {
+        let (g_ec, g_ee) = seed_case();
+        for rho in [6.5, 20.0] {
+            let w = seed_weights(rho);
+            let rhc = simulate(w, g_ec, g_ee, true);
+            let clf = simulate(w, g_ec, g_ee, false);
+            println!(
+                "ρ = {rho}: ∫l RHC = {:.6} (fallbacks {}, ‖F‖ max {:.2e}, settles {:?} s), ∫l CLF u_k = {:.6} (settles {:?} s), ratio {:.4}",
+                rhc.cost, rhc.fallbacks, rhc.max_residual, rhc.settle_time, clf.cost, clf.settle_time, rhc.cost / clf.cost
+            );
+            assert_eq!(rhc.fallbacks, 0);
+            assert!(rhc.final_error < 1e-6 && clf.final_error < 1e-6);
+            // The RHC optimises the very cost it is measured by; it must not lose to u_k.
+            assert!(rhc.cost <= clf.cost * (1.0 + 1e-9), "ρ = {rho}");
+        }
+    }
+
+    #[test]
+    fn non_finite_state_falls_back_and_the_next_finite_state_recovers() {
+        let w = seed_weights(6.5);
+        let mut ctrl = RhcController::new(RhcSettings::default(), w, DELTA).unwrap();
+        let (g_ec, g_ee) = seed_case();
+        let s = ErrorState::from_poses(g_ec, g_ee);
+        ctrl.init(0.0, &s);
+        for k in 0..20 {
+            assert!(!ctrl.update(k as f64 * DELTA, &s).fallback);
+        }
+        let mut bad = s;
+        bad.g_ec.pos.x = f64::NAN;
+        bad.x[0] = f64::NAN;
+        let step = ctrl.update(20.0 * DELTA, &bad);
+        assert!(step.fallback && !step.residual.is_finite());
+        let step = ctrl.update(21.0 * DELTA, &s);
+        assert!(!step.fallback && step.residual.is_finite(), "{step:?}");
+        // The re-seed restarted the ramp: the first input is the CLF law again.
+        assert!((step.u - w.clf_law(&s.x)).norm() < 1e-2 * w.clf_law(&s.x).norm());
+        assert_eq!(ctrl.fallbacks(), 1);
+    }
+
+    #[test]
+    fn large_residual_falls_back_to_the_clf_law() {
+        let w = seed_weights(6.5);
+        let settings = RhcSettings {
+            max_residual: 1e-300,
+            ..Default::default()
+        };
+        let mut ctrl = RhcController::new(settings, w, DELTA).unwrap();
+        let (g_ec, g_ee) = seed_case();
+        let s = ErrorState::from_poses(g_ec, g_ee);
+        ctrl.init(0.0, &s);
+        let _ = ctrl.update(0.0, &s);
+        let step = ctrl.update(0.01, &s);
+        assert!(step.fallback);
+        assert_eq!(step.u, w.clf_law(&s.x));
+    }
+
+    #[test]
+    fn settings_and_weights_are_validated_by_field() {
+        let w = seed_weights(6.5);
+        let err =
+            |s: RhcSettings, w: CostWeights, d: f64| RhcController::new(s, w, d).unwrap_err().field;
+        let d = RhcSettings::default();
+        assert_eq!(
+            err(
+                RhcSettings {
+                    max_residual: 0.0,
+                    ..d
+                },
+                w,
+                DELTA
+            ),
+            "max_residual"
+        );
+        assert_eq!(
+            err(
+                RhcSettings {
+                    max_residual: f64::NAN,
+                    ..d
+                },
+                w,
+                DELTA
+            ),
+            "max_residual"
+        );
+        assert_eq!(err(RhcSettings { kmax: 121, ..d }, w, DELTA), "kmax");
+        assert_eq!(err(RhcSettings { steps: 0, ..d }, w, DELTA), "steps");
+        assert_eq!(err(d, w, 0.0), "period");
+        assert_eq!(err(d, CostWeights { rho: -1.0, ..w }, DELTA), "rho");
+        let mut bad = w;
+        bad.r[3] = 0.0;
+        let e = RhcController::new(d, bad, DELTA).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "`r`: entry 3 must be finite and positive (R > 0), got 0"
+        );
+        assert_eq!(
+            err(
+                d,
+                CostWeights {
+                    q_re: f64::INFINITY,
+                    ..w
+                },
+                DELTA
+            ),
+            "q_re"
+        );
+        assert!(RhcController::new(d, w, DELTA).is_ok());
+    }
+}
