@@ -48,7 +48,7 @@ pub struct RhcSettings {
     /// is non-finite) the CLF law is applied instead. Default 1.0: `F` stacks
     /// `H_u = 2R(u − u_opt-like)` over `N` steps, so with `R = I` and `N = 10`,
     /// `‖F‖ = 1` means an RMS input error of about `1/(2√10) ≈ 0.16` per step — about
-    /// 5 % of the seed's initial input (`‖u_k(0)‖ ≈ 3.3`). On the seed closed loop
+    /// 4 % of the seed's initial input (`‖u_k(0)‖ ≈ 3.9`). On the seed closed loop
     /// (tests below) `‖F‖` peaks at 0.02 with ρ = 6.5 and at 0.34 with ρ = 20, so the
     /// bound only catches a solver that has really lost track.
     pub max_residual: f64,
