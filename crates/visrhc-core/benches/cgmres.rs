@@ -1,0 +1,100 @@
+//! Time of one C/GMRES update on the seed problem (N = 10, kmax = 5, 12 states and
+//! inputs) over the states of a real closed loop (the seed's "previous" case, 6 s at
+//! δ = 2 ms). Prints p50/p99 of per-update wall times measured one by one, then runs
+//! criterion on the same replay.
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::Vector3;
+use visrhc_core::control::rhc::{RhcController, RhcSettings};
+use visrhc_core::control::CostWeights;
+use visrhc_core::error_system::{ErrorState, Vector12};
+use visrhc_core::lie::{Pose, Twist};
+
+const DELTA: f64 = 0.002;
+
+fn weights() -> CostWeights {
+    CostWeights {
+        q_pc: 10.0,
+        q_rc: 10.0,
+        q_pe: 10.0,
+        q_re: 10.0,
+        r: Vector12::repeat(1.0),
+        rho: 6.5,
+    }
+}
+
+fn controller() -> RhcController {
+    RhcController::new(RhcSettings::default(), weights(), DELTA).unwrap()
+}
+
+/// The error states of the closed loop under the RHC.
+fn closed_loop_states() -> Vec<ErrorState> {
+    let g_co = Pose::from_parts(Vector3::new(0.2, 0.2, -1.35), Vector3::zeros());
+    let g_cdf = Pose::from_parts(
+        Vector3::new(-0.23, -0.3, -1.35),
+        Vector3::new(0.0, 0.0, std::f64::consts::FRAC_PI_2),
+    );
+    let mut g_ec = g_cdf.inverse().compose(&g_co);
+    let mut g_ee = Pose::identity();
+    let mut ctrl = controller();
+    let mut states = Vec::new();
+    ctrl.init(0.0, &ErrorState::from_poses(g_ec, g_ee));
+    for k in 0..3000 {
+        let s = ErrorState::from_poses(g_ec, g_ee);
+        states.push(s);
+        let u = ctrl.update(k as f64 * DELTA, &s).u;
+        g_ec = Pose::exp(&(Twist::from_column_slice(&u.as_slice()[..6]) * -DELTA)).compose(&g_ec);
+        g_ee = Pose::exp(&(Twist::from_column_slice(&u.as_slice()[6..]) * -DELTA)).compose(&g_ee);
+    }
+    states
+}
+
+fn percentiles(states: &[ErrorState]) {
+    let mut times = Vec::with_capacity(states.len() * 10);
+    for _pass in 0..10 {
+        let mut ctrl = controller();
+        ctrl.init(0.0, &states[0]);
+        for (k, s) in states.iter().enumerate() {
+            let t0 = Instant::now();
+            let step = ctrl.update(k as f64 * DELTA, black_box(s));
+            times.push(t0.elapsed().as_nanos() as f64 * 1e-3);
+            black_box(step);
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    let q = |p: f64| times[((times.len() - 1) as f64 * p).round() as usize];
+    println!(
+        "rhc update, {} samples: p50 {:.2} µs, p90 {:.2} µs, p99 {:.2} µs, max {:.2} µs",
+        times.len(),
+        q(0.5),
+        q(0.9),
+        q(0.99),
+        q(1.0)
+    );
+}
+
+fn bench(c: &mut Criterion) {
+    let states = closed_loop_states();
+    percentiles(&states);
+    let mut ctrl = controller();
+    let mut k = 0;
+    c.bench_function("rhc_update_seed_closed_loop", |b| {
+        b.iter(|| {
+            if k == states.len() {
+                k = 0;
+            }
+            if k == 0 {
+                ctrl.init(0.0, &states[0]);
+            }
+            let step = ctrl.update(k as f64 * DELTA, black_box(&states[k]));
+            k += 1;
+            black_box(step)
+        })
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
