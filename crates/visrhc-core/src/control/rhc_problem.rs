@@ -116,31 +116,17 @@ const GAMMA_SERIES: [f64; 30] = [
     3.908673621140289e-48,
 ];
 
-/// Horner in `z = θ²` over the first `n` coefficients of both series at once.
+/// Horner in `z = θ²` over the first `N` coefficients of both series at once
+/// (fixed `N`: unrolled, two independent chains).
 #[inline(always)]
-fn series2(z: f64, n: usize) -> (f64, f64) {
-    let mut b = 0.0;
-    let mut g = 0.0;
-    for (cb, cg) in BETA_SERIES[..n].iter().zip(&GAMMA_SERIES[..n]).rev() {
-        b = b * z + cb;
-        g = g * z + cg;
+fn series2<const N: usize>(z: f64) -> (f64, f64) {
+    let mut b = BETA_SERIES[N - 1];
+    let mut g = GAMMA_SERIES[N - 1];
+    for k in (0..N - 1).rev() {
+        b = b * z + BETA_SERIES[k];
+        g = g * z + GAMMA_SERIES[k];
     }
     (b, g)
-}
-
-/// Series terms for 1e-16 relative accuracy on the bracket of `θ²` (checked with
-/// mpmath on each bracket).
-#[inline(always)]
-fn series_terms(theta2: f64) -> usize {
-    if theta2 < 0.25 {
-        8
-    } else if theta2 < 2.25 {
-        14
-    } else if theta2 < 5.0625 {
-        19
-    } else {
-        30
-    }
 }
 
 /// `β(θ) = 1/θ² − cot(θ/2)/(2θ)`, the `r^²` coefficient of `J_l⁻¹(r)`, from `θ²`.
@@ -154,7 +140,16 @@ pub fn beta(theta2: f64) -> f64 {
 #[inline]
 pub fn beta_gamma(theta2: f64) -> (f64, f64) {
     if theta2 < SERIES_SWITCH_THETA2 {
-        series2(theta2, series_terms(theta2))
+        // Terms for 1e-16 relative accuracy on each bracket (checked with mpmath).
+        if theta2 < 0.25 {
+            series2::<8>(theta2)
+        } else if theta2 < 2.25 {
+            series2::<14>(theta2)
+        } else if theta2 < 5.0625 {
+            series2::<19>(theta2)
+        } else {
+            series2::<30>(theta2)
+        }
     } else {
         let theta = theta2.sqrt();
         let b = 1.0 / theta2 - 1.0 / (2.0 * theta * (0.5 * theta).tan());
@@ -435,6 +430,7 @@ mod tests {
     }
 
     /// 40-digit values of β and β'/θ (mpmath).
+    #[allow(clippy::excessive_precision)] // the reference digits as mpmath printed them
     const REFERENCE: [(f64, f64, f64); 10] = [
         (1e-3, 0.083333334722222255291, 0.0027777779100529150132),
         (0.3, 0.08345860179452761332, 0.0027897228403548615213),
@@ -456,7 +452,7 @@ mod tests {
             assert!(((gg - g) / g).abs() < 3e-15, "γ({th}) = {gg}, want {g}");
         }
         // Both branches at the switch point θ = 3.
-        let (bs, gs) = series2(SERIES_SWITCH_THETA2, 30);
+        let (bs, gs) = series2::<30>(SERIES_SWITCH_THETA2);
         let (bc, gc) = beta_gamma(SERIES_SWITCH_THETA2);
         assert!(((bs - bc) / bc).abs() < 1e-15, "{bs} vs {bc}");
         assert!(((gs - gc) / gc).abs() < 2e-15, "{gs} vs {gc}");

@@ -600,8 +600,10 @@ mod tests {
         let x0 = SVector::<f64, 3>::new(1.0, -0.5, 0.8);
         // u = −R⁻¹ Bᵀ S x₀.
         let expect = -(p.r.try_inverse().unwrap() * p.b.transpose() * p.s * x0);
-        let mut s = CgmresSettings::default();
-        s.kmax = 4;
+        let s = CgmresSettings {
+            kmax: 4,
+            ..Default::default()
+        };
         let mut c = Cgmres::new(lq(), s).unwrap();
         let rep = c.init(0.0, &x0);
         for ui in c.inputs().chunks_exact(2) {
