@@ -20,3 +20,4 @@ pub mod planner;
 pub mod scenario;
 pub mod servo;
 pub mod sim;
+pub mod solver;
