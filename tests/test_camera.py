@@ -23,8 +23,8 @@ def test_projection_is_eq_3(seed_camera, seed_points):
 
 @settings(max_examples=60, deadline=None)
 @given(
-    st.lists(st.floats(-1, 1), min_size=6, max_size=6).map(np.array),
-    st.lists(st.floats(-0.4, 0.4), min_size=3, max_size=3).map(np.array),
+    v=st.lists(st.floats(-1, 1), min_size=6, max_size=6).map(np.array),
+    w=st.lists(st.floats(-0.4, 0.4), min_size=3, max_size=3).map(np.array),
 )
 def test_image_jacobian_matches_finite_differences(v, w, seed_camera, seed_points):
     g = pose([0.1, -0.1, -1.3], w)

@@ -38,7 +38,6 @@ def test_compose_inverse_adjoint_match_spatialmath(a, b):
 @settings(max_examples=200, deadline=None)
 @given(st.lists(finite, min_size=3, max_size=3).map(np.array))
 def test_hat_vee_and_phi(w):
-    np.testing.assert_allclose(visrhc.hat(w), SO3.Exp(w).log() if False else visrhc.hat(w))
     a = np.array([0.3, -1.0, 0.2])
     np.testing.assert_allclose(visrhc.hat(w) @ a, np.cross(w, a), atol=1e-12)
     np.testing.assert_allclose(visrhc.vee(visrhc.hat(w)), w, atol=1e-15)
