@@ -8,6 +8,7 @@ use nalgebra::{DMatrix, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::camera::{Camera, MIN_DEPTH};
+use crate::control::rhc::RhcSettings;
 use crate::control::CostWeights;
 use crate::error_system::Vector12;
 use crate::lie::{Pose, Twist};
@@ -424,7 +425,7 @@ impl Scenario {
             }
         };
         if let Some(r) = &spec.rhc {
-            check_rhc(r, spec.simulation.period)?;
+            check_rhc(r)?;
         }
         if let Some(p) = &spec.planner {
             check_planner_kind(p)?;
@@ -474,6 +475,11 @@ impl Scenario {
             Some(p) => navigation_settings(p, self.points.len()).unwrap_or_default(),
             None => NavigationSettings::default(),
         }
+    }
+
+    /// The settings of the receding horizon controller (None without an `[rhc]` table).
+    pub fn rhc_settings(&self) -> Option<RhcSettings> {
+        self.spec.rhc.as_ref().map(rhc_settings)
     }
 
     /// The number of feature points `m`.
@@ -842,34 +848,34 @@ fn check_cost(c: &CostSpec, warnings: &mut Vec<String>) -> Result<CostWeights, S
     Ok(w)
 }
 
-fn check_rhc(r: &RhcSpec, period: f64) -> Result<(), ScenarioError> {
-    positive("rhc.horizon", r.horizon)?;
-    if r.steps < 1 {
-        return Err(ScenarioError::new("rhc.steps", "must be ≥ 1, got 0"));
+/// The controller settings of an `[rhc]` table.
+fn rhc_settings(r: &RhcSpec) -> RhcSettings {
+    RhcSettings {
+        horizon: r.horizon,
+        steps: r.steps,
+        alpha: r.alpha,
+        zeta: r.zeta,
+        fd_step: r.fd_step,
+        kmax: r.kmax,
+        max_residual: r
+            .max_residual
+            .unwrap_or(RhcSettings::default().max_residual),
+        newton_init: r.newton_init,
     }
+}
+
+fn check_rhc(r: &RhcSpec) -> Result<(), ScenarioError> {
+    // The solver's own rules (N ≥ 1, 1 ≤ kmax ≤ 12N, ζ, h, T_f > 0, all finite) …
+    rhc_settings(r)
+        .validate()
+        .map_err(|e| ScenarioError::new(format!("rhc.{}", e.field), e.reason))?;
+    // … and a bound on the memory a horizon may take.
     if r.steps > 1000 {
         return Err(ScenarioError::new(
             "rhc.steps",
             format!("must be ≤ 1000, got {}", r.steps),
         ));
     }
-    finite("rhc.alpha", r.alpha)?;
-    positive("rhc.zeta", r.zeta)?;
-    positive("rhc.fd_step", r.fd_step)?;
-    let unknowns = r.steps * 12;
-    if r.kmax < 1 || r.kmax > unknowns {
-        return Err(ScenarioError::new(
-            "rhc.kmax",
-            format!(
-                "must be between 1 and {unknowns} (the number of unknowns, 12 N), got {}",
-                r.kmax
-            ),
-        ));
-    }
-    if let Some(m) = r.max_residual {
-        positive("rhc.max_residual", m)?;
-    }
-    let _ = period;
     Ok(())
 }
 

@@ -12,6 +12,7 @@ use nalgebra::{Vector2, Vector3};
 
 use crate::camera::{Camera, ProjectionFault};
 use crate::control::passivity::PassivityController;
+use crate::control::rhc::RhcController;
 use crate::control::CostWeights;
 use crate::error_system::{camera_command, ErrorState, Vector12};
 use crate::lie::{Pose, Twist};
@@ -23,6 +24,9 @@ use crate::planner::DesiredMotion;
 pub enum Controller {
     /// `u = K x` (eq. 15).
     Passivity(PassivityController),
+    /// The stabilizing receding horizon law (eq. 20) on C/GMRES, with the CLF
+    /// fallback `u_k = (ρ/2)R⁻¹x` where the solver's residual is not trustworthy.
+    Rhc(Box<RhcController>),
 }
 
 /// What the controller did at one sample.
@@ -39,19 +43,34 @@ impl Controller {
     pub fn name(&self) -> &'static str {
         match self {
             Self::Passivity(_) => "passivity",
+            Self::Rhc(_) => "rhc",
         }
     }
 
     /// Called once with the first error state, before the first [`Self::update`].
-    pub fn init(&mut self, _t: f64, _err: &ErrorState) {}
+    /// For the receding horizon law: the zero-horizon start of C/GMRES.
+    pub fn init(&mut self, t: f64, err: &ErrorState) {
+        if let Self::Rhc(c) = self {
+            c.init(t, err);
+        }
+    }
 
-    pub fn update(&mut self, _t: f64, err: &ErrorState) -> ControlStep {
+    /// The input `u = [u_c; u_e]` for this sample; allocation-free.
+    pub fn update(&mut self, t: f64, err: &ErrorState) -> ControlStep {
         match self {
             Self::Passivity(k) => ControlStep {
                 u: k.control(&err.x),
                 residual: f64::NAN,
                 fallback: false,
             },
+            Self::Rhc(c) => {
+                let step = c.update(t, err);
+                ControlStep {
+                    u: step.u,
+                    residual: step.residual,
+                    fallback: step.fallback,
+                }
+            }
         }
     }
 }

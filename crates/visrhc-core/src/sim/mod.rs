@@ -19,6 +19,7 @@ use nalgebra::Vector2;
 
 use crate::camera::ProjectionFault;
 use crate::control::passivity::PassivityController;
+use crate::control::rhc::RhcController;
 use crate::planner::{DesiredMotion, NavigationPlanner};
 use crate::scenario::{ControllerKind, Scenario, ScenarioError};
 use crate::servo::{Controller, ServoFault, ServoLoop};
@@ -84,10 +85,14 @@ fn build_controller(s: &Scenario, kind: ControllerKind) -> Result<Controller, Sc
         ControllerKind::Passivity => Ok(Controller::Passivity(PassivityController::new(
             s.passivity_gains,
         ))),
-        ControllerKind::Rhc => Err(ScenarioError::new(
-            "controller",
-            "the rhc controller is not available in this build",
-        )),
+        ControllerKind::Rhc => {
+            let settings = s.rhc_settings().ok_or_else(|| {
+                ScenarioError::new("rhc", "the rhc controller needs an [rhc] table")
+            })?;
+            RhcController::new(settings, s.weights, s.spec.simulation.period)
+                .map(|c| Controller::Rhc(Box::new(c)))
+                .map_err(|e| ScenarioError::new(format!("rhc.{}", e.field), e.reason))
+        }
     }
 }
 
