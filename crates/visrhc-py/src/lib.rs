@@ -6,6 +6,9 @@
 //! field, and catches any panic of the core as a `RuntimeError`, so no panic reaches
 //! Python.
 
+// `!(x < y)` is deliberate: unlike `x >= y` it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use nalgebra::{Matrix3, Matrix4, Vector2, Vector3, Vector6};
@@ -22,6 +25,10 @@ use visrhc_core::lie::{self, Pose, Twist};
 use visrhc_core::scenario::{ControllerKind, Scenario, ScenarioSpec};
 use visrhc_core::sim::{self, DesiredKind, SimOptions};
 
+mod bench;
+mod planner;
+mod solver;
+
 pyo3::create_exception!(
     _core,
     ScenarioError,
@@ -30,7 +37,7 @@ pyo3::create_exception!(
 );
 
 /// Runs `f`, turning a panic of the core into a `RuntimeError`.
-fn guard<T>(what: &str, f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+pub(crate) fn guard<T>(what: &str, f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
     match catch_unwind(AssertUnwindSafe(f)) {
         Ok(r) => r,
         Err(e) => {
@@ -46,11 +53,11 @@ fn guard<T>(what: &str, f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
     }
 }
 
-fn value_error(name: &str, reason: impl std::fmt::Display) -> PyErr {
+pub(crate) fn value_error(name: &str, reason: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(format!("{name}: {reason}"))
 }
 
-fn all_finite<'a>(name: &str, it: impl IntoIterator<Item = &'a f64>) -> PyResult<()> {
+pub(crate) fn all_finite<'a>(name: &str, it: impl IntoIterator<Item = &'a f64>) -> PyResult<()> {
     if it.into_iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
@@ -58,7 +65,7 @@ fn all_finite<'a>(name: &str, it: impl IntoIterator<Item = &'a f64>) -> PyResult
     }
 }
 
-fn pose_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Pose> {
+pub(crate) fn pose_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Pose> {
     let shape = a.shape();
     if shape != [4, 4] {
         return Err(value_error(
@@ -86,7 +93,7 @@ fn pose_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Pose> {
     Ok(g)
 }
 
-fn rot_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Matrix3<f64>> {
+pub(crate) fn rot_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Matrix3<f64>> {
     let shape = a.shape();
     if shape != [3, 3] {
         return Err(value_error(
@@ -106,7 +113,7 @@ fn rot_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Matrix3<f64>> {
     Ok(r)
 }
 
-fn vec_arg<const N: usize>(name: &str, a: &PyReadonlyArray1<f64>) -> PyResult<[f64; N]> {
+pub(crate) fn vec_arg<const N: usize>(name: &str, a: &PyReadonlyArray1<f64>) -> PyResult<[f64; N]> {
     let v = a.as_array();
     if v.len() != N {
         return Err(value_error(
@@ -122,11 +129,11 @@ fn vec_arg<const N: usize>(name: &str, a: &PyReadonlyArray1<f64>) -> PyResult<[f
     Ok(out)
 }
 
-fn twist_arg(name: &str, a: &PyReadonlyArray1<f64>) -> PyResult<Twist> {
+pub(crate) fn twist_arg(name: &str, a: &PyReadonlyArray1<f64>) -> PyResult<Twist> {
     Ok(Vector6::from(vec_arg::<6>(name, a)?))
 }
 
-fn points_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Vec<Vector3<f64>>> {
+pub(crate) fn points_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Vec<Vector3<f64>>> {
     let shape = a.shape();
     if shape.len() != 2 || shape[1] != 3 || shape[0] == 0 {
         return Err(value_error(
@@ -141,13 +148,13 @@ fn points_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Vec<Vector3<f64
         .collect())
 }
 
-fn pose_out<'py>(py: Python<'py>, g: &Pose) -> PyResult<Bound<'py, PyArray2<f64>>> {
+pub(crate) fn pose_out<'py>(py: Python<'py>, g: &Pose) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let m = g.to_matrix();
     let v: Vec<f64> = (0..16).map(|k| m[(k / 4, k % 4)]).collect();
     v.into_pyarray(py).reshape([4, 4])
 }
 
-fn mat_out<'py>(
+pub(crate) fn mat_out<'py>(
     py: Python<'py>,
     data: Vec<f64>,
     rows: usize,
@@ -156,7 +163,7 @@ fn mat_out<'py>(
     data.into_pyarray(py).reshape([rows, cols])
 }
 
-fn vec_out<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
+pub(crate) fn vec_out<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
     PyArray1::from_slice(py, v)
 }
 
@@ -402,8 +409,8 @@ impl PyCamera {
 
 /// A checked scenario (see `scenarios/seed.toml` for the format).
 #[pyclass(name = "Scenario", module = "visrhc._core", frozen)]
-struct PyScenario {
-    inner: Scenario,
+pub(crate) struct PyScenario {
+    pub(crate) inner: Scenario,
 }
 
 #[pymethods]
@@ -502,7 +509,7 @@ impl PyScenario {
     }
 }
 
-fn parse_choice<T>(
+pub(crate) fn parse_choice<T>(
     name: &str,
     v: Option<&str>,
     parse: fn(&str) -> Option<T>,
@@ -612,5 +619,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(hat, m)?)?;
     m.add_function(wrap_pyfunction!(vee, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    solver::register(m)?;
+    bench::register(m)?;
+    planner::register(m)?;
     Ok(())
 }

@@ -1,0 +1,87 @@
+//! Timing entry points for `visrhc bench`: the loops run in Rust, Python only reads
+//! the distributions.
+
+use numpy::{IntoPyArray, PyArray1};
+use pyo3::prelude::*;
+
+use visrhc_core::bench;
+use visrhc_core::scenario::ControllerKind;
+use visrhc_core::sim::{DesiredKind, SimOptions};
+
+use crate::{guard, parse_choice, PyScenario, ScenarioError};
+
+fn scenario_err(e: visrhc_core::scenario::ScenarioError) -> PyErr {
+    ScenarioError::new_err(e.to_string())
+}
+
+/// Microseconds of each receding horizon update replayed `passes` times over the
+/// error states of the scenario's RHC loop with constant desired motion.
+#[pyfunction]
+#[pyo3(signature = (scenario, passes=5))]
+fn bench_rhc_updates<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    passes: usize,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let s = &scenario.inner;
+    let v = guard("bench_rhc_updates", || {
+        py.detach(|| {
+            let states = bench::rhc_benchmark_states(s).map_err(scenario_err)?;
+            bench::time_rhc_updates(s, &states, passes).map_err(scenario_err)
+        })
+    })?;
+    Ok(v.into_pyarray(py))
+}
+
+/// Seconds of each of `repeats` whole simulations.
+#[pyfunction]
+#[pyo3(signature = (scenario, controller=None, desired=None, repeats=5))]
+fn bench_simulations<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    controller: Option<&str>,
+    desired: Option<&str>,
+    repeats: usize,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let opts = SimOptions {
+        controller: parse_choice(
+            "controller",
+            controller,
+            ControllerKind::parse,
+            "\"passivity\", \"rhc\"",
+        )?,
+        desired: parse_choice(
+            "desired",
+            desired,
+            DesiredKind::parse,
+            "\"navigation\", \"constant\"",
+        )?,
+    };
+    let s = &scenario.inner;
+    let v = guard("bench_simulations", || {
+        py.detach(|| bench::time_simulations(s, opts, repeats).map_err(scenario_err))
+    })?;
+    Ok(v.into_pyarray(py))
+}
+
+/// Microseconds of each of `steps` navigation-planner steps.
+#[pyfunction]
+#[pyo3(signature = (scenario, steps=3000))]
+fn bench_planner_steps<'py>(
+    py: Python<'py>,
+    scenario: &PyScenario,
+    steps: usize,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let s = &scenario.inner;
+    let v = guard("bench_planner_steps", || {
+        py.detach(|| bench::time_planner_steps(s, steps).map_err(scenario_err))
+    })?;
+    Ok(v.into_pyarray(py))
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(bench_rhc_updates, m)?)?;
+    m.add_function(wrap_pyfunction!(bench_simulations, m)?)?;
+    m.add_function(wrap_pyfunction!(bench_planner_steps, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,160 @@
+//! `RhcSolver`: the receding horizon controller of a scenario, stepped from Python on
+//! given error poses. For validation against an independent solver and for studies of
+//! the solver itself; the simulator never goes through Python.
+
+use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use visrhc_core::control::rhc::RhcController;
+use visrhc_core::control::rhc_problem::{prediction_state, RhcProblem};
+use visrhc_core::error_system::{ErrorState, Vector12};
+use visrhc_core::solver::OcpProblem;
+
+use crate::{guard, mat_out, pose_arg, vec_arg, vec_out, PyScenario, ScenarioError};
+
+/// The stabilizing receding horizon controller (eqs. 17–20) of a scenario's `[rhc]`
+/// and `[cost]` tables, on C/GMRES.
+#[pyclass(name = "RhcSolver", module = "visrhc._core")]
+struct PyRhcSolver {
+    inner: RhcController,
+    problem: RhcProblem,
+}
+
+fn error_state(g_ec: &PyReadonlyArray2<f64>, g_ee: &PyReadonlyArray2<f64>) -> PyResult<ErrorState> {
+    Ok(ErrorState::from_poses(
+        pose_arg("g_ec", g_ec)?,
+        pose_arg("g_ee", g_ee)?,
+    ))
+}
+
+fn vec12(name: &str, a: &PyReadonlyArray1<f64>) -> PyResult<Vector12> {
+    Ok(Vector12::from(vec_arg::<12>(name, a)?))
+}
+
+#[pymethods]
+impl PyRhcSolver {
+    #[new]
+    fn new(scenario: &PyScenario) -> PyResult<Self> {
+        let inner = visrhc_core::bench::rhc_controller(&scenario.inner)
+            .map_err(|e| ScenarioError::new_err(e.to_string()))?;
+        Ok(Self {
+            problem: RhcProblem::new(scenario.inner.weights),
+            inner,
+        })
+    }
+
+    /// The zero-horizon start at `t` from the error poses `g_ec`, `g_ee` (4×4).
+    fn init(
+        &mut self,
+        t: f64,
+        g_ec: PyReadonlyArray2<f64>,
+        g_ee: PyReadonlyArray2<f64>,
+    ) -> PyResult<()> {
+        let s = error_state(&g_ec, &g_ee)?;
+        guard("RhcSolver.init", || {
+            self.inner.init(t, &s);
+            Ok(())
+        })
+    }
+
+    /// One C/GMRES update at `t`; returns `{"u", "residual", "fallback", "gmres_iterations"}`.
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: f64,
+        g_ec: PyReadonlyArray2<f64>,
+        g_ee: PyReadonlyArray2<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let s = error_state(&g_ec, &g_ee)?;
+        let step = guard("RhcSolver.update", || Ok(self.inner.update(t, &s)))?;
+        let d = PyDict::new(py);
+        d.set_item("u", vec_out(py, step.u.as_slice()))?;
+        d.set_item("residual", step.residual)?;
+        d.set_item("fallback", step.fallback)?;
+        d.set_item("gmres_iterations", step.gmres_iterations)?;
+        Ok(d)
+    }
+
+    /// The whole input sequence `U = (u_0 … u_{N−1})`, shape (N, 12).
+    fn inputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let u = self.inner.solver().inputs().to_vec();
+        let n = u.len() / 12;
+        mat_out(py, u, n, 12)
+    }
+
+    /// `T(t) = T_f (1 − e^{−α t})`.
+    fn horizon(&self, t: f64) -> f64 {
+        self.inner.solver().horizon_at(t)
+    }
+
+    /// `N`.
+    #[getter]
+    fn steps(&self) -> usize {
+        self.inner.settings().steps
+    }
+
+    /// `‖F(U, z, t)‖` of the current `U` at the given error poses.
+    fn optimality_residual(
+        &mut self,
+        t: f64,
+        g_ec: PyReadonlyArray2<f64>,
+        g_ee: PyReadonlyArray2<f64>,
+    ) -> PyResult<f64> {
+        let s = error_state(&g_ec, &g_ee)?;
+        let z = prediction_state(&s);
+        guard("RhcSolver.optimality_residual", || {
+            // The solver keeps its own scratch; a clone keeps this call side-effect free.
+            let mut solver = self.inner.solver().clone();
+            Ok(solver.optimality_residual(t, &z))
+        })
+    }
+
+    /// The prediction state `z = [p_ec, r_ec, p_ee, r_ee]` (exponential coordinates).
+    #[staticmethod]
+    fn prediction_state<'py>(
+        py: Python<'py>,
+        g_ec: PyReadonlyArray2<f64>,
+        g_ee: PyReadonlyArray2<f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let s = error_state(&g_ec, &g_ee)?;
+        Ok(vec_out(py, prediction_state(&s).as_slice()))
+    }
+
+    /// The prediction model `ż = f(z, u)`.
+    fn dynamics<'py>(
+        &self,
+        py: Python<'py>,
+        z: PyReadonlyArray1<f64>,
+        u: PyReadonlyArray1<f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (z, u) = (vec12("z", &z)?, vec12("u", &u)?);
+        let mut out = Vector12::zeros();
+        self.problem.state_eq(0.0, &z, &u, &mut out);
+        Ok(vec_out(py, out.as_slice()))
+    }
+
+    /// The stage cost `l(z, u)` (eq. 18) and the terminal cost `ρV(z)` (eq. 19).
+    fn costs(&self, z: PyReadonlyArray1<f64>, u: PyReadonlyArray1<f64>) -> PyResult<(f64, f64)> {
+        let (z, u) = (vec12("z", &z)?, vec12("u", &u)?);
+        Ok((
+            self.problem.stage_cost(&z, &u),
+            self.problem.terminal_cost(&z),
+        ))
+    }
+
+    /// The CLF law `u_k = (ρ/2) R⁻¹ x` at the error poses.
+    fn clf_law<'py>(
+        &self,
+        py: Python<'py>,
+        g_ec: PyReadonlyArray2<f64>,
+        g_ee: PyReadonlyArray2<f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let s = error_state(&g_ec, &g_ee)?;
+        Ok(vec_out(py, self.inner.weights().clf_law(&s.x).as_slice()))
+    }
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyRhcSolver>()
+}
