@@ -5,7 +5,6 @@ import subprocess
 import sys
 
 import pytest
-
 from visrhc.cli import main
 
 from .conftest import SEED

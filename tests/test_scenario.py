@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-
 import visrhc
 from visrhc import Scenario, ScenarioError
 

@@ -4,7 +4,6 @@ import json
 
 import numpy as np
 import pytest
-
 import visrhc
 
 
@@ -45,9 +44,11 @@ def test_energy_never_rises_with_a_static_target(passivity_constant):
 
 
 def test_observer_converges_from_an_initial_estimation_error(seed):
-    s = seed.with_overrides(
-        {"initial.estimate_position": [0.25, 0.15, -1.25], "initial.estimate_rotation_vector": [0.05, -0.05, 0.1]}
-    )
+    s = seed.with_overrides({
+        "initial.estimate_position": [0.25, 0.15, -1.25],
+        "initial.estimate_rotation_vector": [0.05, -0.05, 0.1],
+        "planner.kind": "constant",
+    })
     r = visrhc.simulate(s, controller="passivity", desired="constant")
     e0 = np.linalg.norm(r.g_co[0][:3, 3] - r.g_co_est[0][:3, 3])
     assert e0 > 0.05

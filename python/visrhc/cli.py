@@ -156,7 +156,16 @@ def build_parser() -> argparse.ArgumentParser:
 _EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
 
 
+def _register_extra_commands() -> None:
+    from visrhc import bench
+
+    for register in (bench.register,):
+        if register not in _EXTRA_COMMANDS:
+            _EXTRA_COMMANDS.append(register)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    _register_extra_commands()
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

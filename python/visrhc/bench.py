@@ -1,0 +1,152 @@
+"""``visrhc bench``: how fast the controller, the planner and whole runs are, as
+distributions, against the real-time deadline of the control period."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from typing import Any
+
+import numpy as np
+
+from visrhc import _core, reference
+from visrhc.scenario import Scenario
+
+
+def _dist(v: np.ndarray, unit: str) -> dict[str, Any]:
+    v = np.asarray(v, dtype=float)
+    return {
+        "unit": unit,
+        "n": int(v.size),
+        "p50": float(np.percentile(v, 50)),
+        "p90": float(np.percentile(v, 90)),
+        "p99": float(np.percentile(v, 99)),
+        "max": float(v.max()),
+        "mean": float(v.mean()),
+    }
+
+
+def machine() -> dict[str, Any]:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version()}
+
+
+def ipopt_warm_started(scenario: Scenario, states: int = 150) -> dict[str, Any] | None:
+    """IPOPT on the same discretized problem, warm-started from its previous solution,
+    along the states of the same closed loop (every 2nd sample from the start)."""
+    if not reference.available():
+        return None
+    solver = _core.RhcSolver(scenario._core)
+    ref = reference.CasadiRhc(reference.Weights.of(scenario), solver.steps, tol=1e-8)
+    result = _core.simulate(scenario._core, controller="rhc", desired="constant")["arrays"]
+    g_ec_of, g_ee_of = _error_poses(result)
+    times = []
+    warm = None
+    for k in range(1, 2 * states, 2):
+        z = _core.RhcSolver.prediction_state(g_ec_of(k), g_ee_of(k))
+        start = time.perf_counter()
+        warm, _ = ref.solve(z, solver.horizon(result["t"][k]), warm)
+        times.append((time.perf_counter() - start) * 1e6)
+    return _dist(np.array(times), "us")
+
+
+def _error_poses(arrays: dict[str, np.ndarray]) -> tuple[Any, Any]:
+    """The error poses of the logged loop: g_ee from e_e by eq. 11, g_ec = g_cd⁻¹ ḡ_co g_ee."""
+
+    def g_ee(k: int) -> np.ndarray:
+        return _core.pose_from_error_vector(arrays["x"][k, 6:])
+
+    def g_ec(k: int) -> np.ndarray:
+        g_co = arrays["g_co_est"][k] @ g_ee(k)
+        return np.linalg.solve(arrays["g_cd"][k], g_co)
+
+    return g_ec, g_ee
+
+
+def run_bench(scenario: Scenario, passes: int = 5, repeats: int = 7, with_ipopt: bool = True) -> dict[str, Any]:
+    core = scenario._core
+    deadline_us = scenario.period * 1e6
+    upd = _core.bench_rhc_updates(core, passes)
+    out: dict[str, Any] = {
+        "machine": machine(),
+        "scenario": scenario.name,
+        "deadline_us": deadline_us,
+        "rhc_update": _dist(upd, "us"),
+        "rhc_update_over_deadline": int(np.sum(upd > deadline_us)),
+        "planner_step": _dist(_core.bench_planner_steps(core, scenario.num_steps), "us"),
+        "simulation": {},
+    }
+    four_way = []
+    for controller in ("rhc", "passivity"):
+        for desired in ("navigation", "constant"):
+            t = _core.bench_simulations(core, controller, desired, repeats) * 1e3
+            out["simulation"][f"{controller}/{desired}"] = _dist(t, "ms")
+            four_way.append(t)
+    out["four_way_reproduction"] = _dist(np.sum(four_way, axis=0), "ms")
+    if with_ipopt:
+        ip = ipopt_warm_started(scenario)
+        out["ipopt_warm_started"] = ip
+        if ip is not None:
+            out["ipopt_over_cgmres_p50"] = ip["p50"] / out["rhc_update"]["p50"]
+    return out
+
+
+def _table(r: dict[str, Any]) -> str:
+    def row(name: str, d: dict[str, Any] | None) -> str:
+        if d is None:
+            return f"{name:<34} (casadi not installed)"
+        u = d["unit"]
+        return f"{name:<34} p50 {d['p50']:9.2f} {u}  p99 {d['p99']:9.2f} {u}  max {d['max']:9.2f} {u}  (n={d['n']})"
+
+    m = r["machine"]
+    lines = [
+        f"machine: {m['cpu']}, {m['cores']} cores; deadline {r['deadline_us']:.0f} us (control period)",
+        row("C/GMRES update (N=10, kmax=5)", r["rhc_update"]),
+        f"{'':<34} updates over the deadline: {r['rhc_update_over_deadline']} of {r['rhc_update']['n']}",
+        row("planner step", r["planner_step"]),
+    ]
+    for k, d in r["simulation"].items():
+        lines.append(row(f"whole seed run {k}", d))
+    lines.append(row("four-way reproduction (sum)", r["four_way_reproduction"]))
+    if "ipopt_warm_started" in r:
+        lines.append(row("IPOPT warm-started, same problem", r["ipopt_warm_started"]))
+        if "ipopt_over_cgmres_p50" in r:
+            lines.append(f"{'':<34} IPOPT / C/GMRES at p50: {r['ipopt_over_cgmres_p50']:.0f}x")
+    return "\n".join(lines)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    scenario = Scenario.load(args.scenario) if args.scenario else Scenario.seed()
+    r = run_bench(scenario, passes=args.passes, repeats=args.repeats, with_ipopt=not args.no_ipopt)
+    print(json.dumps(r, indent=2) if args.json else _table(r))
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    b = sub.add_parser(
+        "bench",
+        help="time the controller update, the planner and whole runs (distributions)",
+        description=(
+            "Time the C/GMRES update over thousands of states of a real closed loop (the seed's RHC run "
+            "with constant desired motion), the planner step, and whole seed runs, and print p50/p99/max "
+            "against the control period. With casadi installed, IPOPT warm-started on the same "
+            "discretized problem is timed too, as a ratio."
+        ),
+    )
+    b.add_argument("--scenario", help="scenario TOML (default: scenarios/seed.toml)")
+    b.add_argument("--json", action="store_true", help="print the results as JSON")
+    b.add_argument("--passes", type=int, default=5, help="replays of the closed-loop states (default 5)")
+    b.add_argument("--repeats", type=int, default=7, help="repeats of each whole run (default 7)")
+    b.add_argument("--no-ipopt", action="store_true", help="skip the IPOPT comparison")
+    b.set_defaults(func=cmd_bench)

@@ -1,0 +1,141 @@
+"""An independent reference solver of the receding horizon problem (eqs. 17–19).
+
+CasADi builds the same discretized problem as the C/GMRES solver of the core — the
+prediction state ``z = [p_ec, r_ec, p_ee, r_ee]`` in exponential coordinates, ``N`` forward
+Euler steps of ``T/N``, stage cost ``l`` with ``φ = 1 − cos θ`` exactly and terminal cost
+``ρV`` — written here from the equations, not from the Rust code, and IPOPT solves it by
+single shooting. At an optimum both satisfy the same first-order conditions, so their input
+sequences must agree; that is what the tests check.
+
+Model, per subsystem (SPEC.md, ``V_wo = 0``): ``ṗ = p × ω − v``, ``ṙ = −J_l⁻¹(r) ω`` with
+``J_l⁻¹(r) = I − ½ r^ + β(θ) r^²``, ``β = 1/θ² − (1 + cos θ)/(2 θ sin θ)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+try:  # casadi is a test/benchmark dependency, not a runtime one
+    import casadi as ca
+except ImportError:  # pragma: no cover - exercised only without casadi
+    ca = None
+
+SMALL = 1e-4  # below this θ² the closed forms give way to their series
+
+
+def available() -> bool:
+    return ca is not None
+
+
+@dataclass(frozen=True)
+class Weights:
+    q_pc: float
+    q_rc: float
+    q_pe: float
+    q_re: float
+    r: np.ndarray  # the 12 diagonal entries of R
+    rho: float
+
+    @classmethod
+    def of(cls, scenario: Any) -> Weights:
+        c = scenario.to_dict()["cost"]
+        r = c["r"]
+        r = np.full(12, float(r)) if np.isscalar(r) else np.asarray(r, dtype=float)
+        return cls(c["q_pc"], c["q_rc"], c["q_pe"], c["q_re"], r, c["rho"])
+
+
+def _hat(w: Any) -> Any:
+    return ca.vertcat(
+        ca.horzcat(0, -w[2], w[1]),
+        ca.horzcat(w[2], 0, -w[0]),
+        ca.horzcat(-w[1], w[0], 0),
+    )
+
+
+def _beta(t2: Any) -> Any:
+    safe = ca.if_else(t2 < SMALL, 1.0, t2)
+    th = ca.sqrt(safe)
+    closed = 1.0 / safe - (1.0 + ca.cos(th)) / (2.0 * th * ca.sin(th))
+    series = 1.0 / 12.0 + t2 / 720.0 + t2**2 / 30240.0
+    return ca.if_else(t2 < SMALL, series, closed)
+
+
+def _one_minus_cos(t2: Any) -> Any:
+    safe = ca.if_else(t2 < SMALL, 1.0, t2)
+    closed = 1.0 - ca.cos(ca.sqrt(safe))
+    series = t2 / 2.0 - t2**2 / 24.0 + t2**3 / 720.0
+    return ca.if_else(t2 < SMALL, series, closed)
+
+
+def subsystem_rate(p: Any, r: Any, v: Any, w: Any) -> tuple[Any, Any]:
+    rh = _hat(r)
+    jl_inv = ca.DM.eye(3) - 0.5 * rh + _beta(ca.dot(r, r)) * (rh @ rh)
+    return ca.cross(p, w) - v, -(jl_inv @ w)
+
+
+def dynamics(z: Any, u: Any) -> Any:
+    pc, rc = subsystem_rate(z[0:3], z[3:6], u[0:3], u[3:6])
+    pe, re = subsystem_rate(z[6:9], z[9:12], u[6:9], u[9:12])
+    return ca.vertcat(pc, rc, pe, re)
+
+
+def stage_cost(w: Weights, z: Any, u: Any) -> Any:
+    return (
+        w.q_pc * ca.dot(z[0:3], z[0:3])
+        + w.q_rc * _one_minus_cos(ca.dot(z[3:6], z[3:6]))
+        + w.q_pe * ca.dot(z[6:9], z[6:9])
+        + w.q_re * _one_minus_cos(ca.dot(z[9:12], z[9:12]))
+        + ca.dot(u * ca.DM(w.r), u)
+    )
+
+
+def terminal_cost(w: Weights, z: Any) -> Any:
+    v = 0.5 * ca.dot(z[0:3], z[0:3]) + _one_minus_cos(ca.dot(z[3:6], z[3:6]))
+    v += 0.5 * ca.dot(z[6:9], z[6:9]) + _one_minus_cos(ca.dot(z[9:12], z[9:12]))
+    return w.rho * v
+
+
+class CasadiRhc:
+    """The discretized FHOCP with ``N`` steps; :meth:`solve` runs IPOPT for a state and horizon."""
+
+    def __init__(self, weights: Weights, steps: int, tol: float = 1e-12, print_level: int = 0):
+        if ca is None:
+            raise ImportError("casadi is not installed: pip install casadi")
+        self.weights = weights
+        self.steps = steps
+        u = ca.SX.sym("U", 12 * steps)
+        z0 = ca.SX.sym("z0", 12)
+        horizon = ca.SX.sym("T")
+        dt = horizon / steps
+        z = z0
+        cost = 0
+        for i in range(steps):
+            ui = u[12 * i : 12 * (i + 1)]
+            cost += stage_cost(weights, z, ui) * dt
+            z = z + dt * dynamics(z, ui)
+        cost += terminal_cost(weights, z)
+        self._cost = ca.Function("J", [u, z0, horizon], [cost])
+        nlp = {"x": u, "p": ca.vertcat(z0, horizon), "f": cost}
+        opts = {
+            "ipopt.tol": tol,
+            "ipopt.print_level": print_level,
+            "print_time": False,
+            "ipopt.sb": "yes",
+            "ipopt.hessian_approximation": "exact",
+            "ipopt.warm_start_init_point": "yes",
+        }
+        self._solver = ca.nlpsol("rhc", "ipopt", nlp, opts)
+        f = ca.Function("f", [z0, u[0:12]], [dynamics(z0, u[0:12])])
+        self.dynamics = lambda zz, uu: np.asarray(f(zz, uu)).ravel()
+
+    def cost(self, inputs: np.ndarray, z0: np.ndarray, horizon: float) -> float:
+        return float(self._cost(np.ravel(inputs), z0, horizon))
+
+    def solve(self, z0: np.ndarray, horizon: float, warm_start: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
+        """The optimal input sequence (N, 12) from ``z0`` over ``horizon``, and IPOPT's stats."""
+        x0 = np.zeros(12 * self.steps) if warm_start is None else np.ravel(warm_start)
+        sol = self._solver(x0=x0, p=np.r_[z0, horizon])
+        return np.asarray(sol["x"]).reshape(self.steps, 12), dict(self._solver.stats())
