@@ -15,7 +15,9 @@ twists = st.lists(finite, min_size=6, max_size=6).map(np.array).filter(lambda v:
 @settings(max_examples=200, deadline=None)
 @given(twists)
 def test_exp_matches_spatialmath(v):
-    np.testing.assert_allclose(visrhc.se3_exp(v), SE3.Exp(v).A, atol=1e-12)
+    # spatialmath treats ‖ω‖ below ~1e-10 as a pure translation (it drops the ω^ v / 2
+    # term of J_l), so agreement is to 1e-10, not to rounding.
+    np.testing.assert_allclose(visrhc.se3_exp(v), SE3.Exp(v).A, atol=1e-10)
 
 
 @settings(max_examples=200, deadline=None)
