@@ -277,9 +277,26 @@ impl Pose {
         so3_log(&self.rot)
     }
 
-    /// Projects `R` back onto SO(3) (nearest rotation, by SVD), so that products of
-    /// many small steps stay orthonormal over long runs.
+    /// Projects `R` back onto SO(3) (the nearest rotation, the orthogonal factor of its
+    /// polar decomposition), so that products of many small steps stay orthonormal over
+    /// long runs. Newton's iteration `R ← (R + R⁻ᵀ)/2` converges quadratically; from the
+    /// drift of one step (~1e-16) a single iteration reaches rounding. A matrix far from
+    /// SO(3) or singular falls back to the SVD.
     pub fn renormalize(&mut self) {
+        for _ in 0..4 {
+            if self.orthonormality_error() < 1e-15 {
+                return;
+            }
+            match self.rot.try_inverse() {
+                Some(inv) if self.rot.determinant() > 0.0 => {
+                    self.rot = (self.rot + inv.transpose()) * 0.5;
+                }
+                _ => break,
+            }
+        }
+        if self.orthonormality_error() < 1e-12 {
+            return;
+        }
         let svd = self.rot.svd(true, true);
         if let (Some(u), Some(vt)) = (svd.u, svd.v_t) {
             let mut d = Matrix3::identity();
@@ -440,6 +457,20 @@ mod tests {
             assert!((back.norm() - std::f64::consts::PI).abs() < 1e-9);
             assert!((so3_exp(&back) - so3_exp(&w)).norm() < 1e-9);
         }
+    }
+
+    #[test]
+    fn renormalize_matches_the_svd_projection_far_from_so3() {
+        // Both the polar (Newton) and the SVD route give the nearest rotation U Vᵀ.
+        let mut g = Pose::from_parts(Vector3::zeros(), Vector3::new(0.3, -0.2, 1.0));
+        g.rot += Matrix3::new(0.05, -0.02, 0.01, 0.03, 0.0, -0.04, 0.02, 0.01, -0.03);
+        let svd = g.rot.svd(true, true);
+        let nearest = svd.u.unwrap() * svd.v_t.unwrap();
+        g.renormalize();
+        assert!((g.rot - nearest).norm() < 1e-13);
+        let mut singular = Pose::new(Matrix3::zeros(), Vector3::zeros());
+        singular.renormalize();
+        assert!(singular.is_finite());
     }
 
     #[test]
