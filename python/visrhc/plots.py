@@ -94,3 +94,118 @@ def save_run_figures(result: SimulationResult, out: Path) -> None:
     fig.tight_layout()
     fig.savefig(out / "errors.png", dpi=130)
     plt.close(fig)
+
+
+# -- the paper's comparison figures (Sec. VI) ------------------------------------------------
+
+
+def _end_label(result: SimulationResult) -> str:
+    t_end = float(result.arrays["t"][-1])
+    return f"{t_end:.0f}" if abs(t_end - round(t_end)) < 1e-9 else f"{t_end:.3g}"
+
+
+def fig4(
+    proposed: SimulationResult,
+    previous: SimulationResult,
+    ax: Axes | None = None,
+    labels: tuple[str, str] = ("proposed", "previous"),
+) -> Axes:
+    """The paper's Fig. 4: feature trajectories of ``proposed`` (solid) and ``previous``
+    (dashed) on the image plane in mm, the field of view D, ``f(0)`` (circles) and the
+    image at the last sample (crosses), each group labelled."""
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6.5, 6.5))
+    scenario = proposed.scenario or previous.scenario
+    if scenario is not None:
+        _fov(ax, scenario.camera)
+    for result, style, label in ((proposed, "-", labels[0]), (previous, "--", labels[1])):
+        f = result.arrays["f"] * MM
+        for i in range(f.shape[1]):
+            ax.plot(f[:, i, 0], f[:, i, 1], style, color=COLORS[i % len(COLORS)],
+                    lw=1.5 if style == "-" else 1.2)
+        # Grey proxies so that the legend shows the line style, not one feature's colour.
+        ax.plot([], [], style, color="0.3", lw=1.5, label=label)
+    f0 = proposed.arrays["f"][0] * MM
+    fe_p = proposed.arrays["f"][-1] * MM
+    fe_q = previous.arrays["f"][-1] * MM
+    for i in range(f0.shape[0]):
+        c = COLORS[i % len(COLORS)]
+        ax.plot(f0[i, 0], f0[i, 1], "o", color=c, ms=8, mfc="none", mew=1.6)
+        ax.plot(fe_p[i, 0], fe_p[i, 1], "x", color=c, ms=9, mew=1.8)
+        ax.plot(fe_q[i, 0], fe_q[i, 1], "+", color=c, ms=9, mew=1.2)
+        ax.annotate(f"$f_{i + 1}$", (f0[i, 0], f0[i, 1]), textcoords="offset points", xytext=(6, 5),
+                    fontsize=9, color=c)
+    end = _end_label(proposed)
+    ax.plot([], [], "o", color="0.3", mfc="none", ms=8, mew=1.6, label="$f_{co}(0)$")
+    ax.plot([], [], "x", color="0.3", ms=9, mew=1.8, label=f"$f_{{co}}({end})$, proposed")
+    ax.plot([], [], "+", color="0.3", ms=9, mew=1.2, label=f"$f_{{co}}({end})$, previous")
+    _group_label(ax, f0, "$f_{co}(0)$", below=True)
+    _group_label(ax, fe_p, f"$f_{{co}}({end})$", below=False)
+    ax.set_xlabel("$f_x$ (mm)")
+    ax.set_ylabel("$f_y$ (mm)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, borderaxespad=0.0)
+    return ax
+
+
+def _group_label(ax: Axes, pts: np.ndarray, text: str, below: bool) -> None:
+    """A boxed label centred under (or over) a group of image points (mm)."""
+    span = float(np.ptp(pts[:, 1])) or 1.0
+    x = float(pts[:, 0].mean())
+    y = float(pts[:, 1].min() - 0.3 * span) if below else float(pts[:, 1].max() + 0.3 * span)
+    ax.text(x, y, text, ha="center", va="center", fontsize=10,
+            bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "0.5", "alpha": 0.9})
+    ax.plot([x], [y], alpha=0.0)  # so that autoscaling keeps the label in the axes
+
+
+def fig5(
+    proposed: SimulationResult,
+    previous: SimulationResult,
+    axes: Sequence[Axes] | None = None,
+    labels: tuple[str, str] = ("proposed", "previous"),
+) -> Sequence[Axes]:
+    """The paper's Fig. 5: x, y and z of the position error ``p_co − p_cdf`` (m) against
+    time, one panel each, ``proposed`` solid and ``previous`` dashed."""
+    if axes is None:
+        _, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    pe_p, pe_q = proposed.position_error(), previous.position_error()
+    t_p, t_q = proposed.arrays["t"], previous.arrays["t"]
+    for k, name in enumerate("xyz"):
+        ax = axes[k]
+        ax.axhline(0.0, color="0.6", lw=0.8)
+        ax.plot(t_p, pe_p[:, k], "-", color="tab:blue", lw=1.6, label=labels[0])
+        ax.plot(t_q, pe_q[:, k], "--", color="tab:red", lw=1.4, label=labels[1])
+        ax.set_ylabel(f"${name}$ error (m)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("t (s)")
+    return axes
+
+
+def save_comparison_figures(
+    proposed: SimulationResult,
+    previous: SimulationResult,
+    out: Path,
+    suffix: str = "",
+    labels: tuple[str, str] = ("proposed", "previous"),
+    title: str = "",
+) -> list[Path]:
+    """Writes ``fig4{suffix}.png`` and ``fig5{suffix}.png`` into ``out``; returns their paths."""
+    paths = []
+    fig, ax = plt.subplots(figsize=(8.6, 6.2))
+    fig4(proposed, previous, ax=ax, labels=labels)
+    ax.set_title(f"Fig. 4 — image feature trajectories{title}", fontsize=10)
+    fig.tight_layout()
+    paths.append(out / f"fig4{suffix}.png")
+    fig.savefig(paths[-1], dpi=130)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    fig5(proposed, previous, axes=axes, labels=labels)
+    axes[0].set_title(f"Fig. 5 — position error against $g_{{cdf}}${title}", fontsize=10)
+    fig.tight_layout()
+    paths.append(out / f"fig5{suffix}.png")
+    fig.savefig(paths[-1], dpi=130)
+    plt.close(fig)
+    return paths
