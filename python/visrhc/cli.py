@@ -154,6 +154,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 #: Other modules add subcommands here (reproduce, bench).
 _EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
+from visrhc import reproduce as _reproduce  # noqa: E402, F401  (registers `visrhc reproduce`)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
