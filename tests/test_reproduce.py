@@ -1,0 +1,171 @@
+"""The paper's Section VI comparison (Figs. 4-5) on the seed scenario, and `visrhc reproduce`.
+
+Every claim is checked for each controller of the build: a controller that this build
+does not have yet (``simulate`` raises "not available") is skipped, so the rhc cases
+turn on by themselves once it is merged.
+"""
+
+import json
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+import visrhc
+from visrhc import cli, reproduce
+
+CONTROLLERS = ["rhc", "passivity"]
+
+
+@cache
+def _seed() -> visrhc.Scenario:
+    return visrhc.Scenario.seed()
+
+
+@cache
+def available(controller: str) -> bool:
+    """Whether this build has ``controller`` (a 10-step run answers it)."""
+    try:
+        visrhc.simulate(_seed().with_overrides({"simulation.duration": 0.02}), controller=controller)
+    except visrhc.ScenarioError as e:
+        if "not available" in str(e):
+            return False
+        raise
+    return True
+
+
+@cache
+def run(controller: str, desired: str) -> visrhc.SimulationResult:
+    if not available(controller):
+        pytest.skip(f"the {controller} controller is not available in this build")
+    return visrhc.simulate(_seed(), controller=controller, desired=desired)
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_proposed_keeps_every_feature_in_view_and_converges(controller: str) -> None:
+    m = run(controller, "navigation").metrics
+    assert m["status"] == "ok", m["status_detail"]
+    assert m["min_fov_margin"] > 0.0, m["min_fov_margin"]
+    assert m["fov_violation_fraction"] == 0.0
+    assert m["convergence_time_s"] is not None
+    assert m["final_position_error_m"] < 1e-3 and m["final_rotation_error_rad"] < 1e-3
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_previous_leaves_the_view_on_the_way_and_still_converges(controller: str) -> None:
+    m = run(controller, "constant").metrics
+    assert m["status"] == "ok", m["status_detail"]
+    assert m["min_fov_margin"] < 0.0, m["min_fov_margin"]
+    assert m["fov_violation_fraction"] > 0.0
+    assert m["convergence_time_s"] is not None
+    # Leaving and coming back: the first and the last image are inside D.
+    camera = _seed().camera
+    r = run(controller, "constant")
+    for k in (0, -1):
+        assert camera.in_view(r.g_co[k], _seed().points).all()
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_proposed_depth_error_grows_then_shrinks(controller: str) -> None:
+    r = run(controller, "navigation")
+    dz = np.abs(r.position_error()[:, 2])
+    k = int(np.argmax(dz))
+    assert 0 < k < len(dz) - 1, k
+    # The camera backs away: well above both ends (SPEC: |z| 1.35 m → ≈ 2.9 m → 1.35 m).
+    assert dz[k] > 0.5, dz[k]
+    assert dz[k] > 100.0 * max(dz[0], dz[-1]), (dz[0], dz[k], dz[-1])
+    assert dz[-1] < 1e-3
+    # Fig. 5 of the paper: x and y end near zero too, from well away.
+    pe = r.position_error()
+    assert np.all(np.abs(pe[0, :2]) > 0.4) and np.all(np.abs(pe[-1, :2]) < 1e-3)
+
+
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_planner_phi_is_non_increasing_along_the_proposed_run(controller: str) -> None:
+    r = run(controller, "navigation")
+    phi = r.phi
+    assert np.all(np.isfinite(phi))
+    assert np.all(np.diff(phi) <= 0.0), float(np.max(np.diff(phi)))
+    p = r.metrics["planner"]
+    assert p["phi_monotone"] is True
+    assert p["stalled"] is False and p["stall_time_s"] is None
+    assert p["desired_always_in_view"] is True
+    assert p["final_phi"] < 1e-6 and p["final_phi"] == pytest.approx(phi[-1], rel=1e-9, abs=1e-15)
+
+
+def test_controller_switch_defaults_to_both_and_rejects_unknown_names(monkeypatch) -> None:
+    monkeypatch.delenv(reproduce.CONTROLLERS_ENV, raising=False)
+    assert reproduce.enabled_controllers() == ("rhc", "passivity")
+    monkeypatch.setenv(reproduce.CONTROLLERS_ENV, "passivity, rhc")
+    assert reproduce.enabled_controllers() == ("rhc", "passivity")
+    monkeypatch.setenv(reproduce.CONTROLLERS_ENV, "passivity")
+    assert reproduce.enabled_controllers() == ("passivity",)
+    monkeypatch.setenv(reproduce.CONTROLLERS_ENV, "mpc")
+    with pytest.raises(ValueError, match=reproduce.CONTROLLERS_ENV):
+        reproduce.enabled_controllers()
+
+
+def test_reproduce_seed_cli_writes_every_file(tmp_path: Path, monkeypatch, capsys) -> None:
+    have = [c for c in CONTROLLERS if available(c)]
+    if not have:
+        pytest.skip("no controller available")
+    if have == CONTROLLERS:
+        monkeypatch.delenv(reproduce.CONTROLLERS_ENV, raising=False)
+    else:
+        monkeypatch.setenv(reproduce.CONTROLLERS_ENV, ",".join(have))
+    out = tmp_path / "tmp"
+    assert cli.main(["reproduce", "seed", "--out", str(out)]) == 0
+    stdout = capsys.readouterr().out
+
+    keys = [f"{c}/{d}" for c in have for d in ("navigation", "constant")]
+    for name in ("fig4.png", "fig5.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    comparison = json.loads((out / "comparison.json").read_text())
+    assert comparison["scenario"] == "seed"
+    assert list(comparison["runs"]) == keys
+    if have == CONTROLLERS:
+        assert len(comparison["runs"]) == 4
+    for key in keys:
+        r = comparison["runs"][key]
+        c, d = key.split("/")
+        assert r["metrics"]["controller"] == c and r["metrics"]["desired_motion"] == d
+        assert r["compute_time_s"] > 0.0
+        run_dir = out / f"{c}_{d}"
+        for name in ("metrics.json", "trajectory.npz", "image_plane.png", "errors.png"):
+            assert (run_dir / name).is_file(), run_dir / name
+        assert json.loads((run_dir / "metrics.json").read_text()) == r["metrics"]
+        assert key in stdout
+    assert comparison["total_compute_time_s"] == pytest.approx(
+        sum(r["compute_time_s"] for r in comparison["runs"].values())
+    )
+    assert "total compute time" in stdout
+
+    report = (out / "report.md").read_text()
+    for key in keys:
+        assert f"`{key}`" in report
+    assert "![Fig. 4" in report and "(fig4.png)" in report and "(fig5.png)" in report
+    assert "visrhc reproduce seed --out" in report
+    # The sentences come from the numbers: the previous method's share outside D is quoted.
+    prev = comparison["runs"][f"{have[0]}/constant"]["metrics"]
+    assert f"{100 * prev['fov_violation_fraction']:.1f}% of the samples" in report
+
+
+def test_reproduce_reports_a_bad_scenario_path_in_one_line(tmp_path: Path, capsys) -> None:
+    missing = str(tmp_path / "no.toml")
+    code = cli.main(["reproduce", "seed", "--out", str(tmp_path / "o"), "--scenario", missing])
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no such scenario file" in err[0]
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_controller_missing_from_the_build_is_a_one_line_error_naming_the_switch(
+    tmp_path: Path, monkeypatch, capsys
+) -> None:
+    missing = [c for c in CONTROLLERS if not available(c)]
+    if not missing:
+        pytest.skip("every controller is available")
+    monkeypatch.setenv(reproduce.CONTROLLERS_ENV, missing[0])
+    assert cli.main(["reproduce", "seed", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not available" in err[0] and reproduce.CONTROLLERS_ENV in err[0], err
