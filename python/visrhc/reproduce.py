@@ -273,9 +273,12 @@ def findings(comparison: dict[str, Any], controller: str) -> list[str]:
             f"{mq['integrated_cost']:.4g} (previous)")
     if "solver" in mp:
         s = mp["solver"]
+        period_us = 1e6 * comparison["period_s"]
+        worst = s["update_us_max"]
         cost += (f"; the proposed run's solver made {s['updates']} updates with {s['fallbacks']} "
-                 f"CLF fallbacks, median update {_num(s['update_us_p50'], 3)} µs against the "
-                 f"{1e3 * comparison['period_s']:.0f} ms control period")
+                 f"CLF fallbacks, median update {_num(s['update_us_p50'], 3)} µs and slowest "
+                 f"{_num(worst, 3)} µs against the {period_us:.0f} µs control period"
+                 + (" (the slowest overran it)" if worst is not None and worst > period_us else ""))
     if "planner" in mp:
         p = mp["planner"]
         trend = "fell monotonically" if p["phi_monotone"] else "did NOT fall monotonically"
