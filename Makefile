@@ -14,7 +14,7 @@ setup:
 	@$(BIN)/python -m pip install -q -e '.[test]'
 
 reproduce: setup
-	$(BIN)/visrhc run scenarios/seed.toml --out $(OUT)
+	$(BIN)/visrhc reproduce seed --out $(OUT)
 
 lint: setup
 	cargo fmt --all --check

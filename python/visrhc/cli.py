@@ -152,15 +152,16 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-#: Other modules add subcommands here (reproduce, bench).
+#: Other modules' subcommands (reproduce, bench), registered by `_register_extra_commands`.
 _EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
-from visrhc import reproduce as _reproduce  # noqa: E402, F401  (registers `visrhc reproduce`)
 
 
 def _register_extra_commands() -> None:
-    from visrhc import bench
+    # Imported here, not at the top: they import the plotting stack, which `run --help`
+    # and `validate` do not need.
+    from visrhc import bench, reproduce
 
-    for register in (bench.register,):
+    for register in (reproduce.register, bench.register):
         if register not in _EXTRA_COMMANDS:
             _EXTRA_COMMANDS.append(register)
 

@@ -32,7 +32,6 @@ from typing import Any
 
 import numpy as np
 
-from visrhc import cli
 from visrhc._core import ScenarioError
 from visrhc.result import SimulationResult
 from visrhc.scenario import Scenario, simulate
@@ -440,6 +439,3 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="scenario TOML to use instead of scenarios/seed.toml")
     p.set_defaults(func=cmd_reproduce)
 
-
-if register not in cli._EXTRA_COMMANDS:
-    cli._EXTRA_COMMANDS.append(register)
