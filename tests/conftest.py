@@ -2,6 +2,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 import visrhc
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -2,9 +2,10 @@
 
 import numpy as np
 import pytest
-import visrhc
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+import visrhc
 
 
 def pose(p, w):

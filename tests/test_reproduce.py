@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 import visrhc
 from visrhc import cli, reproduce
 

@@ -3,6 +3,7 @@ of the same discretized problem, and the closed-loop figures of Sec. IV."""
 
 import numpy as np
 import pytest
+
 import visrhc
 from visrhc import _core, reference
 

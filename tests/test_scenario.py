@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 import visrhc
 from visrhc import Scenario, ScenarioError
 

@@ -2,11 +2,12 @@
 
 import numpy as np
 import pytest
-import visrhc
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from spatialmath import SE3, SO3
 from spatialmath.base import trlog
+
+import visrhc
 
 finite = st.floats(-2.0, 2.0, allow_nan=False)
 twists = st.lists(finite, min_size=6, max_size=6).map(np.array).filter(lambda v: np.linalg.norm(v[3:]) < 3.0)

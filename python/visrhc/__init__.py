@@ -30,16 +30,20 @@ from visrhc._core import (
 )
 from visrhc.result import SimulationResult
 from visrhc.scenario import Scenario, simulate
+from visrhc.servo import ServoFaultError, ServoLoop, plan_path
 
 __all__ = [
     "Camera",
     "Scenario",
     "ScenarioError",
+    "ServoFaultError",
+    "ServoLoop",
     "SimulationResult",
     "adjoint",
     "error_vector",
     "hat",
     "phi",
+    "plan_path",
     "pose_from_error_vector",
     "se3_compose",
     "se3_exp",

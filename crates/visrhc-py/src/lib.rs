@@ -27,6 +27,7 @@ use visrhc_core::sim::{self, DesiredKind, SimOptions};
 
 mod bench;
 mod planner;
+mod servo;
 mod solver;
 
 pyo3::create_exception!(
@@ -622,5 +623,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     solver::register(m)?;
     bench::register(m)?;
     planner::register(m)?;
+    servo::register(m)?;
     Ok(())
 }

@@ -123,6 +123,22 @@ fn planner_metrics(d: &DesiredMotion) -> Option<PlannerMetrics> {
     })
 }
 
+/// The servo loop of a scenario (Fig. 3 without the plant): what runs on a robot,
+/// fed with measured features every control period.
+pub fn servo_loop(s: &Scenario, opts: SimOptions) -> Result<ServoLoop, ScenarioError> {
+    let controller_kind = opts.controller.unwrap_or(s.controller);
+    let desired_kind = opts.desired.unwrap_or_else(|| DesiredKind::of(s));
+    Ok(ServoLoop::new(
+        s.camera,
+        s.points.clone(),
+        s.depth_sign,
+        s.g_co0_estimate,
+        build_desired(s, desired_kind)?,
+        build_controller(s, controller_kind)?,
+        s.weights,
+    ))
+}
+
 /// Runs a scenario. `progress(step, total)` is called every [`PROGRESS_EVERY`] steps;
 /// returning `false` cancels the run (status `cancelled`, results so far kept).
 pub fn simulate_with_progress(
@@ -132,8 +148,7 @@ pub fn simulate_with_progress(
 ) -> Result<SimResult, ScenarioError> {
     let controller_kind = opts.controller.unwrap_or(s.controller);
     let desired_kind = opts.desired.unwrap_or_else(|| DesiredKind::of(s));
-    let controller = build_controller(s, controller_kind)?;
-    let desired = build_desired(s, desired_kind)?;
+    let mut servo = servo_loop(s, opts)?;
     let sim = &s.spec.simulation;
     let dt = sim.period;
     let n = s.num_steps();
@@ -147,15 +162,6 @@ pub fn simulate_with_progress(
         s.depth_sign,
         sim.image_noise_std,
         sim.seed,
-    );
-    let mut servo = ServoLoop::new(
-        s.camera,
-        s.points.clone(),
-        s.depth_sign,
-        s.g_co0_estimate,
-        desired,
-        controller,
-        s.weights,
     );
     let mut log = Log::with_capacity(m, n / log_every + 2);
     let mut acc = MetricsAccumulator::new(s.camera, s.g_cdf, n + 1);

@@ -1,0 +1,168 @@
+//! `ServoLoop`: the controller side of Fig. 3 for a real robot — measured features in,
+//! camera velocity out, every control period.
+
+use nalgebra::Vector2;
+use numpy::{PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyRuntimeError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use visrhc_core::camera::ProjectionFault;
+use visrhc_core::scenario::ControllerKind;
+use visrhc_core::servo::{ServoFault, ServoLoop, ServoOutput};
+use visrhc_core::sim::{servo_loop, DesiredKind, SimOptions};
+
+use crate::{
+    all_finite, guard, parse_choice, pose_out, value_error, vec_out, PyScenario, ScenarioError,
+};
+
+pyo3::create_exception!(
+    _core,
+    ServoFaultError,
+    PyRuntimeError,
+    "The servo loop cannot produce a command (estimate on the image plane, non-finite value)."
+);
+
+/// The servo loop of a scenario: observer (eqs. 4–8), desired motion (Sec. V), error
+/// system (eqs. 9–11), controller (eq. 15 or eq. 20) and camera command (eq. 28).
+///
+/// Per control period: `out = loop.step(t, features)`, send `out["V_wc"]` to the robot,
+/// then `loop.advance()` moves the observer and the planner over the period.
+#[pyclass(name = "ServoLoop", module = "visrhc._core")]
+struct PyServoLoop {
+    inner: ServoLoop,
+    period: f64,
+    m: usize,
+    last: Option<ServoOutput>,
+    features: Vec<Vector2<f64>>,
+}
+
+#[pymethods]
+impl PyServoLoop {
+    #[new]
+    #[pyo3(signature = (scenario, controller=None, desired=None))]
+    fn new(
+        scenario: &PyScenario,
+        controller: Option<&str>,
+        desired: Option<&str>,
+    ) -> PyResult<Self> {
+        let opts = SimOptions {
+            controller: parse_choice(
+                "controller",
+                controller,
+                ControllerKind::parse,
+                "\"passivity\", \"rhc\"",
+            )?,
+            desired: parse_choice(
+                "desired",
+                desired,
+                DesiredKind::parse,
+                "\"navigation\", \"constant\"",
+            )?,
+        };
+        let s = &scenario.inner;
+        let inner = servo_loop(s, opts).map_err(|e| ScenarioError::new_err(e.to_string()))?;
+        Ok(Self {
+            inner,
+            period: s.spec.simulation.period,
+            m: s.num_points(),
+            last: None,
+            features: vec![Vector2::zeros(); s.num_points()],
+        })
+    }
+
+    /// One control sample at time `t` from the measured features `(m, 2)` (metres on
+    /// the image plane, eq. 3). Returns `{"V_wc", "u", "x", "e_e", "g_cd", "V_cd",
+    /// "g_co_est", "residual", "fallback", "phi"}`.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: f64,
+        features: PyReadonlyArray2<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        if features.shape() != [self.m, 2] {
+            return Err(value_error(
+                "features",
+                format!(
+                    "must be an ({}, 2) array, got shape {:?}",
+                    self.m,
+                    features.shape()
+                ),
+            ));
+        }
+        if !t.is_finite() {
+            return Err(value_error("t", "must be finite"));
+        }
+        let a = features.as_array();
+        all_finite("features", a.iter())?;
+        for (i, f) in self.features.iter_mut().enumerate() {
+            *f = Vector2::new(a[[i, 0]], a[[i, 1]]);
+        }
+        let out = guard("ServoLoop.step", || {
+            self.inner.step(t, &self.features).map_err(|f| {
+                ServoFaultError::new_err(match f {
+                    ServoFault::Estimate(ProjectionFault::ReachedImagePlane { index, z }) => {
+                        format!(
+                            "the estimate puts feature {index} on the image plane (z = {z:.3e} m)"
+                        )
+                    }
+                    ServoFault::Estimate(ProjectionFault::NonFinite { index }) => {
+                        format!("estimated feature {index} is not finite")
+                    }
+                    ServoFault::NonFinite(what) => format!("{what} is not finite"),
+                })
+            })
+        })?;
+        self.last = Some(out);
+        let d = PyDict::new(py);
+        d.set_item("V_wc", vec_out(py, out.v_wc.as_slice()))?;
+        d.set_item("u", vec_out(py, out.control.u.as_slice()))?;
+        d.set_item("x", vec_out(py, out.error.x.as_slice()))?;
+        d.set_item("e_e", vec_out(py, out.e_e.as_slice()))?;
+        d.set_item("g_cd", pose_out(py, &out.g_cd)?)?;
+        d.set_item("V_cd", vec_out(py, out.v_cd.as_slice()))?;
+        d.set_item("g_co_est", pose_out(py, self.inner.observer().estimate())?)?;
+        d.set_item("residual", out.control.residual)?;
+        d.set_item("fallback", out.control.fallback)?;
+        d.set_item("phi", out.phi)?;
+        Ok(d)
+    }
+
+    /// Moves the observer and the desired motion over one period (default: the
+    /// scenario's δ) with the command of the last `step`.
+    #[pyo3(signature = (dt=None))]
+    fn advance(&mut self, dt: Option<f64>) -> PyResult<()> {
+        let dt = dt.unwrap_or(self.period);
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(value_error(
+                "dt",
+                format!("must be finite and > 0, got {dt}"),
+            ));
+        }
+        let out = self
+            .last
+            .take()
+            .ok_or_else(|| PyRuntimeError::new_err("advance: call step(t, features) first"))?;
+        guard("ServoLoop.advance", || {
+            self.inner.advance(&out, dt);
+            Ok(())
+        })
+    }
+
+    /// The observer's estimate `ḡ_co` (4×4).
+    #[getter]
+    fn estimate<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        pose_out(py, self.inner.observer().estimate())
+    }
+
+    /// `rhc` or `passivity`.
+    #[getter]
+    fn controller(&self) -> &'static str {
+        self.inner.controller().name()
+    }
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("ServoFaultError", m.py().get_type::<ServoFaultError>())?;
+    m.add_class::<PyServoLoop>()
+}

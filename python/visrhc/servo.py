@@ -1,0 +1,60 @@
+"""The servo loop for a real robot, and the planner offline.
+
+:class:`ServoLoop` is Fig. 3 without the plant: feed it the measured image features
+every control period and send the returned camera velocity ``V_wc`` (a body twist
+``[v, ω]`` of the camera) to the robot::
+
+    loop = visrhc.ServoLoop(visrhc.Scenario.load("my_cell.toml"))
+    while running:
+        out = loop.step(t, features)          # (m, 2) metres on the image plane
+        robot.send_camera_twist(out["V_wc"])
+        loop.advance()                         # observer and planner over one period
+
+The heavy lifting (observer, planner, C/GMRES) runs in Rust; a step costs tens of
+microseconds plus the Python call.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from visrhc import _core
+from visrhc._core import ServoFaultError
+from visrhc.scenario import Scenario
+
+
+class ServoLoop:
+    """Observer → desired motion → error system → controller → camera command."""
+
+    def __init__(self, scenario: Scenario, controller: str | None = None, desired: str | None = None):
+        self.scenario = scenario
+        self._core = _core.ServoLoop(scenario._core, controller=controller, desired=desired)
+
+    def step(self, t: float, features: np.ndarray) -> dict[str, Any]:
+        """One sample: ``{"V_wc", "u", "x", "e_e", "g_cd", "V_cd", "g_co_est", "residual",
+        "fallback", "phi"}``. Raises :class:`ServoFaultError` where no command can be made."""
+        return self._core.step(float(t), np.ascontiguousarray(features, dtype=float))
+
+    def advance(self, dt: float | None = None) -> None:
+        """Moves the observer and the planner over ``dt`` (default: the scenario's period)."""
+        self._core.advance(dt)
+
+    @property
+    def estimate(self) -> np.ndarray:
+        """The observer's estimate ḡ_co (4×4)."""
+        return self._core.estimate
+
+    @property
+    def controller(self) -> str:
+        return self._core.controller
+
+
+def plan_path(scenario: Scenario, duration: float | None = None, dt: float | None = None) -> dict[str, Any]:
+    """The navigation planner's desired motion from ḡ_co(0) to g_cdf, offline (Sec. V):
+    ``{"t", "g_cd" (n, 4, 4), "V_cd" (n, 6), "phi", "margin", "status"}``."""
+    return _core.plan_path(scenario._core, duration=duration, dt=dt)
+
+
+__all__ = ["ServoFaultError", "ServoLoop", "plan_path"]
