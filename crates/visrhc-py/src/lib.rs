@@ -550,20 +550,26 @@ fn simulate<'py>(
         )?,
     };
     let mut callback_error: Option<PyErr> = None;
+    let inner = &scenario.inner;
     let result = guard("simulate", || {
+        let Some(progress) = &progress else {
+            // Without a callback the run never needs Python: let other threads run.
+            return py
+                .detach(|| sim::simulate(inner, opts))
+                .map_err(|e| ScenarioError::new_err(e.to_string()));
+        };
+        // The callback continues the run unless it returns False; an exception in it
+        // stops the run and is raised after it.
         let mut cb = |k: usize, n: usize| -> bool {
-            match &progress {
-                None => true,
-                Some(f) => match f.call1((k, n)) {
-                    Ok(r) => r.extract::<bool>().unwrap_or(true) || r.is_none(),
-                    Err(e) => {
-                        callback_error = Some(e);
-                        false
-                    }
-                },
+            match progress.call1((k, n)) {
+                Ok(r) => r.extract::<bool>().unwrap_or(true),
+                Err(e) => {
+                    callback_error = Some(e);
+                    false
+                }
             }
         };
-        sim::simulate_with_progress(&scenario.inner, opts, &mut cb)
+        sim::simulate_with_progress(inner, opts, &mut cb)
             .map_err(|e| ScenarioError::new_err(e.to_string()))
     })?;
     if let Some(e) = callback_error {
