@@ -1,8 +1,6 @@
 """The paper's Section VI comparison (Figs. 4-5) on the seed scenario, and `visrhc reproduce`.
 
-Every claim is checked for each controller of the build: a controller that this build
-does not have yet (``simulate`` raises "not available") is skipped, so the rhc cases
-turn on by themselves once it is merged.
+Every claim is checked for both controllers.
 """
 
 import json
@@ -13,7 +11,7 @@ import numpy as np
 import pytest
 
 import visrhc
-from visrhc import cli, reproduce
+from visrhc import cli
 
 CONTROLLERS = ["rhc", "passivity"]
 
@@ -24,21 +22,7 @@ def _seed() -> visrhc.Scenario:
 
 
 @cache
-def available(controller: str) -> bool:
-    """Whether this build has ``controller`` (a 10-step run answers it)."""
-    try:
-        visrhc.simulate(_seed().with_overrides({"simulation.duration": 0.02}), controller=controller)
-    except visrhc.ScenarioError as e:
-        if "not available" in str(e):
-            return False
-        raise
-    return True
-
-
-@cache
 def run(controller: str, desired: str) -> visrhc.SimulationResult:
-    if not available(controller):
-        pytest.skip(f"the {controller} controller is not available in this build")
     return visrhc.simulate(_seed(), controller=controller, desired=desired)
 
 
@@ -94,26 +78,8 @@ def test_planner_phi_is_non_increasing_along_the_proposed_run(controller: str) -
     assert p["final_phi"] < 1e-6 and p["final_phi"] == pytest.approx(phi[-1], rel=1e-9, abs=1e-15)
 
 
-def test_controller_switch_defaults_to_both_and_rejects_unknown_names(monkeypatch) -> None:
-    monkeypatch.delenv(reproduce.CONTROLLERS_ENV, raising=False)
-    assert reproduce.enabled_controllers() == ("rhc", "passivity")
-    monkeypatch.setenv(reproduce.CONTROLLERS_ENV, "passivity, rhc")
-    assert reproduce.enabled_controllers() == ("rhc", "passivity")
-    monkeypatch.setenv(reproduce.CONTROLLERS_ENV, "passivity")
-    assert reproduce.enabled_controllers() == ("passivity",)
-    monkeypatch.setenv(reproduce.CONTROLLERS_ENV, "mpc")
-    with pytest.raises(ValueError, match=reproduce.CONTROLLERS_ENV):
-        reproduce.enabled_controllers()
-
-
-def test_reproduce_seed_cli_writes_every_file(tmp_path: Path, monkeypatch, capsys) -> None:
-    have = [c for c in CONTROLLERS if available(c)]
-    if not have:
-        pytest.skip("no controller available")
-    if have == CONTROLLERS:
-        monkeypatch.delenv(reproduce.CONTROLLERS_ENV, raising=False)
-    else:
-        monkeypatch.setenv(reproduce.CONTROLLERS_ENV, ",".join(have))
+def test_reproduce_seed_cli_writes_every_file(tmp_path: Path, capsys) -> None:
+    have = CONTROLLERS
     out = tmp_path / "tmp"
     assert cli.main(["reproduce", "seed", "--out", str(out)]) == 0
     stdout = capsys.readouterr().out
@@ -124,8 +90,7 @@ def test_reproduce_seed_cli_writes_every_file(tmp_path: Path, monkeypatch, capsy
     comparison = json.loads((out / "comparison.json").read_text())
     assert comparison["scenario"] == "seed"
     assert list(comparison["runs"]) == keys
-    if have == CONTROLLERS:
-        assert len(comparison["runs"]) == 4
+    assert len(comparison["runs"]) == 4
     for key in keys:
         r = comparison["runs"][key]
         c, d = key.split("/")
@@ -158,15 +123,3 @@ def test_reproduce_reports_a_bad_scenario_path_in_one_line(tmp_path: Path, capsy
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no such scenario file" in err[0]
     assert not (tmp_path / "o").exists()
-
-
-def test_a_controller_missing_from_the_build_is_a_one_line_error_naming_the_switch(
-    tmp_path: Path, monkeypatch, capsys
-) -> None:
-    missing = [c for c in CONTROLLERS if not available(c)]
-    if not missing:
-        pytest.skip("every controller is available")
-    monkeypatch.setenv(reproduce.CONTROLLERS_ENV, missing[0])
-    assert cli.main(["reproduce", "seed", "--out", str(tmp_path / "o")]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "not available" in err[0] and reproduce.CONTROLLERS_ENV in err[0], err

@@ -13,16 +13,13 @@
 - ``<controller>_<desired>/``: each run's ``metrics.json``, ``trajectory.npz`` and plots.
 
 Figs. 4–5 compare the rhc runs (the paper's setting); the passivity pair gets its own
-``fig4_passivity.png`` and ``fig5_passivity.png``. Until the rhc controller is part of the
-build, ``VISRHC_REPRODUCE_CONTROLLERS=passivity`` (or :data:`ENABLED_CONTROLLERS`) limits
-the runs to the passivity pair; the figures then compare that pair.
+``fig4_passivity.png`` and ``fig5_passivity.png``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import shlex
 import time
 from collections.abc import Sequence
@@ -32,7 +29,6 @@ from typing import Any
 
 import numpy as np
 
-from visrhc._core import ScenarioError
 from visrhc.result import SimulationResult
 from visrhc.scenario import Scenario, simulate
 
@@ -40,33 +36,10 @@ from visrhc.scenario import Scenario, simulate
 CONTROLLERS: tuple[str, ...] = ("rhc", "passivity")
 #: The two desired motions: the proposed method (planner) and the previous one.
 DESIRED: tuple[str, ...] = ("navigation", "constant")
-#: Environment variable that limits the controllers run, e.g. ``passivity`` or ``rhc,passivity``.
-CONTROLLERS_ENV = "VISRHC_REPRODUCE_CONTROLLERS"
-#: Module-level switch with the same effect as :data:`CONTROLLERS_ENV` (wins over it when set).
-ENABLED_CONTROLLERS: tuple[str, ...] | None = None
-
 LABELS = {
     "navigation": "proposed: planner $g_{cd}(t)$",
     "constant": "previous: constant $g_{cd} \\equiv g_{cdf}$",
 }
-
-
-def enabled_controllers() -> tuple[str, ...]:
-    """The controllers to run, in the order of :data:`CONTROLLERS`: all of them unless
-    :data:`ENABLED_CONTROLLERS` or the ``VISRHC_REPRODUCE_CONTROLLERS`` variable limits them."""
-    if ENABLED_CONTROLLERS is not None:
-        chosen, source = list(ENABLED_CONTROLLERS), "visrhc.reproduce.ENABLED_CONTROLLERS"
-    else:
-        env = os.environ.get(CONTROLLERS_ENV, "").strip()
-        if not env:
-            return CONTROLLERS
-        chosen, source = [c.strip() for c in env.split(",") if c.strip()], CONTROLLERS_ENV
-    unknown = [c for c in chosen if c not in CONTROLLERS]
-    if unknown or not chosen:
-        raise ValueError(
-            f"{source}: must list controllers out of {', '.join(CONTROLLERS)}, got {chosen or 'none'}"
-        )
-    return tuple(c for c in CONTROLLERS if c in chosen)
 
 
 def run_key(controller: str, desired: str) -> str:
@@ -95,17 +68,10 @@ class Run:
 def run_comparison(scenario: Scenario, controllers: Sequence[str] | None = None) -> dict[str, Run]:
     """Simulates ``scenario`` for each controller × desired motion (no files, no plots)."""
     runs: dict[str, Run] = {}
-    for c in controllers if controllers is not None else enabled_controllers():
+    for c in controllers if controllers is not None else CONTROLLERS:
         for d in DESIRED:
             t0 = time.perf_counter()
-            try:
-                result = simulate(scenario, controller=c, desired=d)
-            except ScenarioError as e:
-                if "not available" in str(e):
-                    raise ScenarioError(
-                        f"{e} (set {CONTROLLERS_ENV}=passivity to reproduce without it)"
-                    ) from None
-                raise
+            result = simulate(scenario, controller=c, desired=d)
             runs[run_key(c, d)] = Run(c, d, result, time.perf_counter() - t0)
     return runs
 
@@ -343,11 +309,7 @@ def _command(out_dir: Path, scenario: Scenario | str | Path | None) -> str:
         parts += ["--scenario", str(scenario)]
     elif isinstance(scenario, Scenario) and scenario.path is not None:
         parts += ["--scenario", str(scenario.path)]
-    cmd = shlex.join(parts)
-    env = os.environ.get(CONTROLLERS_ENV, "").strip()
-    if ENABLED_CONTROLLERS is None and env:
-        cmd = f"{CONTROLLERS_ENV}={shlex.quote(env)} {cmd}"
-    return cmd
+    return shlex.join(parts)
 
 
 def reproduce_seed(
@@ -360,7 +322,7 @@ def reproduce_seed(
     ``comparison.json`` (with ``total_compute_time_s``)."""
     out = Path(out_dir)
     sc = _load(scenario)
-    controllers = enabled_controllers()
+    controllers = CONTROLLERS
     runs = run_comparison(sc, controllers)
     out.mkdir(parents=True, exist_ok=True)
 
@@ -429,7 +391,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=(
             "Run the seed scenario with {rhc, passivity} x {navigation planner, constant desired "
             "motion} and write DIR/fig4.png, DIR/fig5.png, DIR/comparison.json, DIR/report.md and "
-            f"one directory per run. {CONTROLLERS_ENV}=passivity limits the controllers. Exit code 0 "
+            "one directory per run. Exit code 0 "
             "when every run completed, 1 when one stopped at a fault, 2 on a user error."
         ),
     )
