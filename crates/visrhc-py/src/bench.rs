@@ -5,10 +5,8 @@ use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 
 use visrhc_core::bench;
-use visrhc_core::scenario::ControllerKind;
-use visrhc_core::sim::{DesiredKind, SimOptions};
 
-use crate::{guard, parse_choice, PyScenario, ScenarioError};
+use crate::{guard, sim_options, PyScenario, ScenarioError};
 
 fn scenario_err(e: visrhc_core::scenario::ScenarioError) -> PyErr {
     ScenarioError::new_err(e.to_string())
@@ -43,20 +41,7 @@ fn bench_simulations<'py>(
     desired: Option<&str>,
     repeats: usize,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let opts = SimOptions {
-        controller: parse_choice(
-            "controller",
-            controller,
-            ControllerKind::parse,
-            "\"passivity\", \"rhc\"",
-        )?,
-        desired: parse_choice(
-            "desired",
-            desired,
-            DesiredKind::parse,
-            "\"navigation\", \"constant\"",
-        )?,
-    };
+    let opts = sim_options(controller, desired)?;
     let s = &scenario.inner;
     let v = guard("bench_simulations", || {
         py.detach(|| bench::time_simulations(s, opts, repeats).map_err(scenario_err))

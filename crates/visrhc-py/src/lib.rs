@@ -510,7 +510,25 @@ impl PyScenario {
     }
 }
 
-pub(crate) fn parse_choice<T>(
+/// The run's choices from the optional `controller` and `desired` arguments.
+pub(crate) fn sim_options(controller: Option<&str>, desired: Option<&str>) -> PyResult<SimOptions> {
+    Ok(SimOptions {
+        controller: parse_choice(
+            "controller",
+            controller,
+            ControllerKind::parse,
+            "\"passivity\", \"rhc\"",
+        )?,
+        desired: parse_choice(
+            "desired",
+            desired,
+            DesiredKind::parse,
+            "\"navigation\", \"constant\"",
+        )?,
+    })
+}
+
+fn parse_choice<T>(
     name: &str,
     v: Option<&str>,
     parse: fn(&str) -> Option<T>,
@@ -535,20 +553,7 @@ fn simulate<'py>(
     desired: Option<&str>,
     progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let opts = SimOptions {
-        controller: parse_choice(
-            "controller",
-            controller,
-            ControllerKind::parse,
-            "\"passivity\", \"rhc\"",
-        )?,
-        desired: parse_choice(
-            "desired",
-            desired,
-            DesiredKind::parse,
-            "\"navigation\", \"constant\"",
-        )?,
-    };
+    let opts = sim_options(controller, desired)?;
     let mut callback_error: Option<PyErr> = None;
     let inner = &scenario.inner;
     let result = guard("simulate", || {

@@ -8,12 +8,11 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use visrhc_core::camera::ProjectionFault;
-use visrhc_core::scenario::ControllerKind;
 use visrhc_core::servo::{ServoFault, ServoLoop, ServoOutput};
-use visrhc_core::sim::{servo_loop, DesiredKind, SimOptions};
+use visrhc_core::sim::servo_loop;
 
 use crate::{
-    all_finite, guard, parse_choice, pose_out, value_error, vec_out, PyScenario, ScenarioError,
+    all_finite, guard, pose_out, sim_options, value_error, vec_out, PyScenario, ScenarioError,
 };
 
 pyo3::create_exception!(
@@ -46,20 +45,7 @@ impl PyServoLoop {
         controller: Option<&str>,
         desired: Option<&str>,
     ) -> PyResult<Self> {
-        let opts = SimOptions {
-            controller: parse_choice(
-                "controller",
-                controller,
-                ControllerKind::parse,
-                "\"passivity\", \"rhc\"",
-            )?,
-            desired: parse_choice(
-                "desired",
-                desired,
-                DesiredKind::parse,
-                "\"navigation\", \"constant\"",
-            )?,
-        };
+        let opts = sim_options(controller, desired)?;
         let s = &scenario.inner;
         let inner = servo_loop(s, opts).map_err(|e| ScenarioError::new_err(e.to_string()))?;
         Ok(Self {
