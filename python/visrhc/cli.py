@@ -159,9 +159,9 @@ _EXTRA_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = []
 def _register_extra_commands() -> None:
     # Imported here, not at the top: they import the plotting stack, which `run --help`
     # and `validate` do not need.
-    from visrhc import bench, reproduce
+    from visrhc import bench, reproduce, sweep
 
-    for register in (reproduce.register, bench.register):
+    for register in (reproduce.register, bench.register, sweep.register):
         if register not in _EXTRA_COMMANDS:
             _EXTRA_COMMANDS.append(register)
 
