@@ -13,16 +13,22 @@ finite = st.floats(-2.0, 2.0, allow_nan=False)
 twists = st.lists(finite, min_size=6, max_size=6).map(np.array).filter(lambda v: np.linalg.norm(v[3:]) < 3.0)
 
 
+# spatialmath rounds a tiny ‖ω‖ to zero (in exp it drops the ω^ v / 2 term of J_l, an
+# error of ‖ω‖‖v‖/2; in log it returns ω = 0), so the comparisons leave out 0 < ‖ω‖ < 1e-6; the Rust tests check
+# that range against a Taylor-series matrix exponential.
+def _not_tiny(v):
+    w = np.linalg.norm(v[3:])
+    return w == 0.0 or w > 1e-6
+
+
 @settings(max_examples=200, deadline=None)
-@given(twists)
+@given(twists.filter(_not_tiny))
 def test_exp_matches_spatialmath(v):
-    # spatialmath treats ‖ω‖ below ~1e-10 as a pure translation (it drops the ω^ v / 2
-    # term of J_l), so agreement is to 1e-10, not to rounding.
-    np.testing.assert_allclose(visrhc.se3_exp(v), SE3.Exp(v).A, atol=1e-10)
+    np.testing.assert_allclose(visrhc.se3_exp(v), SE3.Exp(v).A, atol=1e-12)
 
 
 @settings(max_examples=200, deadline=None)
-@given(twists)
+@given(twists.filter(_not_tiny))
 def test_log_matches_spatialmath(v):
     g = SE3.Exp(v).A
     np.testing.assert_allclose(visrhc.se3_log(g), SE3(g).log(twist=True), atol=1e-9)

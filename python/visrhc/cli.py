@@ -80,7 +80,8 @@ def _summary(m: dict) -> str:
         f"status               {m['status']}" + (f" ({m['status_detail']})" if m.get("status_detail") else ""),
         f"controller / desired {m['controller']} / {m['desired_motion']}",
         f"final error          {_fmt(m['final_position_error_m'])} m, {_fmt(m['final_rotation_error_rad'])} rad",
-        f"convergence time     {_fmt(m['convergence_time_s'])} s",
+        "convergence time     "
+        + ("never" if m["convergence_time_s"] is None else f"{m['convergence_time_s']:.4g} s"),
         f"field of view        min margin {_fmt(m['min_fov_margin'])}, "
         f"outside {100 * m['fov_violation_fraction']:.1f}% of samples",
         f"depth range          [{_fmt(m['depth_range_m'][0])}, {_fmt(m['depth_range_m'][1])}] m",

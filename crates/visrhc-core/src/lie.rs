@@ -444,6 +444,19 @@ mod tests {
         }
     }
 
+    /// The small-angle branches (θ < 1e-4) against the series matrix exponential.
+    #[test]
+    fn exp_and_log_are_exact_at_tiny_angles() {
+        for theta in [0.0, 1e-12, 1e-9, 1e-6, 9.9e-5, 1.01e-4] {
+            let v = Twist::new(0.3, -1.0, 0.7, 0.0, theta, theta * 0.5);
+            let g = Pose::exp(&v).to_matrix();
+            let d = (g - expm4(&twist_hat(&v))).norm();
+            assert!(d < 1e-14, "θ = {theta}: {d:e}");
+            let l = (Pose::exp(&v).log() - v).norm();
+            assert!(l < 1e-14, "θ = {theta}: {l:e}");
+        }
+    }
+
     #[test]
     fn so3_log_at_exactly_pi() {
         for axis in [
