@@ -15,6 +15,9 @@ pub type Twist = Vector6<f64>;
 
 /// Below this angle the closed forms are replaced by their Taylor series.
 const SMALL_ANGLE: f64 = 1e-4;
+/// Below this angle the Jacobian coefficients of the se(3) exponential and logarithm use
+/// their series (their closed forms cancel badly for small θ).
+const SERIES_ANGLE: f64 = 1e-2;
 
 /// `hat(w)`: the skew-symmetric matrix with `hat(w) a = w × a`.
 #[inline]
@@ -224,11 +227,18 @@ impl Pose {
         let w = v.fixed_rows::<3>(3).into_owned();
         let theta2 = w.norm_squared();
         let theta = theta2.sqrt();
-        let (a, b) = if theta < SMALL_ANGLE {
-            (0.5 - theta2 / 24.0, 1.0 / 6.0 - theta2 / 120.0)
-        } else {
+        // (1 − cos θ)/θ² and (θ − sin θ)/θ³ lose about ε/θ² to cancellation: below
+        // θ = 1e-2 their Taylor series (error < θ⁸/10⁶) take over.
+        let (a, b) = if theta < SERIES_ANGLE {
+            let t2 = theta2;
             (
-                (1.0 - theta.cos()) / theta2,
+                0.5 - t2 / 24.0 + t2 * t2 / 720.0 - t2 * t2 * t2 / 40320.0,
+                1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0 - t2 * t2 * t2 / 362880.0,
+            )
+        } else {
+            let h = (0.5 * theta).sin();
+            (
+                2.0 * h * h / theta2,
                 (theta - theta.sin()) / (theta2 * theta),
             )
         };
@@ -247,8 +257,9 @@ impl Pose {
         let theta = theta2.sqrt();
         let wh = hat(&w);
         // J_l⁻¹ = I − ω^/2 + (1/θ² − (1 + cos θ)/(2 θ sin θ)) ω^².
-        let c = if theta < SMALL_ANGLE {
-            1.0 / 12.0 + theta2 / 720.0
+        let c = if theta < SERIES_ANGLE {
+            let t2 = theta2;
+            1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0 + t2 * t2 * t2 / 1209600.0
         } else {
             1.0 / theta2 - (1.0 + theta.cos()) / (2.0 * theta * theta.sin())
         };
@@ -367,11 +378,12 @@ mod tests {
     /// Matrix exponential by scaling and squaring of the Taylor series: an
     /// independent reference for the closed-form SE(3) exponential.
     fn expm4(m: &Matrix4<f64>) -> Matrix4<f64> {
-        let s = 10;
-        let a = m / f64::from(1 << s);
+        // Scale to norm ≤ 1/2: few squarings, so little rounding is amplified.
+        let s = (2.0 * m.norm()).log2().ceil().max(0.0) as i32;
+        let a = m / 2f64.powi(s);
         let mut term = Matrix4::identity();
         let mut sum = Matrix4::identity();
-        for k in 1..20 {
+        for k in 1..30 {
             term = term * a / k as f64;
             sum += term;
         }
@@ -444,10 +456,12 @@ mod tests {
         }
     }
 
-    /// The small-angle branches (θ < 1e-4) against the series matrix exponential.
+    /// Both sides of the small-angle switches against the series matrix exponential.
     #[test]
     fn exp_and_log_are_exact_at_tiny_angles() {
-        for theta in [0.0, 1e-12, 1e-9, 1e-6, 9.9e-5, 1.01e-4] {
+        for theta in [
+            0.0, 1e-12, 1e-9, 1e-6, 9.9e-5, 1.01e-4, 8.9e-3, 9.1e-3, 0.02,
+        ] {
             let v = Twist::new(0.3, -1.0, 0.7, 0.0, theta, theta * 0.5);
             let g = Pose::exp(&v).to_matrix();
             let d = (g - expm4(&twist_hat(&v))).norm();
