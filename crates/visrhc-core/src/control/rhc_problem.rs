@@ -40,7 +40,7 @@ use nalgebra::{SVector, Vector3};
 use super::CostWeights;
 use crate::error_system::{ErrorState, Vector12};
 use crate::lie::so3_log;
-use crate::solver::OcpProblem;
+use crate::solver::{OcpProblem, StageCache};
 
 /// `β` and `γ = β'/θ` switch from their Taylor series (in `θ²`) to the closed forms
 /// at `θ = 3`: there the series (30 terms; radius of convergence 2π) and the closed
@@ -224,17 +224,27 @@ fn put3(z: &mut SVector<f64, 12>, o: usize, v: &Vector3<f64>) {
     z[o + 2] = v.z;
 }
 
-/// `(ṗ, ṙ)` of one subsystem.
+/// `(ṗ, ṙ)` of one subsystem, given `β(θ)`.
 #[inline(always)]
 fn sub_f(
     p: &Vector3<f64>,
     r: &Vector3<f64>,
     v: &Vector3<f64>,
     w: &Vector3<f64>,
+    b: f64,
 ) -> (Vector3<f64>, Vector3<f64>) {
-    let b = beta(r.norm_squared());
     let rw = r.cross(w);
     (p.cross(w) - v, -(w - rw * 0.5 + r.cross(&rw) * b))
+}
+
+/// What `H_x`, `H_u` of one subsystem need of its rotation besides `r`:
+/// `[θ², β(θ), γ(θ), sin θ/θ]`. The forward pass computes it for `ṙ` (which needs `β`)
+/// and hands it to the backward sweep in the stage cache.
+#[inline(always)]
+fn angle_terms(r: &Vector3<f64>) -> [f64; 4] {
+    let th2 = r.norm_squared();
+    let (b, g) = beta_gamma(th2);
+    [th2, b, g, sinc(th2)]
 }
 
 impl Sub {
@@ -249,10 +259,8 @@ impl Sub {
         w: &Vector3<f64>,
         lp: &Vector3<f64>,
         lr: &Vector3<f64>,
+        [th2, b, g, s]: [f64; 4],
     ) -> [Vector3<f64>; 4] {
-        let th2 = r.norm_squared();
-        let (b, g) = beta_gamma(th2);
-        let s = sinc(th2);
         let r_w = r.dot(w);
         let r_l = r.dot(lr);
         let l_w = lr.dot(w);
@@ -320,7 +328,29 @@ impl OcpProblem<12, 12> for RhcProblem {
     #[inline]
     fn state_eq(&self, _t: f64, z: &Vector12, u: &Vector12, out: &mut Vector12) {
         for o in [0, 6] {
-            let (pd, rd) = sub_f(&v3(z, o), &v3(z, o + 3), &v3(u, o), &v3(u, o + 3));
+            let r = v3(z, o + 3);
+            let b = beta(r.norm_squared());
+            let (pd, rd) = sub_f(&v3(z, o), &r, &v3(u, o), &v3(u, o + 3), b);
+            put3(out, o, &pd);
+            put3(out, o + 3, &rd);
+        }
+    }
+
+    /// Caches `[θ², β, γ, sin θ/θ]` of each subsystem (slots 0–3: c, 4–7: e).
+    #[inline]
+    fn state_eq_cached(
+        &self,
+        _t: f64,
+        z: &Vector12,
+        u: &Vector12,
+        out: &mut Vector12,
+        cache: &mut StageCache,
+    ) {
+        for (o, c) in [(0, 0), (6, 4)] {
+            let r = v3(z, o + 3);
+            let a = angle_terms(&r);
+            cache[c..c + 4].copy_from_slice(&a);
+            let (pd, rd) = sub_f(&v3(z, o), &r, &v3(u, o), &v3(u, o + 3), a[1]);
             put3(out, o, &pd);
             put3(out, o + 3, &rd);
         }
@@ -352,6 +382,35 @@ impl OcpProblem<12, 12> for RhcProblem {
         hu: &mut Vector12,
     ) {
         for (sub, o) in [(&self.c, 0), (&self.e, 6)] {
+            let r = v3(z, o + 3);
+            let [hp, hr, hv, hw] = sub.hx_hu(
+                &v3(z, o),
+                &r,
+                &v3(u, o),
+                &v3(u, o + 3),
+                &v3(lambda, o),
+                &v3(lambda, o + 3),
+                angle_terms(&r),
+            );
+            put3(hx, o, &hp);
+            put3(hx, o + 3, &hr);
+            put3(hu, o, &hv);
+            put3(hu, o + 3, &hw);
+        }
+    }
+
+    #[inline]
+    fn hx_hu_cached(
+        &self,
+        _t: f64,
+        z: &Vector12,
+        u: &Vector12,
+        lambda: &Vector12,
+        hx: &mut Vector12,
+        hu: &mut Vector12,
+        cache: &StageCache,
+    ) {
+        for (sub, o, c) in [(&self.c, 0, 0), (&self.e, 6, 4)] {
             let [hp, hr, hv, hw] = sub.hx_hu(
                 &v3(z, o),
                 &v3(z, o + 3),
@@ -359,6 +418,7 @@ impl OcpProblem<12, 12> for RhcProblem {
                 &v3(u, o + 3),
                 &v3(lambda, o),
                 &v3(lambda, o + 3),
+                [cache[c], cache[c + 1], cache[c + 2], cache[c + 3]],
             );
             put3(hx, o, &hp);
             put3(hx, o + 3, &hr);
@@ -514,6 +574,13 @@ mod tests {
             let (mut hx2, mut hu2) = (Vector12::zeros(), Vector12::zeros());
             p.hx(0.0, &z, &u, &l, &mut hx2);
             p.hu(0.0, &z, &u, &l, &mut hu2);
+            assert_eq!((hx, hu), (hx2, hu2));
+            // The forward pass's cache gives exactly the same derivatives.
+            let (mut f, mut f2, mut cache) = (Vector12::zeros(), Vector12::zeros(), [0.0; 16]);
+            p.state_eq(0.0, &z, &u, &mut f);
+            p.state_eq_cached(0.0, &z, &u, &mut f2, &mut cache);
+            assert_eq!(f, f2);
+            p.hx_hu_cached(0.0, &z, &u, &l, &mut hx2, &mut hu2, &cache);
             assert_eq!((hx, hu), (hx2, hu2));
             let e = 1e-5;
             for k in 0..12 {

@@ -23,7 +23,7 @@
 use nalgebra::SVector;
 
 use super::gmres::{Gmres, GmresReport};
-use super::{require_positive, OcpProblem, SettingsError};
+use super::{require_positive, OcpProblem, SettingsError, StageCache, STAGE_CACHE_LEN};
 
 /// The largest Krylov dimension used by the Newton–GMRES initialization on the full
 /// horizon (the number of unknowns when that is smaller).
@@ -152,9 +152,25 @@ pub struct Cgmres<P, const NX: usize, const NU: usize> {
     f_tmp: Vec<f64>,
     u_tmp: Vec<f64>,
     r0: Vec<f64>,
-    /// The predicted states `x_0 … x_N`.
-    xs: Vec<SVector<f64, NX>>,
+    /// The predicted trajectory of the last evaluation of `F`.
+    xs: Trajectory<NX>,
     gmres: Gmres,
+}
+
+/// The predicted states `x_0 … x_N` and the per-stage caches of the forward pass.
+#[derive(Clone, Debug)]
+struct Trajectory<const NX: usize> {
+    xs: Vec<SVector<f64, NX>>,
+    cache: Vec<StageCache>,
+}
+
+impl<const NX: usize> Trajectory<NX> {
+    fn new(n: usize) -> Self {
+        Self {
+            xs: vec![SVector::zeros(); n + 1],
+            cache: vec![[0.0; STAGE_CACHE_LEN]; n],
+        }
+    }
 }
 
 /// `F(U, x, t)` (module doc): forward Euler, backward costate sweep, stacked `H_u`.
@@ -162,35 +178,43 @@ pub struct Cgmres<P, const NX: usize, const NU: usize> {
 #[allow(clippy::too_many_arguments)]
 fn residual<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize>(
     p: &P,
-    xs: &mut [SVector<f64, NX>],
+    traj: &mut Trajectory<NX>,
     t: f64,
     dtau: f64,
     x0: &SVector<f64, NX>,
     u: &[f64],
     out: &mut [f64],
 ) {
-    let n = xs.len() - 1;
+    let Trajectory { xs, cache } = traj;
+    let n = cache.len();
     xs[0] = *x0;
     let mut dx = SVector::<f64, NX>::zeros();
-    for (i, ui) in u.chunks_exact(NU).take(n).enumerate() {
+    let mut x = *x0;
+    for (i, ((ui, ci), xn)) in u
+        .chunks_exact(NU)
+        .zip(cache.iter_mut())
+        .zip(xs[1..].iter_mut())
+        .enumerate()
+    {
         let ui = SVector::<f64, NU>::from_column_slice(ui);
-        let xi = xs[i];
-        p.state_eq(t + i as f64 * dtau, &xi, &ui, &mut dx);
-        xs[i + 1] = xi + dx * dtau;
+        p.state_eq_cached(t + i as f64 * dtau, &x, &ui, &mut dx, ci);
+        x += dx * dtau;
+        *xn = x;
     }
     let mut lambda = SVector::<f64, NX>::zeros();
-    p.terminal_grad(t + n as f64 * dtau, &xs[n], &mut lambda);
+    p.terminal_grad(t + n as f64 * dtau, &x, &mut lambda);
     let mut hx = SVector::<f64, NX>::zeros();
     let mut hu = SVector::<f64, NU>::zeros();
-    for (i, (ui, oi)) in u
+    for (i, (((ui, oi), ci), xi)) in u
         .chunks_exact(NU)
         .zip(out.chunks_exact_mut(NU))
-        .take(n)
+        .zip(cache.iter())
+        .zip(xs.iter())
         .enumerate()
         .rev()
     {
         let uv = SVector::<f64, NU>::from_column_slice(ui);
-        p.hx_hu(t + i as f64 * dtau, &xs[i], &uv, &lambda, &mut hx, &mut hu);
+        p.hx_hu_cached(t + i as f64 * dtau, xi, &uv, &lambda, &mut hx, &mut hu, ci);
         oi.copy_from_slice(hu.as_slice());
         lambda += hx * dtau;
     }
@@ -230,7 +254,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
             f_tmp: vec![0.0; dim],
             u_tmp: vec![0.0; dim],
             r0: vec![0.0; dim],
-            xs: vec![SVector::zeros(); n + 1],
+            xs: Trajectory::new(n),
             gmres: Gmres::new(dim, krylov),
         })
     }

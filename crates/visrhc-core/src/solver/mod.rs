@@ -68,7 +68,50 @@ pub trait OcpProblem<const NX: usize, const NU: usize> {
         self.hx(t, x, u, lambda, hx);
         self.hu(t, x, u, lambda, hu);
     }
+
+    /// [`OcpProblem::state_eq`] for a stage of the forward pass, which may also leave
+    /// per-stage data in `cache` (anything that depends on `(t, x, u)` only) for
+    /// [`OcpProblem::hx_hu_cached`] of the same stage in the backward sweep. The
+    /// default ignores `cache`.
+    #[inline]
+    fn state_eq_cached(
+        &self,
+        t: f64,
+        x: &SVector<f64, NX>,
+        u: &SVector<f64, NU>,
+        out: &mut SVector<f64, NX>,
+        cache: &mut StageCache,
+    ) {
+        let _ = cache;
+        self.state_eq(t, x, u, out);
+    }
+
+    /// [`OcpProblem::hx_hu`] with the `cache` that [`OcpProblem::state_eq_cached`]
+    /// filled at the same `(t, x, u)`. Must give exactly what `hx_hu` gives. The
+    /// default ignores `cache`.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn hx_hu_cached(
+        &self,
+        t: f64,
+        x: &SVector<f64, NX>,
+        u: &SVector<f64, NU>,
+        lambda: &SVector<f64, NX>,
+        hx: &mut SVector<f64, NX>,
+        hu: &mut SVector<f64, NU>,
+        cache: &StageCache,
+    ) {
+        let _ = cache;
+        self.hx_hu(t, x, u, lambda, hx, hu);
+    }
 }
+
+/// The number of `f64`s of per-stage data a problem can hand from the forward pass to
+/// the backward sweep ([`OcpProblem::state_eq_cached`]).
+pub const STAGE_CACHE_LEN: usize = 16;
+
+/// Per-stage scratch of the forward pass, preallocated by the solver for every stage.
+pub type StageCache = [f64; STAGE_CACHE_LEN];
 
 /// A rejected setting: which field, and why.
 ///
