@@ -137,7 +137,7 @@ pub fn beta(theta2: f64) -> f64 {
 
 /// `(β(θ), β'(θ)/θ)` from `θ²`. Closed forms for `θ ≥ 3`:
 /// `β = 1/θ² − cot(θ/2)/(2θ)`, `β'/θ = (¼ − 3β)/θ² + β²`.
-#[inline]
+#[inline(always)]
 pub fn beta_gamma(theta2: f64) -> (f64, f64) {
     if theta2 < SERIES_SWITCH_THETA2 {
         // Terms for 1e-16 relative accuracy on each bracket (checked with mpmath).
