@@ -22,7 +22,7 @@
 
 use nalgebra::SVector;
 
-use super::gmres::{Gmres, GmresReport};
+use super::gmres::{norm, Gmres, GmresReport};
 use super::{require_positive, OcpProblem, SettingsError, StageCache, STAGE_CACHE_LEN};
 
 /// The largest Krylov dimension used by the Newton–GMRES initialization on the full
@@ -230,10 +230,6 @@ fn horizon_at(s: &CgmresSettings, t0: f64, t: f64) -> f64 {
     }
 }
 
-#[inline]
-fn norm(a: &[f64]) -> f64 {
-    a.iter().map(|v| v * v).sum::<f64>().sqrt()
-}
 
 impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> {
     /// Validates the settings and allocates every buffer. `U` starts at zero; call

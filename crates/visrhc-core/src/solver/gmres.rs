@@ -38,13 +38,33 @@ pub struct Gmres {
 /// `A v_k` after orthogonalization is rounding noise.
 const BREAKDOWN: f64 = 1e-13;
 
+/// Lanes of [`dot`]: independent partial sums, so the reduction is not one long chain
+/// of dependent additions (and vectorizes).
+const DOT_LANES: usize = 8;
+
+/// `aᵀb` over the common length, summed in [`DOT_LANES`] interleaved partial sums
+/// (a fixed order: deterministic).
 #[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let (ca, cb) = (a.chunks_exact(DOT_LANES), b.chunks_exact(DOT_LANES));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    let mut acc = [0.0; DOT_LANES];
+    for (x, y) in ca.zip(cb) {
+        for k in 0..DOT_LANES {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
 }
 
 #[inline]
-fn norm(a: &[f64]) -> f64 {
+pub(crate) fn norm(a: &[f64]) -> f64 {
     dot(a, a).sqrt()
 }
 
