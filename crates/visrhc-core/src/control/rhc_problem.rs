@@ -40,7 +40,7 @@ use nalgebra::{SVector, Vector3};
 use super::CostWeights;
 use crate::error_system::{ErrorState, Vector12};
 use crate::lie::so3_log;
-use crate::solver::{OcpProblem, StageCache};
+use crate::solver::{OcpProblem, StageCache, STAGE_CACHE_LEN};
 
 /// `β` and `γ = β'/θ` switch from their Taylor series (in `θ²`) to the closed forms
 /// at `θ = 3`: there the series (30 terms; radius of convergence 2π) and the closed
@@ -202,7 +202,8 @@ pub fn error_vector_of(z: &Vector12) -> Vector12 {
     x
 }
 
-/// The weights of one subsystem, laid out for the hot loop.
+/// The weights of one subsystem (scalar reference of [`lanes`]).
+#[cfg(test)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Sub {
     q_p: f64,
@@ -217,15 +218,15 @@ fn v3(z: &SVector<f64, 12>, o: usize) -> Vector3<f64> {
     Vector3::new(z[o], z[o + 1], z[o + 2])
 }
 
-#[inline(always)]
+#[cfg(test)]
 fn put3(z: &mut SVector<f64, 12>, o: usize, v: &Vector3<f64>) {
     z[o] = v.x;
     z[o + 1] = v.y;
     z[o + 2] = v.z;
 }
 
-/// `(ṗ, ṙ)` of one subsystem, given `β(θ)`.
-#[inline(always)]
+/// `(ṗ, ṙ)` of one subsystem, given `β(θ)` (scalar reference of [`lanes`]).
+#[cfg(test)]
 fn sub_f(
     p: &Vector3<f64>,
     r: &Vector3<f64>,
@@ -240,16 +241,16 @@ fn sub_f(
 /// What `H_x`, `H_u` of one subsystem need of its rotation besides `r`:
 /// `[θ², β(θ), γ(θ), sin θ/θ]`. The forward pass computes it for `ṙ` (which needs `β`)
 /// and hands it to the backward sweep in the stage cache.
-#[inline(always)]
+#[cfg(test)]
 fn angle_terms(r: &Vector3<f64>) -> [f64; 4] {
     let th2 = r.norm_squared();
     let (b, g) = beta_gamma(th2);
     [th2, b, g, sinc(th2)]
 }
 
+#[cfg(test)]
 impl Sub {
-    /// `(H_p, H_r, H_v, H_ω)` of one subsystem (module doc).
-    #[inline(always)]
+    /// `(H_p, H_r, H_v, H_ω)` of one subsystem (module doc; scalar reference of [`lanes`]).
     #[allow(clippy::too_many_arguments)]
     fn hx_hu(
         &self,
@@ -281,23 +282,36 @@ impl Sub {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RhcProblem {
     weights: CostWeights,
+    #[cfg(test)]
     c: Sub,
+    #[cfg(test)]
     e: Sub,
+    lanes: lanes::Weights,
 }
 
 impl RhcProblem {
     pub fn new(weights: CostWeights) -> Self {
         let r2 = weights.r * 2.0;
+        #[cfg(test)]
         let sub = |q_p, q_r, o: usize| Sub {
             q_p,
             q_r,
             r2_v: Vector3::new(r2[o], r2[o + 1], r2[o + 2]),
             r2_w: Vector3::new(r2[o + 3], r2[o + 4], r2[o + 5]),
         };
+        let w = &weights;
         Self {
             weights,
+            #[cfg(test)]
             c: sub(weights.q_pc, weights.q_rc, 0),
+            #[cfg(test)]
             e: sub(weights.q_pe, weights.q_re, 6),
+            lanes: lanes::Weights {
+                q_p2: lanes::L2([2.0 * w.q_pc, 2.0 * w.q_pe]),
+                q_r: lanes::L2([w.q_rc, w.q_re]),
+                r2_v: lanes::V3::load(&r2, 0),
+                r2_w: lanes::V3::load(&r2, 3),
+            },
         }
     }
 
@@ -327,33 +341,8 @@ impl RhcProblem {
 impl OcpProblem<12, 12> for RhcProblem {
     #[inline]
     fn state_eq(&self, _t: f64, z: &Vector12, u: &Vector12, out: &mut Vector12) {
-        for o in [0, 6] {
-            let r = v3(z, o + 3);
-            let b = beta(r.norm_squared());
-            let (pd, rd) = sub_f(&v3(z, o), &r, &v3(u, o), &v3(u, o + 3), b);
-            put3(out, o, &pd);
-            put3(out, o + 3, &rd);
-        }
-    }
-
-    /// Caches `[θ², β, γ, sin θ/θ]` of each subsystem (slots 0–3: c, 4–7: e).
-    #[inline]
-    fn state_eq_cached(
-        &self,
-        _t: f64,
-        z: &Vector12,
-        u: &Vector12,
-        out: &mut Vector12,
-        cache: &mut StageCache,
-    ) {
-        for (o, c) in [(0, 0), (6, 4)] {
-            let r = v3(z, o + 3);
-            let a = angle_terms(&r);
-            cache[c..c + 4].copy_from_slice(&a);
-            let (pd, rd) = sub_f(&v3(z, o), &r, &v3(u, o), &v3(u, o + 3), a[1]);
-            put3(out, o, &pd);
-            put3(out, o + 3, &rd);
-        }
+        let mut cache = [0.0; STAGE_CACHE_LEN];
+        lanes::state_eq(z, u, out, &mut cache);
     }
 
     #[inline]
@@ -381,22 +370,21 @@ impl OcpProblem<12, 12> for RhcProblem {
         hx: &mut Vector12,
         hu: &mut Vector12,
     ) {
-        for (sub, o) in [(&self.c, 0), (&self.e, 6)] {
-            let r = v3(z, o + 3);
-            let [hp, hr, hv, hw] = sub.hx_hu(
-                &v3(z, o),
-                &r,
-                &v3(u, o),
-                &v3(u, o + 3),
-                &v3(lambda, o),
-                &v3(lambda, o + 3),
-                angle_terms(&r),
-            );
-            put3(hx, o, &hp);
-            put3(hx, o + 3, &hr);
-            put3(hu, o, &hv);
-            put3(hu, o + 3, &hw);
-        }
+        let a = lanes::angle_terms(&lanes::V3::load(z, 3));
+        lanes::hx_hu(&self.lanes, z, u, lambda, a, hx, hu);
+    }
+
+    /// Caches `[θ², β, γ, sin θ/θ]` of both subsystems (see [`lanes`]).
+    #[inline]
+    fn state_eq_cached(
+        &self,
+        _t: f64,
+        z: &Vector12,
+        u: &Vector12,
+        out: &mut Vector12,
+        cache: &mut StageCache,
+    ) {
+        lanes::state_eq(z, u, out, cache);
     }
 
     #[inline]
@@ -410,21 +398,294 @@ impl OcpProblem<12, 12> for RhcProblem {
         hu: &mut Vector12,
         cache: &StageCache,
     ) {
-        for (sub, o, c) in [(&self.c, 0, 0), (&self.e, 6, 4)] {
-            let [hp, hr, hv, hw] = sub.hx_hu(
-                &v3(z, o),
-                &v3(z, o + 3),
-                &v3(u, o),
-                &v3(u, o + 3),
-                &v3(lambda, o),
-                &v3(lambda, o + 3),
-                [cache[c], cache[c + 1], cache[c + 2], cache[c + 3]],
-            );
-            put3(hx, o, &hp);
-            put3(hx, o + 3, &hr);
-            put3(hu, o, &hv);
-            put3(hu, o + 3, &hw);
+        lanes::hx_hu(
+            &self.lanes,
+            z,
+            u,
+            lambda,
+            lanes::Angle::from_cache(cache),
+            hx,
+            hu,
+        );
+    }
+}
+
+/// The two subsystems (`c`, `e`) side by side: every quantity is a pair `[c, e]`
+/// ([`lanes::L2`]), so each arithmetic operation serves both subsystems at once and
+/// compiles to one packed SSE2 instruction (the baseline of x86-64; elsewhere plain
+/// scalar code). Same formulas as the per-subsystem reference (`Sub::hx_hu`, tested
+/// equal); the only difference is that both lanes use the series length of the larger
+/// angle (more terms of a convergent series: same accuracy).
+mod lanes {
+    use super::{beta_gamma, sinc, Vector12, BETA_SERIES, GAMMA_SERIES, SERIES_SWITCH_THETA2};
+    use crate::solver::StageCache;
+    use std::ops::{Add, Mul, Neg, Sub};
+
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct L2(pub [f64; 2]);
+
+    impl L2 {
+        #[inline(always)]
+        pub fn splat(v: f64) -> Self {
+            Self([v, v])
         }
+        #[inline(always)]
+        fn max(self) -> f64 {
+            self.0[0].max(self.0[1])
+        }
+    }
+
+    macro_rules! lanewise {
+        ($tr:ident, $f:ident, $op:tt) => {
+            impl $tr for L2 {
+                type Output = L2;
+                #[inline(always)]
+                fn $f(self, o: L2) -> L2 {
+                    L2([self.0[0] $op o.0[0], self.0[1] $op o.0[1]])
+                }
+            }
+        };
+    }
+    lanewise!(Add, add, +);
+    lanewise!(Sub, sub, -);
+    lanewise!(Mul, mul, *);
+
+    impl Neg for L2 {
+        type Output = L2;
+        #[inline(always)]
+        fn neg(self) -> L2 {
+            L2([-self.0[0], -self.0[1]])
+        }
+    }
+
+    /// A 3-vector of each subsystem.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct V3 {
+        pub x: L2,
+        pub y: L2,
+        pub z: L2,
+    }
+
+    impl V3 {
+        /// Entries `o..o+3` (subsystem c) and `o+6..o+9` (subsystem e) of `v`.
+        #[inline(always)]
+        pub fn load(v: &Vector12, o: usize) -> Self {
+            Self {
+                x: L2([v[o], v[o + 6]]),
+                y: L2([v[o + 1], v[o + 7]]),
+                z: L2([v[o + 2], v[o + 8]]),
+            }
+        }
+        #[inline(always)]
+        pub fn store(&self, v: &mut Vector12, o: usize) {
+            v[o] = self.x.0[0];
+            v[o + 1] = self.y.0[0];
+            v[o + 2] = self.z.0[0];
+            v[o + 6] = self.x.0[1];
+            v[o + 7] = self.y.0[1];
+            v[o + 8] = self.z.0[1];
+        }
+        #[inline(always)]
+        fn dot(&self, o: &V3) -> L2 {
+            self.x * o.x + self.y * o.y + self.z * o.z
+        }
+        #[inline(always)]
+        fn cross(&self, o: &V3) -> V3 {
+            V3 {
+                x: self.y * o.z - self.z * o.y,
+                y: self.z * o.x - self.x * o.z,
+                z: self.x * o.y - self.y * o.x,
+            }
+        }
+        #[inline(always)]
+        fn scale(&self, s: L2) -> V3 {
+            V3 {
+                x: self.x * s,
+                y: self.y * s,
+                z: self.z * s,
+            }
+        }
+        #[inline(always)]
+        fn mul(&self, o: &V3) -> V3 {
+            V3 {
+                x: self.x * o.x,
+                y: self.y * o.y,
+                z: self.z * o.z,
+            }
+        }
+    }
+
+    impl Add for V3 {
+        type Output = V3;
+        #[inline(always)]
+        fn add(self, o: V3) -> V3 {
+            V3 {
+                x: self.x + o.x,
+                y: self.y + o.y,
+                z: self.z + o.z,
+            }
+        }
+    }
+
+    impl Sub for V3 {
+        type Output = V3;
+        #[inline(always)]
+        fn sub(self, o: V3) -> V3 {
+            V3 {
+                x: self.x - o.x,
+                y: self.y - o.y,
+                z: self.z - o.z,
+            }
+        }
+    }
+
+    impl Neg for V3 {
+        type Output = V3;
+        #[inline(always)]
+        fn neg(self) -> V3 {
+            V3 {
+                x: -self.x,
+                y: -self.y,
+                z: -self.z,
+            }
+        }
+    }
+
+    /// The weights of both subsystems, as lanes.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Weights {
+        /// `2 q_p`, `q_R`, `2 diag(R)` for `v` and for `ω`.
+        pub q_p2: L2,
+        pub q_r: L2,
+        pub r2_v: V3,
+        pub r2_w: V3,
+    }
+
+    /// `θ²`, `β(θ)`, `γ(θ)`, `sin θ/θ` of both subsystems.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct Angle {
+        pub th2: L2,
+        pub b: L2,
+        pub g: L2,
+        pub s: L2,
+    }
+
+    impl Angle {
+        #[inline(always)]
+        pub fn from_cache(c: &StageCache) -> Self {
+            Self {
+                th2: L2([c[0], c[1]]),
+                b: L2([c[2], c[3]]),
+                g: L2([c[4], c[5]]),
+                s: L2([c[6], c[7]]),
+            }
+        }
+        #[inline(always)]
+        fn to_cache(self, c: &mut StageCache) {
+            c[..8].copy_from_slice(&[
+                self.th2.0[0],
+                self.th2.0[1],
+                self.b.0[0],
+                self.b.0[1],
+                self.g.0[0],
+                self.g.0[1],
+                self.s.0[0],
+                self.s.0[1],
+            ]);
+        }
+    }
+
+    /// Horner over the first `N` coefficients of `β` and `γ` in both lanes.
+    #[inline(always)]
+    fn series2<const N: usize>(z: L2) -> (L2, L2) {
+        let mut b = L2::splat(BETA_SERIES[N - 1]);
+        let mut g = L2::splat(GAMMA_SERIES[N - 1]);
+        for k in (0..N - 1).rev() {
+            b = b * z + L2::splat(BETA_SERIES[k]);
+            g = g * z + L2::splat(GAMMA_SERIES[k]);
+        }
+        (b, g)
+    }
+
+    /// [`super::beta_gamma`] and [`super::sinc`] of both lanes; the series length is
+    /// chosen by the larger `θ²` (the brackets of `beta_gamma`).
+    #[inline(always)]
+    pub fn angle_terms(r: &V3) -> Angle {
+        let th2 = r.dot(r);
+        let m = th2.max();
+        let (b, g) = if m < 0.25 {
+            series2::<8>(th2)
+        } else if m < 2.25 {
+            series2::<14>(th2)
+        } else if m < 5.0625 {
+            series2::<19>(th2)
+        } else if m < SERIES_SWITCH_THETA2 {
+            series2::<30>(th2)
+        } else {
+            let (bc, gc) = beta_gamma(th2.0[0]);
+            let (be, ge) = beta_gamma(th2.0[1]);
+            (L2([bc, be]), L2([gc, ge]))
+        };
+        let s = if m < 0.25 {
+            // The series of `sinc` (same terms and order).
+            const C: [f64; 8] = [
+                1.0,
+                -1.0 / 6.0,
+                1.0 / 120.0,
+                -1.0 / 5040.0,
+                1.0 / 362880.0,
+                -1.0 / 39916800.0,
+                1.0 / 6227020800.0,
+                -1.0 / 1307674368000.0,
+            ];
+            C.iter()
+                .rev()
+                .fold(L2::splat(0.0), |acc, c| acc * th2 + L2::splat(*c))
+        } else {
+            L2([sinc(th2.0[0]), sinc(th2.0[1])])
+        };
+        Angle { th2, b, g, s }
+    }
+
+    /// `ż` of both subsystems; leaves their [`Angle`] in `cache[..8]`.
+    #[inline(always)]
+    pub fn state_eq(z: &Vector12, u: &Vector12, out: &mut Vector12, cache: &mut StageCache) {
+        let (p, r) = (V3::load(z, 0), V3::load(z, 3));
+        let (v, w) = (V3::load(u, 0), V3::load(u, 3));
+        let a = angle_terms(&r);
+        a.to_cache(cache);
+        let rw = r.cross(&w);
+        (p.cross(&w) - v).store(out, 0);
+        (-(w - rw.scale(L2::splat(0.5)) + r.cross(&rw).scale(a.b))).store(out, 3);
+    }
+
+    /// `H_x`, `H_u` of both subsystems (module doc of [`super`]).
+    #[inline(always)]
+    pub fn hx_hu(
+        k: &Weights,
+        z: &Vector12,
+        u: &Vector12,
+        lambda: &Vector12,
+        a: Angle,
+        hx: &mut Vector12,
+        hu: &mut Vector12,
+    ) {
+        let (p, r) = (V3::load(z, 0), V3::load(z, 3));
+        let (v, w) = (V3::load(u, 0), V3::load(u, 3));
+        let (lp, lr) = (V3::load(lambda, 0), V3::load(lambda, 3));
+        let Angle { th2, b, g, s } = a;
+        let half = L2::splat(0.5);
+        let r_w = r.dot(&w);
+        let r_l = r.dot(&lr);
+        let l_w = lr.dot(&w);
+        let wxl = w.cross(&lr);
+        (p.scale(k.q_p2) + w.cross(&lp)).store(hx, 0);
+        let coef = k.q_r * s + L2::splat(2.0) * b * l_w - g * (r_l * r_w - th2 * l_w);
+        (r.scale(coef) + wxl.scale(half) - (lr.scale(r_w) + w.scale(r_l)).scale(b)).store(hx, 3);
+        (k.r2_v.mul(&v) - lp).store(hu, 0);
+        let rxl = r.cross(&lr);
+        let jt_l = lr + rxl.scale(half) + r.cross(&rxl).scale(b);
+        (k.r2_w.mul(&w) + lp.cross(&p) - jt_l).store(hu, 3);
     }
 }
 
@@ -597,6 +858,49 @@ mod tests {
                     "H_u[{k}] θ = ({tc}, {te}): {} vs fd {fu}",
                     hu[k]
                 );
+            }
+        }
+    }
+
+    /// The two-lane implementation against the per-subsystem scalar reference.
+    #[test]
+    fn two_lane_stage_functions_match_the_per_subsystem_reference() {
+        let p = RhcProblem::new(weights());
+        let mut rng = ChaCha8Rng::seed_from_u64(29);
+        let mut list = angles(&mut rng);
+        list.extend([(3.5, 0.1), (0.2, 4.0), (3.1, 3.1), (0.4, 0.6)]);
+        for (tc, te) in list {
+            let z = state(&mut rng, tc, te);
+            let u = vec12(&mut rng, 2.0);
+            let l = vec12(&mut rng, 5.0);
+            let (mut f, mut hx, mut hu) = (Vector12::zeros(), Vector12::zeros(), Vector12::zeros());
+            p.state_eq(0.0, &z, &u, &mut f);
+            p.hx_hu(0.0, &z, &u, &l, &mut hx, &mut hu);
+            let (mut f2, mut hx2, mut hu2) =
+                (Vector12::zeros(), Vector12::zeros(), Vector12::zeros());
+            for (sub, o) in [(&p.c, 0), (&p.e, 6)] {
+                let r = v3(&z, o + 3);
+                let a = angle_terms(&r);
+                let (pd, rd) = sub_f(&v3(&z, o), &r, &v3(&u, o), &v3(&u, o + 3), a[1]);
+                put3(&mut f2, o, &pd);
+                put3(&mut f2, o + 3, &rd);
+                let [hp, hr, hv, hw] = sub.hx_hu(
+                    &v3(&z, o),
+                    &r,
+                    &v3(&u, o),
+                    &v3(&u, o + 3),
+                    &v3(&l, o),
+                    &v3(&l, o + 3),
+                    a,
+                );
+                put3(&mut hx2, o, &hp);
+                put3(&mut hx2, o + 3, &hr);
+                put3(&mut hu2, o, &hv);
+                put3(&mut hu2, o + 3, &hw);
+            }
+            for (a, b) in [(f, f2), (hx, hx2), (hu, hu2)] {
+                let d = (a - b).norm();
+                assert!(d < 1e-14 * (1.0 + b.norm()), "θ = ({tc}, {te}): {d:e}");
             }
         }
     }

@@ -230,7 +230,6 @@ fn horizon_at(s: &CgmresSettings, t0: f64, t: f64) -> f64 {
     }
 }
 
-
 impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> {
     /// Validates the settings and allocates every buffer. `U` starts at zero; call
     /// [`Cgmres::init`] before the first update.
