@@ -31,7 +31,10 @@
 //! - `H_v = 2 R_v v − λ_p`
 //! - `H_ω = 2 R_ω ω + λ_p × p − J_l⁻ᵀ(r) λ_r`, `J_l⁻ᵀ λ = λ + ½ r × λ + β r × (r × λ)`.
 //!
-//! The two subsystems are decoupled and identical in form; one function serves both.
+//! The two subsystems are decoupled and identical in form: the hot path computes both at
+//! once, each quantity a pair `[c, e]` (two SIMD lanes; see `lanes`), and the forward
+//! pass hands `θ², β, γ, sin θ/θ` of every stage to the backward sweep
+//! ([`OcpProblem::state_eq_cached`]).
 //! At `T = 0` the costate is `ρ x`, and since `J_l⁻ᵀ r = r`, `H_u = 2 R u − ρ x`: the
 //! zero-horizon solution is the CLF law `u_k = (ρ/2) R⁻¹ x` of Lemma 1.
 
@@ -374,7 +377,7 @@ impl OcpProblem<12, 12> for RhcProblem {
         lanes::hx_hu(&self.lanes, z, u, lambda, a, hx, hu);
     }
 
-    /// Caches `[θ², β, γ, sin θ/θ]` of both subsystems (see [`lanes`]).
+    /// Caches `[θ², β, γ, sin θ/θ]` of both subsystems (the private `lanes` module).
     #[inline]
     fn state_eq_cached(
         &self,
