@@ -10,20 +10,13 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::Vector3;
 use visrhc_core::control::rhc::{RhcController, RhcSettings};
 use visrhc_core::control::CostWeights;
-use visrhc_core::error_system::{ErrorState, Vector12};
+use visrhc_core::error_system::ErrorState;
 use visrhc_core::lie::{Pose, Twist};
 
 const DELTA: f64 = 0.002;
 
 fn weights() -> CostWeights {
-    CostWeights {
-        q_pc: 10.0,
-        q_rc: 10.0,
-        q_pe: 10.0,
-        q_re: 10.0,
-        r: Vector12::repeat(1.0),
-        rho: 6.5,
-    }
+    CostWeights::uniform(10.0, 1.0, 6.5)
 }
 
 fn controller() -> RhcController {

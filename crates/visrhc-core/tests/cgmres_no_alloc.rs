@@ -9,7 +9,7 @@ use nalgebra::Vector3;
 use visrhc_core::control::rhc::{RhcController, RhcSettings};
 use visrhc_core::control::rhc_problem::{prediction_state, RhcProblem};
 use visrhc_core::control::CostWeights;
-use visrhc_core::error_system::{ErrorState, Vector12};
+use visrhc_core::error_system::ErrorState;
 use visrhc_core::lie::{Pose, Twist};
 use visrhc_core::solver::cgmres::{Cgmres, CgmresSettings};
 
@@ -43,14 +43,7 @@ fn allocations() -> usize {
 }
 
 fn weights() -> CostWeights {
-    CostWeights {
-        q_pc: 10.0,
-        q_rc: 10.0,
-        q_pe: 10.0,
-        q_re: 10.0,
-        r: Vector12::repeat(1.0),
-        rho: 6.5,
-    }
+    CostWeights::uniform(10.0, 1.0, 6.5)
 }
 
 fn seed_state() -> (Pose, Pose) {

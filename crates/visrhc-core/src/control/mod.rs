@@ -23,6 +23,20 @@ pub struct CostWeights {
 }
 
 impl CostWeights {
+    /// Equal state weights `q_pc = q_Rc = q_pe = q_Re = q`, `R = r I` and terminal
+    /// weight `ρ = rho` (the seed paper uses `uniform(10.0, 1.0, 6.5)`). No checks:
+    /// see [`CostWeights::lemma1_violation`] and the controllers' constructors.
+    pub fn uniform(q: f64, r: f64, rho: f64) -> Self {
+        CostWeights {
+            q_pc: q,
+            q_rc: q,
+            q_pe: q,
+            q_re: q,
+            r: Vector12::repeat(r),
+            rho,
+        }
+    }
+
     /// The diagonal of `Q = diag(q_pc I3, q_Rc I3, q_pe I3, q_Re I3)` (Lemma 1).
     pub fn q_diag(&self) -> Vector12 {
         let mut q = Vector12::zeros();
@@ -69,14 +83,22 @@ mod tests {
     use super::*;
 
     fn seed() -> CostWeights {
-        CostWeights {
-            q_pc: 10.0,
-            q_rc: 10.0,
-            q_pe: 10.0,
-            q_re: 10.0,
-            r: Vector12::repeat(1.0),
-            rho: 6.5,
-        }
+        CostWeights::uniform(10.0, 1.0, 6.5)
+    }
+
+    #[test]
+    fn uniform_sets_every_state_weight_and_the_whole_r_diagonal() {
+        assert_eq!(
+            seed(),
+            CostWeights {
+                q_pc: 10.0,
+                q_rc: 10.0,
+                q_pe: 10.0,
+                q_re: 10.0,
+                r: Vector12::repeat(1.0),
+                rho: 6.5,
+            }
+        );
     }
 
     #[test]

@@ -248,14 +248,7 @@ mod tests {
     const DELTA: f64 = 0.002;
 
     fn seed_weights(rho: f64) -> CostWeights {
-        CostWeights {
-            q_pc: 10.0,
-            q_rc: 10.0,
-            q_pe: 10.0,
-            q_re: 10.0,
-            r: Vector12::repeat(1.0),
-            rho,
-        }
+        CostWeights::uniform(10.0, 1.0, rho)
     }
 
     /// The seed's "previous" case: `g_ec = g_cdf⁻¹ g_co(0)`, `g_ee = I`.
