@@ -199,20 +199,8 @@ pub fn is_rotation(r: &Matrix3<f64>, tol: f64) -> bool {
 mod tests {
     use super::*;
     use crate::lie::Twist;
+    use crate::test_fixtures::{seed_camera, seed_points};
     use proptest::prelude::*;
-
-    fn seed_camera() -> Camera {
-        Camera::new(0.008, (-0.0023, 0.0023), (-0.0026, 0.0026))
-    }
-
-    fn seed_points() -> Vec<Vector3<f64>> {
-        vec![
-            Vector3::new(0.1, 0.1, -0.1),
-            Vector3::new(-0.1, 0.1, 0.0),
-            Vector3::new(-0.1, -0.1, 0.0),
-            Vector3::new(0.1, -0.1, 0.0),
-        ]
-    }
 
     proptest! {
         /// ḟ = J_L V (eq. 31): the Jacobian against central differences of the

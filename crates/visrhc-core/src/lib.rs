@@ -22,3 +22,5 @@ pub mod scenario;
 pub mod servo;
 pub mod sim;
 pub mod solver;
+#[cfg(test)]
+mod test_fixtures;

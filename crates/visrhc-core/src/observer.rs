@@ -68,23 +68,12 @@ impl VisualMotionObserver {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn seed() -> (Camera, Vec<Vector3<f64>>) {
-        (
-            Camera::new(0.008, (-0.0023, 0.0023), (-0.0026, 0.0026)),
-            vec![
-                Vector3::new(0.1, 0.1, -0.1),
-                Vector3::new(-0.1, 0.1, 0.0),
-                Vector3::new(-0.1, -0.1, 0.0),
-                Vector3::new(0.1, -0.1, 0.0),
-            ],
-        )
-    }
+    use crate::test_fixtures::{seed_camera, seed_points};
 
     /// With the true pose fixed, u_e = K_e e_e drives ḡ_co to g_co (eq. 8).
     #[test]
     fn observer_converges_from_an_initial_error_with_the_camera_still() {
-        let (cam, pts) = seed();
+        let (cam, pts) = (seed_camera(), seed_points());
         let truth = Pose::from_parts(Vector3::new(0.2, 0.2, -1.35), Vector3::zeros());
         let start = Pose::from_parts(
             Vector3::new(0.25, 0.15, -1.2),

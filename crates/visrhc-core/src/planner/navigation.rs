@@ -423,12 +423,9 @@ impl NavigationFunction {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_fixtures::seed_camera;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
-
-    fn seed_camera() -> Camera {
-        Camera::new(0.008, (-0.0023, 0.0023), (-0.0026, 0.0026))
-    }
 
     /// A non-diagonal SPD 8×8 matrix: `A Aᵀ + I` for a fixed random `A`.
     fn spd(n: usize, seed: u64) -> DMatrix<f64> {

@@ -1,19 +1,7 @@
 use super::*;
+use crate::test_fixtures::{seed_camera, seed_points};
 use nalgebra::DVector;
 use std::f64::consts::{FRAC_PI_2, PI};
-
-fn seed_camera() -> Camera {
-    Camera::new(0.008, (-0.0023, 0.0023), (-0.0026, 0.0026))
-}
-
-fn seed_points() -> Vec<Vector3<f64>> {
-    vec![
-        Vector3::new(0.1, 0.1, -0.1),
-        Vector3::new(-0.1, 0.1, 0.0),
-        Vector3::new(-0.1, -0.1, 0.0),
-        Vector3::new(0.1, -0.1, 0.0),
-    ]
-}
 
 fn seed_g_cd0() -> Pose {
     Pose::from_parts(Vector3::new(0.2, 0.2, -1.35), Vector3::zeros())
