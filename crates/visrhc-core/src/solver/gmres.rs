@@ -240,6 +240,14 @@ mod tests {
         (a, b)
     }
 
+    /// The operator `v ↦ A v` of a dense `A`, as `Gmres::solve` takes it.
+    fn matvec(a: &DMatrix<f64>) -> impl Fn(&[f64], &mut [f64]) + '_ {
+        move |v, out| {
+            let av = a * DVector::from_column_slice(v);
+            out.copy_from_slice(av.as_slice());
+        }
+    }
+
     #[test]
     fn full_gmres_matches_a_direct_solve() {
         let n = 24;
@@ -247,15 +255,7 @@ mod tests {
         let exact = a.clone().lu().solve(&b).unwrap();
         let mut g = Gmres::new(n, n);
         let mut x = vec![0.3; n];
-        let rep = g.solve(
-            n,
-            |v, out| {
-                let av = &a * DVector::from_column_slice(v);
-                out.copy_from_slice(av.as_slice());
-            },
-            b.as_slice(),
-            &mut x,
-        );
+        let rep = g.solve(n, matvec(&a), b.as_slice(), &mut x);
         let err = (DVector::from_column_slice(&x) - &exact).norm() / exact.norm();
         assert!(err < 1e-12, "relative error {err:e}");
         assert!(rep.residual < 1e-10 * rep.initial_residual);
@@ -269,15 +269,7 @@ mod tests {
         let mut last = f64::INFINITY;
         for k in 1..=10 {
             let mut x = vec![0.0; n];
-            let rep = g.solve(
-                k,
-                |v, out| {
-                    let av = &a * DVector::from_column_slice(v);
-                    out.copy_from_slice(av.as_slice());
-                },
-                b.as_slice(),
-                &mut x,
-            );
+            let rep = g.solve(k, matvec(&a), b.as_slice(), &mut x);
             assert_eq!(rep.iterations, k);
             let true_res = (&b - &a * DVector::from_column_slice(&x)).norm();
             assert!((rep.residual - true_res).abs() < 1e-10 * b.norm(), "k={k}");
