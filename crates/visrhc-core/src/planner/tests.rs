@@ -81,14 +81,7 @@ fn seed_planner_keeps_phi_monotone_and_features_in_view_and_reaches_goal() {
 /// `V_cd` is eq. 34 and `current`/`advance` integrate `ġ_cd = g_cd V_cd^` by ZOH.
 #[test]
 fn planner_velocity_is_eq_34_and_advance_is_zoh_on_the_group() {
-    let mut p = NavigationPlanner::new(
-        seed_camera(),
-        seed_points(),
-        seed_g_cdf(),
-        seed_g_cd0(),
-        NavigationSettings::default(),
-    )
-    .unwrap();
+    let mut p = new_planner(NavigationSettings::default()).unwrap();
     assert_eq!(p.depth_sign(), -1.0);
     let (g0, v0) = p.current();
     assert_eq!(g0, seed_g_cd0());
@@ -134,14 +127,7 @@ fn constant_desired_motion_holds_the_final_pose() {
     assert_eq!(d.current(), (seed_g_cdf(), Twist::zeros()));
     assert!(d.status().is_none());
     assert_eq!(d.g_cdf(), seed_g_cdf());
-    let p = NavigationPlanner::new(
-        seed_camera(),
-        seed_points(),
-        seed_g_cdf(),
-        seed_g_cd0(),
-        NavigationSettings::default(),
-    )
-    .unwrap();
+    let p = new_planner(NavigationSettings::default()).unwrap();
     let mut d = DesiredMotion::Navigation(p.clone());
     let mut q = p;
     for _ in 0..10 {
