@@ -160,22 +160,27 @@ pub fn beta_gamma(theta2: f64) -> (f64, f64) {
     }
 }
 
+/// Taylor coefficients of `sin θ / θ = 1 − z/3! + z²/5! − …` in `z = θ²`, 8 terms:
+/// < 1e-17 at z = 0.25 (the series bracket of [`sinc`]).
+const SINC_SERIES: [f64; 8] = [
+    1.0,
+    -1.0 / 6.0,
+    1.0 / 120.0,
+    -1.0 / 5040.0,
+    1.0 / 362880.0,
+    -1.0 / 39916800.0,
+    1.0 / 6227020800.0,
+    -1.0 / 1307674368000.0,
+];
+
 /// `sin θ / θ` from `θ²` (series below `θ = 0.5`).
 #[inline]
 pub fn sinc(theta2: f64) -> f64 {
     if theta2 < 0.25 {
-        // 1 − z/3! + z²/5! − …, 8 terms: < 1e-17 at z = 0.25.
-        const C: [f64; 8] = [
-            1.0,
-            -1.0 / 6.0,
-            1.0 / 120.0,
-            -1.0 / 5040.0,
-            1.0 / 362880.0,
-            -1.0 / 39916800.0,
-            1.0 / 6227020800.0,
-            -1.0 / 1307674368000.0,
-        ];
-        C.iter().rev().fold(0.0, |acc, c| acc * theta2 + c)
+        SINC_SERIES
+            .iter()
+            .rev()
+            .fold(0.0, |acc, c| acc * theta2 + c)
     } else {
         let theta = theta2.sqrt();
         theta.sin() / theta
@@ -420,7 +425,9 @@ impl OcpProblem<12, 12> for RhcProblem {
 /// equal); the only difference is that both lanes use the series length of the larger
 /// angle (more terms of a convergent series: same accuracy).
 mod lanes {
-    use super::{beta_gamma, sinc, Vector12, BETA_SERIES, GAMMA_SERIES, SERIES_SWITCH_THETA2};
+    use super::{
+        beta_gamma, sinc, Vector12, BETA_SERIES, GAMMA_SERIES, SERIES_SWITCH_THETA2, SINC_SERIES,
+    };
     use crate::solver::StageCache;
     use std::ops::{Add, Mul, Neg, Sub};
 
@@ -630,18 +637,9 @@ mod lanes {
             (L2([bc, be]), L2([gc, ge]))
         };
         let s = if m < 0.25 {
-            // The series of `sinc` (same terms and order).
-            const C: [f64; 8] = [
-                1.0,
-                -1.0 / 6.0,
-                1.0 / 120.0,
-                -1.0 / 5040.0,
-                1.0 / 362880.0,
-                -1.0 / 39916800.0,
-                1.0 / 6227020800.0,
-                -1.0 / 1307674368000.0,
-            ];
-            C.iter()
+            // The series of `sinc`, in the same order.
+            SINC_SERIES
+                .iter()
                 .rev()
                 .fold(L2::splat(0.0), |acc, c| acc * th2 + L2::splat(*c))
         } else {
