@@ -11,7 +11,7 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use nalgebra::{Matrix3, Matrix4, Vector2, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix4, SMatrix, Vector2, Vector3, Vector6};
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
     PyUntypedArrayMethods,
@@ -66,17 +66,27 @@ pub(crate) fn all_finite<'a>(name: &str, it: impl IntoIterator<Item = &'a f64>) 
     }
 }
 
-pub(crate) fn pose_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Pose> {
+/// An `N×N` array of finite values as a matrix; `what` names the expected matrix in
+/// the shape error ("must be a 4×4 homogeneous matrix, got shape [3, 4]").
+fn square_arg<const N: usize>(
+    name: &str,
+    a: &PyReadonlyArray2<f64>,
+    what: &str,
+) -> PyResult<SMatrix<f64, N, N>> {
     let shape = a.shape();
-    if shape != [4, 4] {
+    if shape != [N, N] {
         return Err(value_error(
             name,
-            format!("must be a 4×4 homogeneous matrix, got shape {shape:?}"),
+            format!("must be a {N}×{N} {what}, got shape {shape:?}"),
         ));
     }
     let v = a.as_array();
     all_finite(name, v.iter())?;
-    let m = Matrix4::from_fn(|r, c| v[[r, c]]);
+    Ok(SMatrix::from_fn(|r, c| v[[r, c]]))
+}
+
+pub(crate) fn pose_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Pose> {
+    let m: Matrix4<f64> = square_arg(name, a, "homogeneous matrix")?;
     let bottom = [m[(3, 0)], m[(3, 1)], m[(3, 2)], m[(3, 3)]];
     if bottom != [0.0, 0.0, 0.0, 1.0] {
         return Err(value_error(
@@ -95,16 +105,7 @@ pub(crate) fn pose_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Pose> 
 }
 
 pub(crate) fn rot_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Matrix3<f64>> {
-    let shape = a.shape();
-    if shape != [3, 3] {
-        return Err(value_error(
-            name,
-            format!("must be a 3×3 rotation matrix, got shape {shape:?}"),
-        ));
-    }
-    let v = a.as_array();
-    all_finite(name, v.iter())?;
-    let r = Matrix3::from_fn(|i, j| v[[i, j]]);
+    let r: Matrix3<f64> = square_arg(name, a, "rotation matrix")?;
     if !is_rotation(&r, 1e-6) {
         return Err(value_error(
             name,
