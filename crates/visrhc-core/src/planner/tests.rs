@@ -400,17 +400,3 @@ fn goal_initial_points_and_camera_are_validated() {
     assert_eq!(empty.t, vec![0.0]);
     assert_eq!(empty.g_cd, vec![seed_g_cd0()]);
 }
-
-/// Per-step cost of `advance` (run with `--release -- --ignored --nocapture`).
-#[test]
-#[ignore]
-fn time_per_step() {
-    let mut p = new_planner(NavigationSettings::default()).unwrap();
-    let n = 3000;
-    let t0 = std::time::Instant::now();
-    for _ in 0..n {
-        p.advance(0.002);
-    }
-    let dt = t0.elapsed().as_secs_f64() / n as f64;
-    println!("advance: {:.2} us/step, phi {:e}", dt * 1e6, p.status().phi);
-}
