@@ -6,8 +6,10 @@
 //!
 //! # Fallback and re-seeding
 //!
-//! When `‖F‖` (after the update) is non-finite or above
-//! [`RhcSettings::max_residual`], [`RhcController::update`] returns `u_k` with
+//! When `‖F‖` of the tracked solution at the present state
+//! ([`crate::solver::cgmres::CgmresReport::residual`]) is non-finite or above
+//! [`RhcSettings::max_residual`], or the updated first input is not finite,
+//! [`RhcController::update`] returns `u_k` with
 //! `fallback = true` and re-seeds the solver at the current sample as at the start:
 //! `U` = the zero-horizon solution at the current state (which *is* `u_k`, the input
 //! just applied), `U̇ = 0`, the horizon ramp restarted at the current time (so, with
@@ -213,9 +215,13 @@ impl RhcController {
             self.seed(t, &z);
         }
         let rep = self.solver.update(t, &z);
-        if rep.residual.is_finite() && rep.residual <= self.settings.max_residual {
+        let u = self.solver.first_input();
+        if rep.residual.is_finite()
+            && rep.residual <= self.settings.max_residual
+            && u.iter().all(|v| v.is_finite())
+        {
             return RhcStep {
-                u: self.solver.first_input(),
+                u,
                 residual: rep.residual,
                 fallback: false,
                 gmres_iterations: rep.gmres_iterations,

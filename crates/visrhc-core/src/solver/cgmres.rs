@@ -107,12 +107,13 @@ impl CgmresSettings {
 /// What one [`Cgmres::update`] did (reported on every call, acados-style).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct CgmresReport {
-    /// `‖F(U, x̂, t + δ)‖` of the updated `U`, with `x̂ = x + δ f(t, x, u₀)` the
-    /// model's prediction of the next sample: the optimality residual of the updated
-    /// `U` at the sample it was computed for (`U ← U + δU̇` targets `t + δ`; evaluated
-    /// at `(t, x)` instead it would mostly measure that one-step lead, `≈ δ F_x ẋ`,
-    /// about ten times the tracking error on the seed loop). Non-finite when the
-    /// state or the solver state was.
+    /// `‖F(U, x, t)‖` of the sequence the update started from — the previous update's
+    /// `U`, computed for this sample — at the present state: the optimality residual of
+    /// the solution being tracked, measured where it is used. (It is the first of the
+    /// update's evaluations of `F`, so it costs nothing extra. On the seed loop it
+    /// equals the residual that the previous `U` has at the model's prediction of this
+    /// sample to a ratio of 1 ± 1e-7 at the median.) Non-finite when the state or the
+    /// solver state was.
     pub residual: f64,
     /// `‖b − F_U U̇‖` of the GMRES solve (forward-difference operator).
     pub gmres_residual: f64,
@@ -427,8 +428,8 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
     /// `r₀ = (1/h − ζ) F(U, x, t) − F(U + h U̇, x_h, t_h)/h`,
     /// `A v = (F(U + h v, x_h, t_h) − F(U, x_h, t_h))/h`,
     ///
-    /// then `U ← U + δ U̇` and reports `‖F‖` of the new `U` at the predicted next
-    /// sample ([`CgmresReport::residual`]). Costs `kmax + 4` evaluations of `F`.
+    /// then `U ← U + δ U̇`; reports `‖F(U, x, t)‖` of the incoming `U`
+    /// ([`CgmresReport::residual`]). Costs `kmax + 3` evaluations of `F`.
     /// Allocates nothing,
     /// never panics; a non-finite `x` gives a non-finite residual (and leaves `U`
     /// non-finite: call [`Cgmres::init`] again).
@@ -442,7 +443,6 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
         let dtau_h = self.horizon_at(t_h) / n;
         let Self {
             problem,
-            t0,
             u,
             udot,
             f,
@@ -456,6 +456,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
         } = self;
 
         residual(problem, xs, t, dtau, x, u, f);
+        let residual_now = norm(f);
         let mut dx = SVector::<f64, NX>::zeros();
         let u0 = SVector::<f64, NU>::from_column_slice(&u[..NU]);
         problem.state_eq(t, x, &u0, &mut dx);
@@ -486,16 +487,8 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
         for (ui, di) in u.iter_mut().zip(udot.iter()) {
             *ui += s.sampling_period * di;
         }
-        // The residual of the new U at the sample it was computed for: (t + δ, x̂),
-        // x̂ = x + δ f(t, x, u₀(new)), the model's prediction of the next state.
-        let t_next = t + s.sampling_period;
-        let u0 = SVector::<f64, NU>::from_column_slice(&u[..NU]);
-        problem.state_eq(t, x, &u0, &mut dx);
-        let x_next = x + dx * s.sampling_period;
-        let dtau_next = horizon_at(&s, *t0, t_next) / n;
-        residual(problem, xs, t_next, dtau_next, &x_next, u, f);
         CgmresReport {
-            residual: norm(f),
+            residual: residual_now,
             gmres_residual: g.residual,
             gmres_initial_residual: g.initial_residual,
             gmres_iterations: g.iterations,
