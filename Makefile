@@ -19,6 +19,7 @@ reproduce: setup
 lint: setup
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets --release -- -D warnings
+	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps -p visrhc-core
 	$(BIN)/ruff check python tests
 
 test-rust:

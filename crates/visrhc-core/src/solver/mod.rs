@@ -1,4 +1,4 @@
-//! The optimal-control solver block (paper Sec. IV-B and Sec. VI: "C/GMRES [15]").
+//! The optimal-control solver block (paper Sec. IV-B and Sec. VI: "C/GMRES \[15\]").
 //!
 //! Autogenu-style: a finite-horizon optimal control problem is one type implementing
 //! [`OcpProblem`] — its sizes fixed at compile time as const generics (`NX` states,
