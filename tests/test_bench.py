@@ -1,0 +1,33 @@
+"""`visrhc bench`: the command runs and reports well-formed distributions (no timing is asserted)."""
+
+import json
+
+import pytest
+
+from visrhc import bench, cli, reference
+
+
+def _well_formed(d):
+    assert d["n"] > 0
+    assert 0 < d["p50"] <= d["p90"] <= d["p99"] <= d["max"]
+
+
+def test_bench_json_reports_every_distribution(capsys):
+    assert cli.main(["bench", "--json", "--passes", "1", "--repeats", "1", "--no-ipopt"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["deadline_us"] == pytest.approx(2000.0)
+    assert r["rhc_update"]["n"] == 3001  # one replay of the seed's closed loop
+    _well_formed(r["rhc_update"])
+    _well_formed(r["planner_step"])
+    assert set(r["simulation"]) == {"rhc/navigation", "rhc/constant", "passivity/navigation", "passivity/constant"}
+    for d in r["simulation"].values():
+        _well_formed(d)
+    _well_formed(r["four_way_reproduction"])
+    assert 0 <= r["rhc_update_over_deadline"] <= r["rhc_update"]["n"]
+
+
+@pytest.mark.skipif(not reference.available(), reason="casadi is not installed")
+def test_ipopt_timing_runs_on_the_same_problem(seed):
+    d = bench.ipopt_warm_started(seed, states=3)
+    assert d is not None and d["n"] == 3
+    _well_formed(d)
