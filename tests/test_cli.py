@@ -61,3 +61,12 @@ def test_missing_file_exit_code_2(tmp_path):
 def test_validate(tmp_path):
     r = run_cli("validate", str(SEED))
     assert r.returncode == 0 and "ok" in r.stdout
+
+
+def test_unwritable_output_is_one_line_with_exit_code_2(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    r = run_cli("run", str(SEED), "--out", str(blocker / "out"), "--controller", "passivity", "--quiet")
+    assert r.returncode == 2, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+    assert r.stderr.startswith("visrhc: error: ")

@@ -179,6 +179,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as e:  # bad arguments caught by the core's checks
         print(f"visrhc: error: {e}", file=sys.stderr)
         return EXIT_USAGE
+    except OSError as e:  # an output directory that cannot be written, say
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"visrhc: error: {where}{e.strerror or e}", file=sys.stderr)
+        return EXIT_USAGE
     except KeyboardInterrupt:
         print("visrhc: interrupted", file=sys.stderr)
         return 130
