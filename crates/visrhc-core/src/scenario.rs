@@ -351,6 +351,7 @@ impl Scenario {
             Some(m) => check_motion(m, spec.simulation.duration)?,
         };
         check_simulation(&spec.simulation)?;
+        check_log_size(&spec.simulation, points.len())?;
 
         let g_co0 = pose(
             "initial",
@@ -632,10 +633,13 @@ fn check_simulation(s: &SimulationSpec) -> Result<(), ScenarioError> {
             format!("must be at least one period ({period} s), got {duration}"),
         ));
     }
-    if duration / period > 1e8 {
+    if duration / period > MAX_STEPS {
         return Err(ScenarioError::new(
             "simulation.duration",
-            "more than 1e8 control steps; shorten the run or lengthen the period",
+            format!(
+                "{:.3e} control steps is more than the {MAX_STEPS:e} a run may take; shorten the run or lengthen the period",
+                duration / period
+            ),
         ));
     }
     if s.log_every == 0 {
@@ -645,6 +649,28 @@ fn check_simulation(s: &SimulationSpec) -> Result<(), ScenarioError> {
         ));
     }
     nonnegative("simulation.image_noise_std", s.image_noise_std)?;
+    Ok(())
+}
+
+/// Most control steps of one run (5.5 h at δ = 2 ms).
+const MAX_STEPS: f64 = 1e7;
+/// Most memory the log of one run may take.
+const MAX_LOG_BYTES: f64 = 2.0 * 1024.0 * 1024.0 * 1024.0;
+
+/// The log keeps, per sample, 3 × 2m features, 3 poses, x, u, two twists and 6 scalars.
+fn check_log_size(s: &SimulationSpec, m: usize) -> Result<(), ScenarioError> {
+    let row_bytes = 8.0 * (6.0 * m as f64 + 3.0 * 16.0 + 24.0 + 12.0 + 6.0);
+    let rows = (s.duration / s.period) / s.log_every as f64;
+    if rows * row_bytes > MAX_LOG_BYTES {
+        let k = ((s.duration / s.period) * row_bytes / MAX_LOG_BYTES).ceil();
+        return Err(ScenarioError::new(
+            "simulation.log_every",
+            format!(
+                "logging {rows:.3e} samples would take {:.1} GiB; log every k ≥ {k} samples",
+                rows * row_bytes / 1024f64.powi(3)
+            ),
+        ));
+    }
     Ok(())
 }
 
@@ -1065,6 +1091,21 @@ mod tests {
             err_path("kind = \"navigation\"", "kind = \"astar\""),
             "planner.kind"
         );
+    }
+
+    #[test]
+    fn runs_too_long_to_hold_are_rejected_before_they_start() {
+        let e = with("duration = 6.0", "duration = 1e6").unwrap_err();
+        assert_eq!(e.path, "simulation.duration");
+        let e = with("duration = 6.0", "duration = 10000.0").unwrap_err();
+        assert_eq!(e.path, "simulation.log_every");
+        assert!(e.reason.contains("log every k ≥"), "{e}");
+        assert!(Scenario::from_toml_str(
+            &SEED
+                .replacen("duration = 6.0", "duration = 10000.0", 1)
+                .replacen("log_every = 1", "log_every = 10", 1)
+        )
+        .is_ok());
     }
 
     #[test]
