@@ -1,9 +1,8 @@
-//! `Cgmres::update` and `RhcController::update` allocate nothing on the heap: a
-//! counting global allocator (this test binary only) sees zero allocations across
-//! many updates, fallbacks and re-seeds included.
+//! `Cgmres::update`, `RhcController::update` and the whole servo loop step allocate
+//! nothing on the heap: a counting global allocator (this test binary only, counting
+//! per thread) sees zero allocations across many updates, fallbacks and re-seeds included.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nalgebra::Vector3;
 use visrhc_core::control::rhc::{RhcController, RhcSettings};
@@ -15,22 +14,31 @@ use visrhc_core::solver::cgmres::{Cgmres, CgmresSettings};
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    /// Allocations made by this thread (the test harness allocates on its own threads
+    /// while a test runs, e.g. to report another test's result).
+    static THIS_THREAD: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn count() {
+    // `try_with`: during thread teardown the slot may be gone.
+    let _ = THIS_THREAD.try_with(|c| c.set(c.get() + 1));
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.alloc_zeroed(layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -38,8 +46,9 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// Allocations made so far by the calling thread.
 fn allocations() -> usize {
-    ALLOCATIONS.load(Ordering::SeqCst)
+    THIS_THREAD.with(|c| c.get())
 }
 
 fn weights() -> CostWeights {
@@ -116,4 +125,39 @@ fn updates_allocate_nothing() {
     assert_eq!(fallbacks, 1);
     assert_eq!(solver_allocs, 0, "Cgmres::update allocated");
     assert_eq!(ctrl_allocs, 0, "RhcController::update allocated");
+}
+
+/// The whole control sample of the paper's Fig. 3 — observer, navigation planner, error
+/// system, receding horizon controller, camera command — and its advance allocate
+/// nothing either, once built. The plant here is the exact ZOH solution of eq. 2.
+#[test]
+fn servo_loop_steps_allocate_nothing() {
+    use nalgebra::Vector2;
+    use visrhc_core::scenario::{ControllerKind, Scenario};
+    use visrhc_core::sim::{servo_loop, DesiredKind, SimOptions};
+
+    let s = Scenario::from_toml_str(include_str!("../../../scenarios/seed.toml")).unwrap();
+    for desired in [DesiredKind::Navigation, DesiredKind::Constant] {
+        for controller in [ControllerKind::Rhc, ControllerKind::Passivity] {
+            let opts = SimOptions {
+                controller: Some(controller),
+                desired: Some(desired),
+            };
+            let mut servo = servo_loop(&s, opts).unwrap();
+            let mut f = vec![Vector2::zeros(); s.num_points()];
+            let mut g_co = s.g_co0;
+            let dt = s.spec.simulation.period;
+            let before = allocations();
+            for k in 0..1500 {
+                s.camera
+                    .project_into(&g_co, &s.points, s.depth_sign, &mut f)
+                    .unwrap();
+                let out = servo.step(k as f64 * dt, &f).unwrap();
+                servo.advance(&out, dt);
+                g_co = Pose::exp(&(out.v_wc * -dt)).compose(&g_co);
+                g_co.renormalize();
+            }
+            assert_eq!(allocations(), before, "{controller:?} / {desired:?}");
+        }
+    }
 }
