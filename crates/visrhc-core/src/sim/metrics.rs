@@ -1,7 +1,7 @@
 //! The reported figures of a run (SPEC.md "Reported figures"), accumulated sample by
 //! sample over every control sample, logged or not.
 
-use nalgebra::Vector2;
+use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::Serialize;
 
 use crate::camera::Camera;
@@ -88,7 +88,8 @@ pub struct MetricsAccumulator {
     converged_since: Option<f64>,
     last_position_error: f64,
     last_rotation_error: f64,
-    last_estimation: (f64, f64),
+    /// `ḡ_co⁻¹ g_co` of the last sample.
+    last_estimation: Pose,
     last_t: f64,
     max_orthonormality_error: f64,
     update_us: Vec<f64>,
@@ -109,7 +110,7 @@ impl MetricsAccumulator {
             converged_since: None,
             last_position_error: f64::NAN,
             last_rotation_error: f64::NAN,
-            last_estimation: (f64::NAN, f64::NAN),
+            last_estimation: Pose::new(Matrix3::repeat(f64::NAN), Vector3::repeat(f64::NAN)),
             last_t: 0.0,
             max_orthonormality_error: 0.0,
             update_us: Vec::with_capacity(expected_samples),
@@ -142,8 +143,8 @@ impl MetricsAccumulator {
             (false, Some(_)) => self.converged_since = None,
             _ => {}
         }
-        let ee = g_co_est.inverse().compose(g_co);
-        self.last_estimation = (ee.pos.norm(), so3_log(&ee.rot).norm());
+        // Only the last sample's estimation error is reported: keep the poses, not the log.
+        self.last_estimation = g_co_est.inverse().compose(g_co);
         self.max_orthonormality_error = self
             .max_orthonormality_error
             .max(g_co.orthonormality_error())
@@ -216,8 +217,8 @@ impl MetricsAccumulator {
             },
             final_position_error_m: self.last_position_error,
             final_rotation_error_rad: self.last_rotation_error,
-            final_estimation_position_error_m: self.last_estimation.0,
-            final_estimation_rotation_error_rad: self.last_estimation.1,
+            final_estimation_position_error_m: self.last_estimation.pos.norm(),
+            final_estimation_rotation_error_rad: so3_log(&self.last_estimation.rot).norm(),
             depth_range_m: self.depth,
             integrated_cost: self.cost,
             max_orthonormality_error: self.max_orthonormality_error,
