@@ -49,29 +49,14 @@ def ipopt_warm_started(scenario: Scenario, states: int = 150) -> dict[str, Any] 
         return None
     solver = _core.RhcSolver(scenario._core)
     ref = reference.CasadiRhc(reference.Weights.of(scenario), solver.steps, tol=1e-8)
-    result = _core.simulate(scenario._core, controller="rhc", desired="constant")["arrays"]
-    g_ec_of, g_ee_of = _error_poses(result)
+    t, z = _core.rhc_benchmark_states(scenario._core)
     times = []
     warm = None
     for k in range(1, 2 * states, 2):
-        z = _core.RhcSolver.prediction_state(g_ec_of(k), g_ee_of(k))
         start = time.perf_counter()
-        warm, _ = ref.solve(z, solver.horizon(result["t"][k]), warm)
+        warm, _ = ref.solve(z[k], solver.horizon(t[k]), warm)
         times.append((time.perf_counter() - start) * 1e6)
     return _dist(np.array(times), "us")
-
-
-def _error_poses(arrays: dict[str, np.ndarray]) -> tuple[Any, Any]:
-    """The error poses of the logged loop: g_ee from e_e by eq. 11, g_ec = g_cd⁻¹ ḡ_co g_ee."""
-
-    def g_ee(k: int) -> np.ndarray:
-        return _core.pose_from_error_vector(arrays["x"][k, 6:])
-
-    def g_ec(k: int) -> np.ndarray:
-        g_co = arrays["g_co_est"][k] @ g_ee(k)
-        return np.linalg.solve(arrays["g_cd"][k], g_co)
-
-    return g_ec, g_ee
 
 
 def run_bench(scenario: Scenario, passes: int = 5, repeats: int = 7, with_ipopt: bool = True) -> dict[str, Any]:

@@ -64,7 +64,30 @@ fn bench_planner_steps<'py>(
     Ok(v.into_pyarray(py))
 }
 
+/// `(t, z)` arrays of a replayed loop.
+type TimedStates<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, numpy::PyArray2<f64>>);
+
+/// The states the update benchmark replays: `(t (n,), z (n, 12))`, `z` the prediction
+/// state of each sample of the scenario's RHC loop with constant desired motion.
+#[pyfunction]
+fn rhc_benchmark_states<'py>(py: Python<'py>, scenario: &PyScenario) -> PyResult<TimedStates<'py>> {
+    let s = &scenario.inner;
+    let states = guard("rhc_benchmark_states", || {
+        py.detach(|| bench::rhc_benchmark_states(s).map_err(scenario_err))
+    })?;
+    let t: Vec<f64> = states.iter().map(|(t, _)| *t).collect();
+    let z: Vec<f64> = states
+        .iter()
+        .flat_map(|(_, e)| {
+            let z = visrhc_core::control::rhc_problem::prediction_state(e);
+            (0..12).map(move |k| z[k])
+        })
+        .collect();
+    Ok((t.into_pyarray(py), crate::mat_out(py, z, states.len(), 12)?))
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(rhc_benchmark_states, m)?)?;
     m.add_function(wrap_pyfunction!(bench_rhc_updates, m)?)?;
     m.add_function(wrap_pyfunction!(bench_simulations, m)?)?;
     m.add_function(wrap_pyfunction!(bench_planner_steps, m)?)?;
