@@ -82,14 +82,16 @@ pub fn bounded_rhc_controller(
     })
 }
 
-/// The navigation planner from `g_cd(0) = ḡ_co(0)` to `g_cdf` (SPEC.md, Sec. V).
+/// The navigation planner from `g_cd(0) = ḡ_co(0)` to `g_cdf` (SPEC.md, Sec. V),
+/// time-scaled to the scenario's `[limits]` if it has them (`planner`, "Time scaling").
 pub fn navigation_planner(s: &Scenario) -> Result<NavigationPlanner, FieldError> {
-    NavigationPlanner::new(
+    Ok(NavigationPlanner::new(
         s.features.clone(),
         s.g_cdf,
         s.g_co0_estimate,
         s.navigation.clone(),
-    )
+    )?
+    .with_speed_bound(s.limits))
 }
 
 /// The controller block of `kind`.

@@ -1,6 +1,7 @@
 //! Closed loop with bounds on the camera command (`[limits]`, issue 13 item 1): the
 //! bounded receding horizon problem against the naive saturation of the unconstrained
-//! command, on `scenarios/seed_bounded.toml` (the seed's previous method).
+//! command, on `scenarios/seed_bounded.toml` (the seed's previous method, and the
+//! navigation planner time-scaled to the bounds).
 
 use visrhc_core::diagram::{simulate, Choices};
 use visrhc_core::scenario::{ControllerKind, DesiredKind, Scenario};
@@ -150,4 +151,64 @@ fn bounded_rhc_keeps_norm_bounds() {
             s.min_fov_margin
         );
     }
+}
+
+/// `seed_bounded.toml` with the navigation planner, run for 30 s (the planner scaled to
+/// half the bounds needs ≈ 22 s where the unscaled one needs 6 s).
+fn run_navigation(mode: &str) -> Metrics {
+    let text = BOUNDED
+        .replacen("\nmode = \"bounded\"", &format!("\nmode = \"{mode}\""), 1)
+        .replacen("duration = 6.0", "duration = 30.0", 1);
+    let s = Scenario::from_toml_str(&text).unwrap();
+    assert_eq!(s.limits.unwrap().planner_share, 0.5);
+    let choices = Choices {
+        controller: Some(ControllerKind::Rhc),
+        desired: Some(DesiredKind::Navigation),
+    };
+    simulate(&s, choices).unwrap().metrics
+}
+
+/// The bounded RHC with the navigation planner time-scaled to half of each bound
+/// (`planner`, "Time scaling"): the controller's own command never breaks a bound (its
+/// ratio stays below 1, the loop's saturation never acts), no solver fallback, the
+/// camera and the planner's desired image stay in view, `ϕ` never rises, and the loop
+/// converges. The clipped unconstrained command, fed the same planner, breaks them.
+#[test]
+fn bounded_rhc_with_the_time_scaled_planner_keeps_the_bounds_and_converges() {
+    let b = run_navigation("bounded");
+    let s = run_navigation("saturate");
+    for m in [&b, &s] {
+        assert_eq!(m.status, RunStatus::Ok, "{}", m.status_detail);
+        let p = m.planner.as_ref().unwrap();
+        assert!(
+            p.phi_monotone && p.desired_always_in_view && !p.stalled,
+            "{p:?}"
+        );
+        assert_eq!(p.refused_steps, 0);
+        // The unscaled V_cd reaches ≈ 4.3 × the bounds: s_min ≈ ½/4.3 (measured 0.116).
+        let smin = p.time_scale_min.unwrap();
+        assert!(smin > 0.05 && smin < 0.2, "{smin}");
+        assert!(m.convergence_time_s.is_some(), "{}", m.status_detail);
+        assert!(m.min_fov_margin > 0.0 && m.fov_violation_fraction == 0.0);
+    }
+    let (lb, ls) = (b.limits.as_ref().unwrap(), s.limits.as_ref().unwrap());
+    assert!(lb.max_command_ratio < 1.0, "{}", lb.max_command_ratio);
+    assert_eq!(lb.saturated_fraction, 0.0);
+    assert_eq!(b.solver.as_ref().unwrap().fallbacks, 0);
+    assert!(
+        ls.max_command_ratio > 1.0 && ls.saturated_fraction > 0.0,
+        "{ls:?}"
+    );
+    eprintln!(
+        "navigation: bounded conv {:?} ratio {} cost {} fov {}; saturate conv {:?} ratio {} sat {} cost {} fov {}",
+        b.convergence_time_s,
+        lb.max_command_ratio,
+        b.integrated_cost,
+        b.min_fov_margin,
+        s.convergence_time_s,
+        ls.max_command_ratio,
+        ls.saturated_fraction,
+        s.integrated_cost,
+        s.min_fov_margin
+    );
 }

@@ -56,6 +56,10 @@ pub const S0: f64 = 0.999_999_499_999_875;
 /// The default `r_d`, the weight of the dummy input (see [`TwistLimits::dummy_weight`]).
 pub const DEFAULT_DUMMY_WEIGHT: f64 = 0.01;
 
+/// The default share of each bound the planner's `V_cd` may use
+/// ([`TwistLimits::planner_share`]).
+pub const DEFAULT_PLANNER_SHARE: f64 = 0.5;
+
 /// Where the bounds are imposed (module doc).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LimitMode {
@@ -99,6 +103,11 @@ pub struct TwistLimits {
     /// that the barrier's curvature near the bound stays within reach of the forward
     /// differences of step `h`. Default 0.01.
     pub dummy_weight: f64,
+    /// The share `σ ∈ (0, 1]` of each bound the navigation planner's desired motion
+    /// `V_cd` (eq. 34) may use: the planner scales `V_cd` by [`Self::time_scale`] so that
+    /// `ratio(V_cd) ≤ σ`, leaving `1 − σ` of every bound to the controller's correction
+    /// of the error (`crate::planner`, "Time scaling"). Default [`DEFAULT_PLANNER_SHARE`].
+    pub planner_share: f64,
 }
 
 /// `ψ(s) = s/√(1 − s²)`, continued linearly past `|s| = S0`; and `ψ'(s)`.
@@ -160,11 +169,13 @@ impl TwistLimits {
             norm_max: [f64::INFINITY; 2],
             mode,
             dummy_weight,
+            planner_share: DEFAULT_PLANNER_SHARE,
         }
     }
 
     /// Every bound > 0 (`f64::INFINITY`: none), at least one finite, `r_d` finite and
-    /// > 0, naming the first bad field (`v_max[1]`, `w_norm_max`, `dummy_weight`).
+    /// positive, `planner_share` in `(0, 1]`, naming the first bad field (`v_max[1]`,
+    /// `w_norm_max`, `dummy_weight`, `planner_share`).
     pub fn validate(&self) -> Result<(), FieldError> {
         let bad = |m: f64| !(m > 0.0); // NaN, zero, negative
         for (j, m) in self.max.iter().enumerate() {
@@ -190,7 +201,28 @@ impl TwistLimits {
                 "no finite bound: give v_max, w_max, v_norm_max or w_norm_max",
             ));
         }
-        require_positive("dummy_weight", self.dummy_weight)
+        require_positive("dummy_weight", self.dummy_weight)?;
+        if !(self.planner_share > 0.0 && self.planner_share <= 1.0) {
+            return Err(FieldError::new(
+                "planner_share",
+                format!("must be in (0, 1], got {}", num(self.planner_share)),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The time scaling `s = min(1, σ / ratio(v))` of the planner's `V_cd` (`σ` the
+    /// [`Self::planner_share`]): `ratio(s v) ≤ σ`, and `s v` is parallel to `v`. 1 when
+    /// `v` already uses at most `σ` of every bound (`v = 0` included) or is not finite
+    /// (the planner's own monitors deal with that). Never 0 for a finite `v`.
+    #[inline]
+    pub fn time_scale(&self, v: &Twist) -> f64 {
+        let r = self.ratio(v);
+        if r.is_finite() && r > self.planner_share {
+            self.planner_share / r
+        } else {
+            1.0
+        }
     }
 
     /// The largest of `|y_j| / m_j` and `‖v‖/v_norm_max`, `‖ω‖/w_norm_max`: at most 1
@@ -352,6 +384,7 @@ mod tests {
             norm_max: [f64::INFINITY; 2],
             mode: LimitMode::Bounded,
             dummy_weight: 0.01,
+            planner_share: DEFAULT_PLANNER_SHARE,
         }
     }
 
@@ -465,6 +498,39 @@ mod tests {
             .unwrap_err()
             .to_string()
             .starts_with("dummy_weight:"));
+        for share in [0.0, -0.5, 1.5, f64::NAN] {
+            let mut l = limits();
+            l.planner_share = share;
+            let e = l.validate().unwrap_err().to_string();
+            assert!(
+                e.starts_with("planner_share: must be in (0, 1], got"),
+                "{e}"
+            );
+        }
+    }
+
+    /// The planner's time scaling in closed form: `s = σ / ratio(v)` when `v` uses more
+    /// than the share `σ`, whichever bound binds (axis or norm), else 1.
+    #[test]
+    fn time_scale_brings_the_ratio_down_to_the_share() {
+        let mut l = norm_limits(); // ‖v‖ ≤ 0.2, ‖ω‖ ≤ 0.8
+        l.max[0] = 0.1;
+        l.planner_share = 0.5;
+        // ‖v‖ = 0.5: 2.5 × the norm bound; |v_x| = 0.3: 3 × its bound, which binds.
+        let v = Twist::new(0.3, 0.4, 0.0, 0.0, 0.0, 0.0);
+        assert!((l.ratio(&v) - 3.0).abs() < 1e-15);
+        assert!((l.time_scale(&v) - 0.5 / 3.0).abs() < 1e-16);
+        // ‖ω‖ = 2.4 = 3 × 0.8, v_x within: the norm bound binds.
+        let w = Twist::new(0.01, 0.0, 0.0, 0.0, 2.4, 0.0);
+        assert!((l.time_scale(&w) - 0.5 / 3.0).abs() < 1e-15);
+        assert!((l.ratio(&(w * l.time_scale(&w))) - 0.5).abs() < 1e-15);
+        // Within the share, zero, or not finite: no scaling.
+        assert_eq!(
+            l.time_scale(&Twist::new(0.04, 0.0, 0.0, 0.0, 0.3, 0.0)),
+            1.0
+        );
+        assert_eq!(l.time_scale(&Twist::zeros()), 1.0);
+        assert_eq!(l.time_scale(&Twist::repeat(f64::NAN)), 1.0);
     }
 
     /// Norm bounds only: `‖v‖ ≤ 0.2`, `‖ω‖ ≤ 0.8`.
@@ -474,6 +540,7 @@ mod tests {
             norm_max: [0.2, 0.8],
             mode: LimitMode::Bounded,
             dummy_weight: 0.01,
+            planner_share: DEFAULT_PLANNER_SHARE,
         }
     }
 

@@ -26,6 +26,24 @@
 //! mistaken for a stall. Since `ϕ̇ = −k_cd ‖∇ϕ‖² · progress²`, progress `10⁻⁴` means `ϕ`
 //! falls `10⁸` times slower than the gradient allows.
 
+//!
+//! # Time scaling to the camera's bounds
+//!
+//! With `[limits]` ([`crate::control::limits::TwistLimits`]) the planner hands out
+//! `s V_cd` instead of `V_cd`, `s = min(1, σ / ratio(V_cd)) ∈ (0, 1]`, `σ` the
+//! `planner_share` ([`TwistLimits::time_scale`]): the per-axis and norm bounds are
+//! bounds on the camera twist, which equals `V_cd` once the error is zero, so `s V_cd`
+//! uses at most `σ` of each and leaves `1 − σ` to the controller's correction of the
+//! error. The scaled flow `ġ_cd = g_cd (s(t) V_cd)^` is the flow of eq. 34
+//! re-parametrised in time, `τ(t) = ∫₀ᵗ s`, `g_cd,s(t) = g_cd(τ(t))`: the same path, so
+//! `f_cd` stays inside `D` (Theorem 2), and eq. 43 becomes
+//! `ϕ̇ = −s k_cd ‖P∇ϕ‖² ≤ 0`, so `ϕ` is still non-increasing (eq. 44) and the planner
+//! still reaches `g_cdf`, later by the time the scaling costs (`s = 1` near the goal,
+//! where `V_cd → 0`). `s` is a positive scalar, so `s V_cd` is parallel to `V_cd`, the
+//! progress measure above is unchanged and the ZOH step is the unscaled one of a
+//! shorter period `s δ`. [`PlannerStatus::time_scale_min`] reports the smallest `s`.
+//! Without `[limits]` nothing is scaled.
+
 // `!(x > 0.0)` is used on purpose throughout: it rejects NaN, `x <= 0.0` would not.
 
 mod desired;
@@ -41,6 +59,7 @@ pub use settings::NavigationSettings;
 use nalgebra::{DMatrix, Vector2, Vector3};
 
 use crate::camera::{Camera, FeatureModel, MIN_DEPTH};
+use crate::control::limits::TwistLimits;
 use crate::error::FieldError;
 use crate::lie::{Pose, Twist};
 use crate::linalg::{is_rotation, pinv_sym6_apply};
@@ -59,6 +78,8 @@ pub struct NavigationPlanner {
     /// `∇ϕ(f_cd)`.
     grad: Vec<Vector2<f64>>,
     margin: f64,
+    /// The camera's bounds `V_cd` is time-scaled to (module doc); `None`: no scaling.
+    speed_bound: Option<TwistLimits>,
     status: PlannerStatus,
 }
 
@@ -151,6 +172,7 @@ impl NavigationPlanner {
             features,
             grad: vec![Vector2::zeros(); m],
             margin: f64::INFINITY,
+            speed_bound: None,
             status: PlannerStatus {
                 t: 0.0,
                 steps: 0,
@@ -167,6 +189,8 @@ impl NavigationPlanner {
                 refused_steps: 0,
                 converged: None,
                 fault: None,
+                time_scale: 1.0,
+                time_scale_min: None,
             },
         };
         let ev = planner.admissible(&g_cd0).map_err(|fault| {
@@ -177,6 +201,31 @@ impl NavigationPlanner {
         })?;
         planner.commit(ev);
         Ok(planner)
+    }
+
+    /// The planner time-scaled to `limits` (module doc, "Time scaling"): from now on
+    /// `V_cd` uses at most `limits.planner_share` of each bound. `None` leaves it as is.
+    pub fn with_speed_bound(mut self, limits: Option<TwistLimits>) -> Self {
+        if limits.is_some() {
+            self.speed_bound = limits;
+            self.apply_time_scale();
+        }
+        self
+    }
+
+    /// The bounds `V_cd` is time-scaled to, if any.
+    pub fn speed_bound(&self) -> Option<&TwistLimits> {
+        self.speed_bound.as_ref()
+    }
+
+    /// `V_cd ← s V_cd`, `s` = [`TwistLimits::time_scale`], and the monitor of `s`.
+    fn apply_time_scale(&mut self) {
+        if let Some(limits) = &self.speed_bound {
+            let s = limits.time_scale(&self.v_cd);
+            self.v_cd *= s;
+            self.status.time_scale = s;
+            self.status.time_scale_min = Some(self.status.time_scale_min.map_or(s, |m| m.min(s)));
+        }
     }
 
     /// `(g_cd, V_cd)` for the present sample (eq. 34). No allocation.
@@ -328,6 +377,7 @@ impl NavigationPlanner {
         } else {
             -self.settings.k_cd * w
         };
+        self.apply_time_scale();
     }
 
     pub fn status(&self) -> &PlannerStatus {

@@ -96,4 +96,9 @@ pub struct PlannerStatus {
     /// `(t, fault)` when the step to `t` was rejected (image not strictly inside `D`, or
     /// `ϕ` rising); `g_cd` is held at the last admissible sample since.
     pub fault: Option<(f64, PlannerFault)>,
+    /// The time scaling `s ∈ (0, 1]` of `V_cd` at the present sample (module doc, "Time
+    /// scaling"); 1 without bounds.
+    pub time_scale: f64,
+    /// The smallest `s` so far; `None` when the planner is not scaled to bounds.
+    pub time_scale_min: Option<f64>,
 }

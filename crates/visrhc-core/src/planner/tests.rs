@@ -1,4 +1,5 @@
 use super::*;
+use crate::control::limits::TwistLimits;
 use crate::test_fixtures::{seed_camera, seed_points};
 use nalgebra::DVector;
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -402,4 +403,149 @@ fn goal_initial_points_and_camera_are_validated() {
     let empty = pp(0.0, 0.002).unwrap();
     assert_eq!(empty.t, vec![0.0]);
     assert_eq!(empty.g_cd, vec![seed_g_cd0()]);
+}
+
+/// The bounds of `scenarios/seed_bounded.toml` (`|v_j| ≤ 0.3`, `|ω_j| ≤ 1`), with norm
+/// bounds `‖v‖ ≤ 0.4`, `‖ω‖ ≤ 1.2` alongside when `norms`, and a planner share of ½.
+fn seed_bounds(norms: bool) -> TwistLimits {
+    use crate::control::limits::LimitMode;
+    let mut l = TwistLimits::per_axis(
+        Twist::new(0.3, 0.3, 0.3, 1.0, 1.0, 1.0),
+        LimitMode::Bounded,
+        0.1,
+    );
+    if norms {
+        l.norm_max = [0.4, 1.2];
+    }
+    l.planner_share = 0.5;
+    l
+}
+
+/// The time-scaled planner ("Time scaling" in the module doc): at every sample its
+/// `V_cd` uses at most the share ½ of every bound (per axis and by norm), is parallel
+/// to the unscaled `V_cd` of eq. 34 at the same `g_cd` (a fresh unscaled planner started
+/// there), and equals it where that one already respects the share; the scaling acts
+/// (the unscaled `V_cd` reaches several times the bounds on the seed).
+#[test]
+fn time_scaled_velocity_respects_the_share_and_is_parallel_to_eq_34() {
+    for norms in [false, true] {
+        let limits = seed_bounds(norms);
+        let m = model(seed_camera(), seed_points(), &seed_g_cd0());
+        let mut p = NavigationPlanner::new(
+            m.clone(),
+            seed_g_cdf(),
+            seed_g_cd0(),
+            NavigationSettings::default(),
+        )
+        .unwrap()
+        .with_speed_bound(Some(limits));
+        let (mut peak, mut scaled, mut samples) = (0.0_f64, 0, 0);
+        for k in 0..15_000 {
+            if k > 0 {
+                p.advance(0.002);
+            }
+            if k % 50 != 0 {
+                continue;
+            }
+            let (g, v) = p.current();
+            let (_, v0) =
+                NavigationPlanner::new(m.clone(), seed_g_cdf(), g, NavigationSettings::default())
+                    .unwrap()
+                    .current();
+            let r0 = limits.ratio(&v0);
+            peak = peak.max(r0);
+            samples += 1;
+            assert!(limits.ratio(&v) <= 0.5 * (1.0 + 1e-12), "{k}: {v:?}");
+            let n0 = v0.norm();
+            if n0 == 0.0 {
+                assert_eq!(v.norm(), 0.0);
+                continue;
+            }
+            // Parallel, same sense: v = s v0 with s = min(1, ½ / ratio(v0)).
+            let s = v.dot(&v0) / (n0 * n0);
+            assert!((v - v0 * s).norm() <= 1e-12 * n0, "{k}: {v:?} vs {v0:?}");
+            let want = (0.5 / r0).min(1.0);
+            assert!((s - want).abs() <= 1e-12, "{k}: s = {s}, want {want}");
+            assert!((p.status().time_scale - s).abs() <= 1e-12);
+            if r0 > 0.5 {
+                scaled += 1;
+                assert!(
+                    (limits.ratio(&v) - 0.5).abs() < 1e-12,
+                    "{k}: the share is used"
+                );
+            }
+        }
+        let st = p.status();
+        assert!(peak > 4.0, "the unscaled V_cd breaks the bounds: {peak}");
+        assert!(scaled > samples / 2, "{scaled} of {samples}");
+        // The smallest scaling is ½ / (the largest ratio) (measured 0.116 on this grid).
+        let smin = st.time_scale_min.unwrap();
+        assert!(
+            smin > 0.0 && smin <= 0.5 / peak * (1.0 + 1e-9),
+            "{smin} vs {peak}"
+        );
+        assert!(
+            st.phi_monotone && st.always_in_view && st.fault.is_none(),
+            "{st:?}"
+        );
+        assert!(st.converged.is_some(), "{st:?}");
+    }
+    // Without bounds nothing changes: with_speed_bound(None) is the planner of eq. 34.
+    let m = model(seed_camera(), seed_points(), &seed_g_cd0());
+    let p = NavigationPlanner::new(m, seed_g_cdf(), seed_g_cd0(), NavigationSettings::default())
+        .unwrap();
+    let (_, v0) = p.current();
+    let q = p.with_speed_bound(None);
+    assert_eq!(q.current().1, v0);
+    assert_eq!(q.status().time_scale_min, None);
+}
+
+/// A time scaling is a re-parametrisation (module doc): the scaled planner traces the
+/// unscaled path of eq. 34, only slower. Every pose of the scaled path is within the
+/// sample spacing of the unscaled one (translation and rotation), both end at `g_cdf`,
+/// and the scaled one takes longer.
+#[test]
+fn time_scaled_planner_traces_the_same_path_later() {
+    let m = model(seed_camera(), seed_points(), &seed_g_cd0());
+    let free = seed_path();
+    let p = NavigationPlanner::new(m, seed_g_cdf(), seed_g_cd0(), NavigationSettings::default())
+        .unwrap()
+        .with_speed_bound(Some(seed_bounds(true)));
+    let slow = plan_path_from(p, 30.0, 0.002).unwrap();
+    // The unscaled path's largest step between samples.
+    let spacing = free
+        .g_cd
+        .windows(2)
+        .map(|w| (w[1].translation() - w[0].translation()).norm())
+        .fold(0.0, f64::max);
+    let mut worst = (0.0_f64, 0.0_f64);
+    for g in slow.g_cd.iter().step_by(10) {
+        let (dp, dr) = free
+            .g_cd
+            .iter()
+            .map(|h| {
+                (
+                    (g.translation() - h.translation()).norm(),
+                    rotation_error(g, h),
+                )
+            })
+            .fold((f64::INFINITY, f64::INFINITY), |a, b| {
+                if b.0 < a.0 {
+                    b
+                } else {
+                    a
+                }
+            });
+        worst = (worst.0.max(dp), worst.1.max(dr));
+    }
+    eprintln!("spacing {spacing}, worst {worst:?}");
+    assert!(worst.0 <= spacing, "{worst:?} vs spacing {spacing}");
+    assert!(worst.1 < 1e-2, "{worst:?}");
+    let (tf, ts) = (
+        free.status.converged.unwrap(),
+        slow.status.converged.unwrap(),
+    );
+    assert!(ts > 1.5 * tf, "{ts} vs {tf}");
+    let end = slow.g_cd.last().unwrap();
+    assert!((end.translation() - seed_g_cdf().translation()).norm() < 1e-4);
 }

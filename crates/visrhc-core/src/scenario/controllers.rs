@@ -9,7 +9,7 @@ use super::checks::*;
 use super::spec::*;
 use super::{DesiredKind, FeedforwardKind};
 use crate::control::ibvs::{AdaptiveGain, IbvsSettings, Interaction, SpeedCap};
-use crate::control::limits::{LimitMode, TwistLimits, DEFAULT_DUMMY_WEIGHT};
+use crate::control::limits::{LimitMode, TwistLimits, DEFAULT_DUMMY_WEIGHT, DEFAULT_PLANNER_SHARE};
 use crate::control::pbvs::{PbvsSettings, PoseSource};
 use crate::control::rhc::RhcSettings;
 use crate::control::vpc::VpcSettings;
@@ -403,6 +403,7 @@ pub(super) fn check_limits(spec: Option<&LimitsSpec>) -> Result<Option<TwistLimi
         norm_max,
         mode,
         dummy_weight: t.dummy_weight.unwrap_or(DEFAULT_DUMMY_WEIGHT),
+        planner_share: t.planner_share.unwrap_or(DEFAULT_PLANNER_SHARE),
     };
     limits.validate().map_err(|e| e.within("limits"))?;
     Ok(Some(limits))

@@ -525,6 +525,10 @@ pub struct LimitsSpec {
     /// `r_d`, the dummy input's weight (default 0.01).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dummy_weight: Option<f64>,
+    /// The share of each bound the navigation planner's `V_cd` may use, in `(0, 1]`
+    /// (default 0.5; `TwistLimits::planner_share`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub planner_share: Option<f64>,
 }
 
 /// A whole scenario file, as written.

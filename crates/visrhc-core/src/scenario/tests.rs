@@ -503,6 +503,12 @@ fn limits_are_read_and_checked() {
     assert_eq!(l.max.as_slice(), &[0.3, 0.3, 0.3, 1.0, 2.0, 0.5]);
     assert_eq!(l.mode, LimitMode::Bounded);
     assert_eq!(l.dummy_weight, crate::control::limits::DEFAULT_DUMMY_WEIGHT);
+    assert_eq!(
+        l.planner_share,
+        crate::control::limits::DEFAULT_PLANNER_SHARE
+    );
+    let l = lim("v_max = 0.3\nplanner_share = 0.25").unwrap().limits;
+    assert_eq!(l.unwrap().planner_share, 0.25);
     assert!(with("", "").unwrap().limits.is_none());
     let s = lim("v_max = 0.3\nw_max = 1\nmode = \"saturate\"\ndummy_weight = 0.5").unwrap();
     assert_eq!(s.limits.unwrap().mode, LimitMode::Saturate);
@@ -533,6 +539,16 @@ fn limits_are_read_and_checked() {
             "must be positive, got 0",
         ),
         ("v_max = 1e400\nw_max = 1.0", "limits.v_max", ""),
+        (
+            "v_max = 0.3\nw_max = 1.0\nplanner_share = 0.0",
+            "limits.planner_share",
+            "must be in (0, 1], got 0",
+        ),
+        (
+            "v_max = 0.3\nplanner_share = 1.5",
+            "limits.planner_share",
+            "must be in (0, 1], got 1.5",
+        ),
     ] {
         let e = lim(body).unwrap_err();
         assert_eq!(e.path, path, "{body}: {e}");

@@ -170,6 +170,10 @@ pub struct PlannerMetrics {
     pub final_phi: f64,
     pub phi_monotone: bool,
     pub desired_always_in_view: bool,
+    /// The smallest time scaling `s` of `V_cd` to the `[limits]` (`planner`, "Time
+    /// scaling"); absent without `[limits]`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_scale_min: Option<f64>,
 }
 
 /// Figures of the arm carrying the camera, over the samples it resolved.

@@ -12,6 +12,7 @@ fn limits() -> TwistLimits {
         norm_max: [f64::INFINITY; 2],
         mode: LimitMode::Bounded,
         dummy_weight: 0.01,
+        planner_share: crate::control::limits::DEFAULT_PLANNER_SHARE,
     }
 }
 
