@@ -154,11 +154,21 @@ fn bounded_rhc_keeps_norm_bounds() {
 }
 
 /// `seed_bounded.toml` with the navigation planner, run for 30 s (the planner scaled to
-/// half the bounds needs ≈ 22 s where the unscaled one needs 6 s).
-fn run_navigation(mode: &str) -> Metrics {
-    let text = BOUNDED
+/// half the bounds needs ≈ 26 s where the unscaled one needs 6 s); with `estimated`, the
+/// initial estimate of `scenarios/estimation_error.toml` (off by 3 cm and 0.1 rad), so
+/// that the controller has an error to correct.
+fn run_navigation(mode: &str, estimated: bool) -> Metrics {
+    let mut text = BOUNDED
         .replacen("\nmode = \"bounded\"", &format!("\nmode = \"{mode}\""), 1)
         .replacen("duration = 6.0", "duration = 30.0", 1);
+    if estimated {
+        text = text.replacen(
+            "require_in_view = true",
+            "require_in_view = true\nestimate_position = [0.22, 0.18, -1.34]\n\
+             estimate_rotation_vector = [0.0, 0.06, 0.08]",
+            1,
+        );
+    }
     let s = Scenario::from_toml_str(&text).unwrap();
     assert_eq!(s.limits.unwrap().planner_share, 0.5);
     let choices = Choices {
@@ -169,46 +179,43 @@ fn run_navigation(mode: &str) -> Metrics {
 }
 
 /// The bounded RHC with the navigation planner time-scaled to half of each bound
-/// (`planner`, "Time scaling"): the controller's own command never breaks a bound (its
-/// ratio stays below 1, the loop's saturation never acts), no solver fallback, the
-/// camera and the planner's desired image stay in view, `ϕ` never rises, and the loop
-/// converges. The clipped unconstrained command, fed the same planner, breaks them.
+/// (`planner`, "Time scaling"), from the seed's exact initial estimate and from a wrong
+/// one: the controller's own command never breaks a bound (its ratio stays below 1, the
+/// loop's saturation never acts), no solver fallback, the camera and the planner's
+/// desired image stay in view, `ϕ` never rises, and the loop converges. Clipping the
+/// unconstrained command instead breaks the bounds while it corrects the wrong estimate.
 #[test]
 fn bounded_rhc_with_the_time_scaled_planner_keeps_the_bounds_and_converges() {
-    let b = run_navigation("bounded");
-    let s = run_navigation("saturate");
-    for m in [&b, &s] {
-        assert_eq!(m.status, RunStatus::Ok, "{}", m.status_detail);
-        let p = m.planner.as_ref().unwrap();
+    for estimated in [false, true] {
+        let b = run_navigation("bounded", estimated);
+        assert_eq!(b.status, RunStatus::Ok, "{}", b.status_detail);
+        let p = b.planner.as_ref().unwrap();
         assert!(
             p.phi_monotone && p.desired_always_in_view && !p.stalled,
             "{p:?}"
         );
         assert_eq!(p.refused_steps, 0);
-        // The unscaled V_cd reaches ≈ 4.3 × the bounds: s_min ≈ ½/4.3 (measured 0.116).
+        // Ad(g_cd) V_cd unscaled reaches ≈ 4.4 × the bounds: s_min ≈ ½/4.4 (measured 0.115).
         let smin = p.time_scale_min.unwrap();
-        assert!(smin > 0.05 && smin < 0.2, "{smin}");
-        assert!(m.convergence_time_s.is_some(), "{}", m.status_detail);
-        assert!(m.min_fov_margin > 0.0 && m.fov_violation_fraction == 0.0);
+        assert!(smin > 0.1 && smin < 0.13, "{smin}");
+        assert!(b.convergence_time_s.is_some(), "{}", b.status_detail);
+        assert!(b.min_fov_margin > 0.0 && b.fov_violation_fraction == 0.0);
+        let lb = b.limits.as_ref().unwrap();
+        assert!(lb.max_command_ratio < 1.0, "{}", lb.max_command_ratio);
+        // The planner's share is used (the ratio reaches ½ on the way).
+        assert!(lb.max_command_ratio > 0.5, "{}", lb.max_command_ratio);
+        assert_eq!(lb.saturated_fraction, 0.0);
+        assert_eq!(b.solver.as_ref().unwrap().fallbacks, 0);
+        eprintln!(
+            "navigation, estimate off {estimated}: conv {:?} ratio {} cost {} fov {} s_min {smin}",
+            b.convergence_time_s, lb.max_command_ratio, b.integrated_cost, b.min_fov_margin
+        );
     }
-    let (lb, ls) = (b.limits.as_ref().unwrap(), s.limits.as_ref().unwrap());
-    assert!(lb.max_command_ratio < 1.0, "{}", lb.max_command_ratio);
-    assert_eq!(lb.saturated_fraction, 0.0);
-    assert_eq!(b.solver.as_ref().unwrap().fallbacks, 0);
+    let s = run_navigation("saturate", true);
+    assert_eq!(s.status, RunStatus::Ok, "{}", s.status_detail);
+    let ls = s.limits.as_ref().unwrap();
     assert!(
-        ls.max_command_ratio > 1.0 && ls.saturated_fraction > 0.0,
+        ls.max_command_ratio > 1.2 && ls.saturated_fraction > 0.0,
         "{ls:?}"
-    );
-    eprintln!(
-        "navigation: bounded conv {:?} ratio {} cost {} fov {}; saturate conv {:?} ratio {} sat {} cost {} fov {}",
-        b.convergence_time_s,
-        lb.max_command_ratio,
-        b.integrated_cost,
-        b.min_fov_margin,
-        s.convergence_time_s,
-        ls.max_command_ratio,
-        ls.saturated_fraction,
-        s.integrated_cost,
-        s.min_fov_margin
     );
 }

@@ -105,7 +105,8 @@ pub struct TwistLimits {
     pub dummy_weight: f64,
     /// The share `σ ∈ (0, 1]` of each bound the navigation planner's desired motion
     /// `V_cd` (eq. 34) may use: the planner scales `V_cd` by [`Self::time_scale`] so that
-    /// `ratio(V_cd) ≤ σ`, leaving `1 − σ` of every bound to the controller's correction
+    /// the camera command it asks for, `Ad(g_cd) V_cd` (eq. 28 with `u_c = 0`), has
+    /// ratio at most `σ`, leaving `1 − σ` of every bound to the controller's correction
     /// of the error (`crate::planner`, "Time scaling"). Default [`DEFAULT_PLANNER_SHARE`].
     pub planner_share: f64,
 }
@@ -211,8 +212,9 @@ impl TwistLimits {
         Ok(())
     }
 
-    /// The time scaling `s = min(1, σ / ratio(v))` of the planner's `V_cd` (`σ` the
-    /// [`Self::planner_share`]): `ratio(s v) ≤ σ`, and `s v` is parallel to `v`. 1 when
+    /// The time scaling `s = min(1, σ / ratio(v))` of the planner's `V_cd`, `v` the
+    /// camera twist it asks for (`σ` the [`Self::planner_share`]): `ratio(s v) ≤ σ`, and
+    /// `s v` is parallel to `v`. 1 when
     /// `v` already uses at most `σ` of every bound (`v = 0` included) or is not finite
     /// (the planner's own monitors deal with that). Never 0 for a finite `v`.
     #[inline]

@@ -30,11 +30,12 @@
 //! # Time scaling to the camera's bounds
 //!
 //! With `[limits]` ([`crate::control::limits::TwistLimits`]) the planner hands out
-//! `s V_cd` instead of `V_cd`, `s = min(1, σ / ratio(V_cd)) ∈ (0, 1]`, `σ` the
-//! `planner_share` ([`TwistLimits::time_scale`]): the per-axis and norm bounds are
-//! bounds on the camera twist, which equals `V_cd` once the error is zero, so `s V_cd`
-//! uses at most `σ` of each and leaves `1 − σ` to the controller's correction of the
-//! error. The scaled flow `ġ_cd = g_cd (s(t) V_cd)^` is the flow of eq. 34
+//! `s V_cd` instead of `V_cd`, `s = min(1, σ / ratio(Ad(g_cd) V_cd)) ∈ (0, 1]`, `σ` the
+//! `planner_share` ([`TwistLimits::time_scale`]). The bounds are on the camera command
+//! of eq. 28, `V_wc = Ad(g_cd)(u_c − V_cd)`, which is `−Ad(g_cd) V_cd` when the
+//! controller adds no correction (`u_c = 0`, on the desired path), so `s V_cd` leaves
+//! at least `1 − σ` of each bound (per axis and by norm) to the controller's correction
+//! of the error. The scaled flow `ġ_cd = g_cd (s(t) V_cd)^` is the flow of eq. 34
 //! re-parametrised in time, `τ(t) = ∫₀ᵗ s`, `g_cd,s(t) = g_cd(τ(t))`: the same path, so
 //! `f_cd` stays inside `D` (Theorem 2), and eq. 43 becomes
 //! `ϕ̇ = −s k_cd ‖P∇ϕ‖² ≤ 0`, so `ϕ` is still non-increasing (eq. 44) and the planner
@@ -218,10 +219,11 @@ impl NavigationPlanner {
         self.speed_bound.as_ref()
     }
 
-    /// `V_cd ← s V_cd`, `s` = [`TwistLimits::time_scale`], and the monitor of `s`.
+    /// `V_cd ← s V_cd`, `s` = [`TwistLimits::time_scale`] of `Ad(g_cd) V_cd` (eq. 28),
+    /// and the monitor of `s`.
     fn apply_time_scale(&mut self) {
         if let Some(limits) = &self.speed_bound {
-            let s = limits.time_scale(&self.v_cd);
+            let s = limits.time_scale(&self.g_cd.adjoint_apply(&self.v_cd));
             self.v_cd *= s;
             self.status.time_scale = s;
             self.status.time_scale_min = Some(self.status.time_scale_min.map_or(s, |m| m.min(s)));

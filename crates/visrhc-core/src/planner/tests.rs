@@ -421,11 +421,12 @@ fn seed_bounds(norms: bool) -> TwistLimits {
     l
 }
 
-/// The time-scaled planner ("Time scaling" in the module doc): at every sample its
-/// `V_cd` uses at most the share ½ of every bound (per axis and by norm), is parallel
+/// The time-scaled planner ("Time scaling" in the module doc): at every sample the
+/// camera twist its `V_cd` asks for, `Ad(g_cd) V_cd` (eq. 28 with `u_c = 0`), uses at
+/// most the share ½ of every bound (per axis and by norm), `V_cd` is parallel
 /// to the unscaled `V_cd` of eq. 34 at the same `g_cd` (a fresh unscaled planner started
 /// there), and equals it where that one already respects the share; the scaling acts
-/// (the unscaled `V_cd` reaches several times the bounds on the seed).
+/// (the unscaled `Ad(g_cd) V_cd` reaches 4.4 times the bounds on the seed).
 #[test]
 fn time_scaled_velocity_respects_the_share_and_is_parallel_to_eq_34() {
     for norms in [false, true] {
@@ -452,10 +453,11 @@ fn time_scaled_velocity_respects_the_share_and_is_parallel_to_eq_34() {
                 NavigationPlanner::new(m.clone(), seed_g_cdf(), g, NavigationSettings::default())
                     .unwrap()
                     .current();
-            let r0 = limits.ratio(&v0);
+            let r0 = limits.ratio(&g.adjoint_apply(&v0));
+            let r = limits.ratio(&g.adjoint_apply(&v));
             peak = peak.max(r0);
             samples += 1;
-            assert!(limits.ratio(&v) <= 0.5 * (1.0 + 1e-12), "{k}: {v:?}");
+            assert!(r <= 0.5 * (1.0 + 1e-12), "{k}: {v:?}");
             let n0 = v0.norm();
             if n0 == 0.0 {
                 assert_eq!(v.norm(), 0.0);
@@ -469,16 +471,13 @@ fn time_scaled_velocity_respects_the_share_and_is_parallel_to_eq_34() {
             assert!((p.status().time_scale - s).abs() <= 1e-12);
             if r0 > 0.5 {
                 scaled += 1;
-                assert!(
-                    (limits.ratio(&v) - 0.5).abs() < 1e-12,
-                    "{k}: the share is used"
-                );
+                assert!((r - 0.5).abs() < 1e-12, "{k}: the share is used");
             }
         }
         let st = p.status();
         assert!(peak > 4.0, "the unscaled V_cd breaks the bounds: {peak}");
         assert!(scaled > samples / 2, "{scaled} of {samples}");
-        // The smallest scaling is ½ / (the largest ratio) (measured 0.116 on this grid).
+        // The smallest scaling is ½ / (the largest ratio of Ad(g_cd) V_cd) (measured 0.115).
         let smin = st.time_scale_min.unwrap();
         assert!(
             smin > 0.0 && smin <= 0.5 / peak * (1.0 + 1e-9),
