@@ -21,7 +21,7 @@ from visrhc.outdir import OutputError, check_output_dir
 from visrhc.reproduce import SENSOR_RUNS
 from visrhc.scenario import MAX_FILE_BYTES, read_bounded_text, shipped_scenarios
 
-from .conftest import SEED
+from .conftest import SEED, SEED_BOUNDED
 
 
 def cli(*args: str, cwd: Path | None = None, timeout: float = 120) -> subprocess.CompletedProcess[str]:
@@ -107,6 +107,17 @@ def test_validate_checks_every_file_and_names_each_failing_one(tmp_path):
     assert "/dev/zero" in errors[1] and str(tmp_path / "missing.toml") in errors[2]
     assert "3 of 4 scenario files failed" in r.stderr
     assert r.stdout.count(": ok (") == 1 and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("share", ["0.0", "1.5", "-0.2", "nan"])
+def test_a_bad_planner_share_is_a_one_line_error_naming_the_field(tmp_path, share):
+    p = tmp_path / "bad_share.toml"
+    p.write_text(SEED_BOUNDED.read_text().replace("planner_share = 0.5", f"planner_share = {share}", 1))
+    assert f"planner_share = {share}" in p.read_text()
+    for cmd in (("validate", str(p)), ("run", str(p), "--desired", "navigation", "--out", "o")):
+        line = one_error_line(cli(*cmd, cwd=tmp_path))
+        assert "limits.planner_share: must be in (0, 1], got" in line, line
+    assert not (tmp_path / "o").exists()
 
 
 # -- 8. outputs ------------------------------------------------------------------------------------
@@ -399,7 +410,8 @@ def test_files_are_byte_identical_whatever_jobs(tmp_path):
         assert r.returncode == 0, r.stderr
     assert (tmp_path / "s1" / "runs.csv").read_bytes() == (tmp_path / "s2" / "runs.csv").read_bytes()
     run_dirs = sorted(p.name for p in (tmp_path / "p1").iterdir() if p.is_dir())
-    # A --scenario without [limits] gets no bounded-vs-clip rows (visrhc.reproduce_limits).
+    # A --scenario without [limits] gets no bounded-vs-clip rows (visrhc.reproduce_limits), with
+    # the constant goal or the planner.
     assert len(run_dirs) == len(registry.CONTROLLERS) * len(registry.DESIRED) + len(SENSOR_RUNS)
     assert not any(d.endswith(("_bounded", "_saturate")) for d in run_dirs)
     for d in run_dirs:

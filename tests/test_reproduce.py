@@ -94,7 +94,7 @@ def test_reproduce_seed_cli_writes_every_file(tmp_path: Path, capsys) -> None:
     comparison = json.loads((out / "comparison.json").read_text())
     assert comparison["scenario"] == "seed"
     assert list(comparison["runs"]) == keys
-    assert len(comparison["runs"]) == 2 * len(have) + len(SENSOR_RUNS) + 2
+    assert len(comparison["runs"]) == 2 * len(have) + len(SENSOR_RUNS) + len(limits_keys())
     for key in keys:
         r = comparison["runs"][key]
         c, d = key.split("@")[0].split("/")
@@ -125,13 +125,26 @@ def test_reproduce_seed_cli_writes_every_file(tmp_path: Path, capsys) -> None:
     # The sentences come from the numbers: the previous method's share outside D is quoted.
     # The bounded-vs-clip rows: the bounded problem keeps its bounds and the field of view,
     # the clipped command neither (README, "Bounds on the camera command").
-    lb, ls = (comparison["runs"][k]["metrics"] for k in limits_keys())
+    lb, ls, nb, ns = (comparison["runs"][k]["metrics"] for k in limits_keys())
     assert lb["limits"]["mode"] == "bounded" and ls["limits"]["mode"] == "saturate"
     assert lb["limits"]["max_command_ratio"] < 1.0 < ls["limits"]["max_command_ratio"]
     assert lb["integrated_cost"] < ls["integrated_cost"]
     assert lb["min_fov_margin"] > 0.0 > ls["min_fov_margin"]
     assert f"reaches at most {lb['limits']['max_command_ratio']:.5g} of the bounds" in report
     assert f"saturated on {100 * ls['limits']['saturated_fraction']:.1f} % of the samples" in report
+    # With the planner time-scaled to half of each bound (planner, "Time scaling"): the bounded
+    # problem keeps the bounds without a fallback and converges; the planner's path stays in
+    # view with ϕ monotone, its V_cd slowed to ≈ 0.115 of eq. 34's at most.
+    assert nb["limits"]["max_command_ratio"] < 1.0 and nb["limits"]["saturated_fraction"] == 0.0
+    assert nb["solver"]["fallbacks"] == 0 and nb["convergence_time_s"] is not None
+    assert nb["simulated_time_s"] == pytest.approx(30.0) and ns["convergence_time_s"] is not None
+    for m in (nb, ns):
+        p = m["planner"]
+        assert p["phi_monotone"] and p["desired_always_in_view"] and not p["stalled"]
+        assert 0.1 < p["time_scale_min"] < 0.13
+        assert m["min_fov_margin"] > 0.0 and m["fov_violation_fraction"] == 0.0
+    assert "time_scale_min" not in comparison["runs"][f"{have[0]}/navigation"]["metrics"]["planner"]
+    assert f"V_cd scaled by s ∈ [{nb['planner']['time_scale_min']:.3g}, 1]" in report
     prev = comparison["runs"][f"{have[0]}/constant"]["metrics"]
     assert f"{100 * prev['fov_violation_fraction']:.1f}% of the samples" in report
 

@@ -16,8 +16,8 @@ the paper's controller with the planner and every controller against the constan
 - ``<controller>_<desired>[_sensor]/``: each run's ``metrics.json``, ``trajectory.npz`` and plots;
 - on the shipped seed (no ``--scenario``), the bounded-vs-clip rows of ``seed_bounded.toml``
   (:mod:`visrhc.reproduce_limits`; on a ``--scenario`` with a ``[limits]`` table, of that
-  scenario): ``runs``' ``rhc/constant@bounded`` and ``rhc/constant@saturate``, their sentences
-  in ``report.md`` and their directories ``rhc_constant_bounded/``, ``rhc_constant_saturate/``;
+  scenario): ``runs``' ``rhc/{constant,navigation}@{bounded,saturate}``, their sentences
+  in ``report.md`` and their directories ``rhc_constant_bounded/`` and so on;
 - on the shipped seed (no ``--scenario``), the rows of the seed task done by a UR5e
   (:mod:`visrhc.reproduce_arm`): ``comparison.json``'s ``arm_runs``, a table in
   ``report.md`` and ``ur5e_seed_<controller>_<desired>/`` with the joints and 3-D arm figures.
