@@ -25,7 +25,6 @@
 //! does not vanish (there `∇ϕ → 0` and `P∇ϕ → 0` together), so slow convergence is not
 //! mistaken for a stall. Since `ϕ̇ = −k_cd ‖∇ϕ‖² · progress²`, progress `10⁻⁴` means `ϕ`
 //! falls `10⁸` times slower than the gradient allows.
-
 //!
 //! # Time scaling to the camera's bounds
 //!
