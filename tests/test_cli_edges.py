@@ -402,6 +402,8 @@ def test_files_are_byte_identical_whatever_jobs(tmp_path):
     # A --scenario without [limits] gets no bounded-vs-clip rows (visrhc.reproduce_limits).
     assert len(run_dirs) == len(registry.CONTROLLERS) * len(registry.DESIRED) + len(SENSOR_RUNS)
     assert not any(d.endswith(("_bounded", "_saturate")) for d in run_dirs)
+    # Nor, without target.tags, the AprilTag rows (visrhc.reproduce_tag).
+    assert not any(d.endswith(("_tag", "_tag_exact")) for d in run_dirs)
     for d in run_dirs:
         for f in ("metrics.json", "trajectory.npz"):
             assert (tmp_path / "p1" / d / f).read_bytes() == (tmp_path / "p2" / d / f).read_bytes(), (d, f)

@@ -133,6 +133,7 @@ def test_a_keyboard_interrupt_in_the_detector_interrupts_the_run():
 @pytest.mark.parametrize(("name", "module", "package"), [
     ("seed_pixels_rendered", "cv2", "opencv-python-headless"),
     ("seed_tag", "pupil_apriltags", "pupil-apriltags"),
+    ("seed_tag_flat", "pupil_apriltags", "pupil-apriltags"),
 ])
 def test_a_missing_detector_package_is_a_one_line_error(monkeypatch, name, module, package):
     monkeypatch.setitem(sys.modules, module, None)  # import fails
@@ -149,7 +150,7 @@ def test_the_core_alone_refuses_a_rendered_scenario_by_field():
 
 def test_rendered_tag_follows_the_exact_measurement_of_its_corners():
     # The tag's corners by pupil-apriltags against the same flat square measured exactly.
-    tag = load("seed_tag", **{"simulation.duration": 0.4})
+    tag = load("seed_tag_flat", **{"simulation.duration": 0.4})
     d = tag.to_dict()
     del d["simulation"]["measurement"], d["target"]["texture"], d["target"]["tag_id"], d["render"]
     exact = visrhc.simulate(visrhc.Scenario.from_dict(d))

@@ -82,6 +82,7 @@ def test_reproduce_seed_cli_writes_every_file(tmp_path: Path, capsys) -> None:
     from visrhc.registry import CONTROLLERS as have
     from visrhc.reproduce import SENSOR_RUNS
     from visrhc.reproduce_limits import limits_keys
+    from visrhc.reproduce_tag import TAG_TAGS, tag_keys
     out = tmp_path / "tmp"
     assert cli.main(["reproduce", "seed", "--out", str(out)]) == 0
     stdout = capsys.readouterr().out
@@ -89,19 +90,22 @@ def test_reproduce_seed_cli_writes_every_file(tmp_path: Path, capsys) -> None:
     keys = [f"{c}/{d}" for c in have for d in ("navigation", "constant")]
     keys += [f"{c}/{d}@sensor" for c, d in SENSOR_RUNS]
     keys += limits_keys()
+    keys += tag_keys()
     for name in ("fig4.png", "fig5.png", "methods.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     comparison = json.loads((out / "comparison.json").read_text())
     assert comparison["scenario"] == "seed"
     assert list(comparison["runs"]) == keys
-    assert len(comparison["runs"]) == 2 * len(have) + len(SENSOR_RUNS) + 2
+    assert len(comparison["runs"]) == 2 * len(have) + len(SENSOR_RUNS) + 2 + 3
     for key in keys:
         r = comparison["runs"][key]
         c, d = key.split("@")[0].split("/")
         variant = key.split("@")[1] if "@" in key else None
         assert r["metrics"]["controller"] == c and r["metrics"]["desired_motion"] == d
-        assert r["visibility"] == ("sensor" if variant == "sensor" else "ideal")
-        assert r["scenario"] == ("seed_bounded" if variant in ("bounded", "saturate") else "seed")
+        assert r["visibility"] == ("sensor" if variant in ("sensor", *TAG_TAGS) else "ideal")
+        assert r["measurement"] == ("rendered" if variant == "tag" else "exact")
+        assert r["scenario"] == ("seed_bounded" if variant in ("bounded", "saturate") else
+                                 "seed_tag" if variant in TAG_TAGS else "seed")
         assert (r["metrics"].get("limits") is not None) == (variant in ("bounded", "saturate"))
         assert r["compute_time_s"] > 0.0
         # The solvers' wall-clock figures sit apart from the metrics, for the C/GMRES runs only.
@@ -134,6 +138,12 @@ def test_reproduce_seed_cli_writes_every_file(tmp_path: Path, capsys) -> None:
     assert f"saturated on {100 * ls['limits']['saturated_fraction']:.1f} % of the samples" in report
     prev = comparison["runs"][f"{have[0]}/constant"]["metrics"]
     assert f"{100 * prev['fov_violation_fraction']:.1f}% of the samples" in report
+    # The tag rows (visrhc.reproduce_tag): the proposed method converges on the rendered tags,
+    # within a few milliseconds of the exact measurement of the same corners.
+    tr, te = (comparison["runs"][k]["metrics"] for k in tag_keys()[:2])
+    assert tr["status"] == te["status"] == "ok" and tr["features_lost_fraction"] == 0.0
+    assert abs(tr["convergence_time_s"] - te["convergence_time_s"]) < 0.05
+    assert f"change the convergence time by {tr['convergence_time_s'] - te['convergence_time_s']:+.3f} s" in report
 
     # The seed task on a UR5e: one row per desired motion, its run directory with the arm's
     # figures, and the row's figures those of the run's metrics.json.

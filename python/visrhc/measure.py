@@ -15,10 +15,12 @@ item 2).
   looks in a window around each predicted pixel and :func:`visrhc.detect.match_dots`
   assigns detections to points within ``render.gate_px`` of their prediction, leaving
   ambiguous ones unmatched.
-* **AprilTag** (``texture = "apriltag"``, ``tag_id``): the 4 points are the tag's corners;
-  :func:`visrhc.render.render_tag` warps the tag36h11 texture by their homography (then
-  the lens distortion), ``pupil-apriltags`` finds it and :func:`visrhc.detect.match_tag`
-  matches by id and corner order: all four corners, or none.
+* **AprilTags** (``texture = "apriltag"``: ``target.tags``, or one tag's 4 points with
+  ``tag_id``): the points are the tags' corners, 4 a tag in the order of the core's
+  ``target.tags``; :func:`visrhc.render.render_tags` warps each tag36h11 texture by the
+  homography of its corners (farthest tag first, then the lens distortion),
+  ``pupil-apriltags`` finds them in one pass and :func:`visrhc.detect.match_tag` matches
+  each by id and corner order: all four corners of a tag, or none of them.
 * **Photometry** (``[render]``): background, contrast, exposure, blur, noise, as
   :class:`visrhc.render.Photometry`; the noise comes from ``numpy.random.default_rng``
   seeded with ``simulation.seed``, so a rendered run is deterministic.
@@ -35,7 +37,7 @@ import numpy as np
 
 from visrhc.detect import detect_dots_near, detect_tags, match_dots, match_tag
 from visrhc.optional import require
-from visrhc.render import DotStyle, Photometry, TagTarget, render_dots, render_tag
+from visrhc.render import DotStyle, Photometry, TagTarget, render_dots, render_tags
 
 __all__ = ["RenderedMeasurement", "is_rendered"]
 
@@ -54,13 +56,15 @@ class RenderedMeasurement:
     def __init__(self, core_scenario) -> None:
         if not is_rendered(core_scenario):
             raise ValueError('simulation.measurement: RenderedMeasurement needs measurement = "rendered"')
-        require("cv2", "a rendered camera (simulation.measurement = \"rendered\")")
+        require("cv2", 'a rendered camera (simulation.measurement = "rendered")')
         r = core_scenario.value_in_effect("render")
         self.texture = core_scenario.value_in_effect("target.texture")
         if self.texture == "apriltag":
-            require("pupil_apriltags", "an AprilTag target (target.texture = \"apriltag\")")
-            points = np.asarray(core_scenario.points, dtype=float)
-            self.tag = TagTarget(int(core_scenario.value_in_effect("target.tag_id")), float(2 * abs(points[0, 0])))
+            require("pupil_apriltags", 'an AprilTag target (target.texture = "apriltag")')
+            # The core's checked tags (one for the single-tag form), in the points' order.
+            self.tags = [
+                TagTarget(int(t["id"]), float(t["size"])) for t in core_scenario.value_in_effect("target.tags")
+            ]
         self.intrinsics = core_scenario.intrinsics
         self.photometry = Photometry(
             background=r["background"],
@@ -80,7 +84,8 @@ class RenderedMeasurement:
         """The sensor image of the target (uint8, ``(height, width)``)."""
         cam = self.intrinsics
         if self.texture == "apriltag":
-            return render_tag(points_cv, cam, self.tag, photometry=self.photometry, rng=self.rng)
+            corners = np.asarray(points_cv, dtype=float).reshape(len(self.tags), 4, 3)
+            return render_tags(corners, cam, self.tags, photometry=self.photometry, rng=self.rng)
         front = np.isfinite(truth_px).all(axis=1)
         return render_dots(
             truth_px, cam.width, cam.height, visible=front, style=self.style, photometry=self.photometry, rng=self.rng
@@ -94,7 +99,12 @@ class RenderedMeasurement:
         if self.texture == "apriltag":
             # Quad detection on a 2x decimated image (corners still refined on the full one):
             # 2-3x faster, and as accurate on this tag (a 165 px square; see the README).
-            px, found = match_tag(detect_tags(img, quad_decimate=2.0), self.tag.tag_id)
-            return px[:4], found[:4]
+            dets = detect_tags(img, quad_decimate=2.0)
+            px = np.empty((4 * len(self.tags), 2))
+            found = np.empty(4 * len(self.tags), dtype=bool)
+            for i, tag in enumerate(self.tags):
+                p, f = match_tag(dets, tag.tag_id)
+                px[4 * i : 4 * i + 4], found[4 * i : 4 * i + 4] = p[:4], f[:4]
+            return px, found
         det = detect_dots_near(img, predicted_px, window_px=self.window_px)
         return match_dots(det.centroids, predicted_px, gate_px=self.gate_px)

@@ -28,7 +28,8 @@ The measurement block of a real camera, in front of the detector of :mod:`visrhc
   ``DICT_APRILTAG_36h11`` (the same codes as the AprilTag library's family, which is what
   ``pupil-apriltags`` detects), framed by a white quiet zone, warped into the image by the
   homography of its four projected outer corners, 2x supersampled and area-averaged for
-  anti-aliasing. With lens distortion, the ideal image is warped and then distorted by a
+  anti-aliasing. Several tags (:func:`render_tags`) are drawn farthest first, each over
+  what is already drawn. With lens distortion, the ideal image is warped and then distorted by a
   remap whose map (the undistorted pixel of every sensor pixel) is computed once per
   camera.
 """
@@ -36,13 +37,14 @@ The measurement block of a real camera, in front of the detector of :mod:`visrhc
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from visrhc.optional import require
 
-__all__ = ["DotStyle", "Photometry", "TagTarget", "render_dots", "render_tag", "tag_texture"]
+__all__ = ["DotStyle", "Photometry", "TagTarget", "render_dots", "render_tag", "render_tags", "tag_texture"]
 
 
 @dataclass(frozen=True)
@@ -211,6 +213,19 @@ def _undistort_map(intrinsics) -> tuple[np.ndarray, np.ndarray]:
 
 
 _MAP_CACHE: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+_GREY_CACHE: dict[tuple, np.ndarray] = {}
+
+
+def _grey_texture(tag_id: int, px_per_bit: int, background: float, contrast: float) -> np.ndarray:
+    """The texture in the ideal image's grey levels (float32): black at ``background``,
+    white at ``background + contrast``."""
+    key = (tag_id, px_per_bit, background, contrast)
+    if key not in _GREY_CACHE:
+        if len(_GREY_CACHE) > 64:
+            _GREY_CACHE.clear()
+        tex = tag_texture(tag_id, px_per_bit)
+        _GREY_CACHE[key] = (background + contrast * (tex.astype(np.float32) / 255.0)).astype(np.float32)
+    return _GREY_CACHE[key]
 
 
 def render_tag(
@@ -231,66 +246,51 @@ def render_tag(
     the tag and of the tag's black; its white is ``background + contrast``; both are scaled
     by the exposure.
     """
-    pc = np.asarray(corners_cam, dtype=float).reshape(4, 3)
-    # The front face's normal (texture x cross texture y) points away from the viewer.
-    normal = np.cross(pc[0] - pc[1], pc[2] - pc[1])
-    seen = bool(np.all(pc[:, 2] > 1e-6) and normal @ pc.mean(axis=0) > 0)
-    k = np.array([[intrinsics.fx, intrinsics.fy]])
-    c = np.array([[intrinsics.cx, intrinsics.cy]])
-    corners_ideal_px = pc[:, :2] / np.where(seen, pc[:, 2:3], 1.0) * k + c
+    return render_tags(
+        np.asarray(corners_cam, dtype=float).reshape(1, 4, 3), intrinsics, [tag], photometry=photometry, rng=rng
+    )
+
+
+def render_tags(
+    corners_cam: np.ndarray,
+    intrinsics,
+    tags: Sequence[TagTarget],
+    *,
+    photometry: Photometry | None = None,
+    rng: np.random.Generator | None = None,
+) -> np.ndarray:
+    """Draws several tags into one image: ``corners_cam`` ``(k, 4, 3)``, tag ``i``'s black
+    square's corners (as in :func:`render_tag`) for ``tags[i]``.
+
+    Each tag is drawn as :func:`render_tag` draws one, farthest first (by the mean depth of
+    its corners), over what is already there: a nearer tag, quiet zone included, hides the
+    part of a farther one behind it, as the camera sees a tag on a block in front of
+    another. One tag gives :func:`render_tag`'s image.
+    """
+    pcs = np.asarray(corners_cam, dtype=float).reshape(-1, 4, 3)
+    if len(pcs) != len(tags):
+        raise ValueError(f"corners_cam: {len(pcs)} tags' corners for {len(tags)} tags")
     cv2 = require("cv2", "rendering an AprilTag")
     phot = photometry or Photometry(background=30.0, contrast=200.0)
     w, h = intrinsics.width, intrinsics.height
-    ppb = 8
-    tex = tag_texture(tag.tag_id, ppb)
-    q = _QUIET_BITS * ppb
-    s = _TAG_BITS * ppb
-    # Texture coordinates of the black square's corners, in TagTarget.points() order:
-    # top-right, top-left, bottom-left, bottom-right. Texture pixel centres are at
-    # integers, so the square's outer edges sit at q - 0.5 and q + s - 0.5.
-    a, b = q - 0.5, q + s - 0.5
-    src = np.array([[b, a], [a, a], [a, b], [b, b]], dtype=np.float32)
-    ss = 2  # supersampling factor
-    dst = (np.asarray(corners_ideal_px, dtype=np.float64).reshape(4, 2) + 0.5) * ss - 0.5
     distorted = any(abs(k) > 0 for k in intrinsics.distortion)
-    # Without distortion, blur or noise every pixel outside the tag's box is the
-    # background's grey: the frame is made in uint8 and only the box in float, the same
+    # Without distortion, blur or noise every pixel outside the tags' boxes is the
+    # background's grey: the frame is made in uint8 and only the boxes in float, the same
     # numbers as the general path below (which the tests compare) at a fraction of its cost.
     boxed = not distorted and phot.blur_sigma_px == 0 and phot.noise_sigma == 0
-    # Tag white/black -> grey levels; the scene around the tag is the background.
-    ideal = np.full((h, w), np.float32(phot.background), dtype=np.float32) if not boxed else None
-    grey = int(np.clip(np.rint(np.float32(phot.background) * np.float32(phot.exposure)), 0, 255))
-    frame = np.full((h, w), grey, dtype=np.uint8) if boxed else None
-    if seen:
-        hom = cv2.getPerspectiveTransform(src, dst.astype(np.float32))
-        lut_tex = (phot.background + phot.contrast * (tex.astype(np.float32) / 255.0)).astype(np.float32)
-        # Only the tag's bounding box (whole output pixels) is warped and averaged: the
-        # same numbers as warping the whole supersampled frame, at a fraction of the cost.
-        tw, th = tex.shape[1], tex.shape[0]
-        outer = np.array([[-0.5, -0.5], [tw - 0.5, -0.5], [tw - 0.5, th - 0.5], [-0.5, th - 0.5]])
-        o = cv2.perspectiveTransform(outer.reshape(1, 4, 2), hom).reshape(4, 2)
-        x0 = max(0, math.floor((o[:, 0].min() + 0.5) / ss) - 1)
-        y0 = max(0, math.floor((o[:, 1].min() + 0.5) / ss) - 1)
-        x1 = min(w, math.ceil((o[:, 0].max() + 0.5) / ss) + 1)
-        y1 = min(h, math.ceil((o[:, 1].max() + 0.5) / ss) + 1)
-        if x0 < x1 and y0 < y1:
-            shift = np.array([[1.0, 0.0, -ss * x0], [0.0, 1.0, -ss * y0], [0.0, 0.0, 1.0]])
-            big = np.full(((y1 - y0) * ss, (x1 - x0) * ss), np.float32(phot.background), dtype=np.float32)
-            cv2.warpPerspective(
-                lut_tex,
-                shift @ hom,
-                (big.shape[1], big.shape[0]),
-                dst=big,
-                flags=cv2.INTER_LINEAR,
-                borderMode=cv2.BORDER_TRANSPARENT,
-            )
-            box = cv2.resize(big, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA)
-            if boxed:
-                frame[y0:y1, x0:x1] = _finish(box * np.float32(phot.exposure), phot, None)
-            else:
-                ideal[y0:y1, x0:x1] = box
+    # Tag white/black -> grey levels; the scene around the tags is the background.
     if boxed:
-        return frame
+        grey = int(np.clip(np.rint(np.float32(phot.background) * np.float32(phot.exposure)), 0, 255))
+        canvas = np.full((h, w), grey, dtype=np.uint8)
+    else:
+        canvas = np.full((h, w), np.float32(phot.background), dtype=np.float32)
+    depth = pcs[:, :, 2].mean(axis=1)
+    drawn: list = []  # boxed: the float boxes drawn so far, under the next tags
+    for i in sorted(range(len(pcs)), key=lambda i: -depth[i]):
+        _draw_tag(canvas, drawn, pcs[i], intrinsics, tags[i], phot, boxed, cv2)
+    if boxed:
+        return canvas
+    ideal = canvas
     if distorted:
         key = repr(intrinsics)
         if key not in _MAP_CACHE:
@@ -303,3 +303,79 @@ def render_tag(
     if phot.blur_sigma_px > 0:
         ideal = cv2.GaussianBlur(ideal, (0, 0), sigmaX=phot.blur_sigma_px, borderType=cv2.BORDER_REPLICATE)
     return _finish(ideal * np.float32(phot.exposure), phot, rng)
+
+
+def _draw_tag(
+    canvas: np.ndarray, drawn: list, pc: np.ndarray, intrinsics, tag: TagTarget, phot: Photometry, boxed: bool, cv2
+) -> None:
+    """Warps one tag into ``canvas``: the uint8 frame (``boxed``; ``drawn`` keeps the float
+    boxes before rounding) or the float ideal image."""
+    # The front face's normal (texture x cross texture y) points away from the viewer.
+    (ax, ay, az), (bx, by, bz) = pc[0] - pc[1], pc[2] - pc[1]
+    normal = np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
+    if not (np.all(pc[:, 2] > 1e-6) and normal @ pc.mean(axis=0) > 0):
+        return
+    k = np.array([[intrinsics.fx, intrinsics.fy]])
+    c = np.array([[intrinsics.cx, intrinsics.cy]])
+    corners_ideal_px = pc[:, :2] / pc[:, 2:3] * k + c
+    w, h = intrinsics.width, intrinsics.height
+    ppb = 8
+    tex = tag_texture(tag.tag_id, ppb)
+    q = _QUIET_BITS * ppb
+    s = _TAG_BITS * ppb
+    # Texture coordinates of the black square's corners, in TagTarget.points() order:
+    # top-right, top-left, bottom-left, bottom-right. Texture pixel centres are at
+    # integers, so the square's outer edges sit at q - 0.5 and q + s - 0.5.
+    a, b = q - 0.5, q + s - 0.5
+    src = np.array([[b, a], [a, a], [a, b], [b, b]], dtype=np.float32)
+    ss = 2  # supersampling factor
+    dst = (np.asarray(corners_ideal_px, dtype=np.float64).reshape(4, 2) + 0.5) * ss - 0.5
+    hom = cv2.getPerspectiveTransform(src, dst.astype(np.float32))
+    lut_tex = _grey_texture(tag.tag_id, ppb, phot.background, phot.contrast)
+    # Only the tag's bounding box (whole output pixels) is warped and averaged: the
+    # same numbers as warping the whole supersampled frame, at a fraction of the cost.
+    tw, th = tex.shape[1], tex.shape[0]
+    outer = np.array([[-0.5, -0.5], [tw - 0.5, -0.5], [tw - 0.5, th - 0.5], [-0.5, th - 0.5]])
+    o = cv2.perspectiveTransform(outer.reshape(1, 4, 2), hom).reshape(4, 2)
+    x0 = max(0, math.floor((o[:, 0].min() + 0.5) / ss) - 1)
+    y0 = max(0, math.floor((o[:, 1].min() + 0.5) / ss) - 1)
+    x1 = min(w, math.ceil((o[:, 0].max() + 0.5) / ss) + 1)
+    y1 = min(h, math.ceil((o[:, 1].max() + 0.5) / ss) + 1)
+    if not (x0 < x1 and y0 < y1):
+        return
+    shift = np.array([[1.0, 0.0, -ss * x0], [0.0, 1.0, -ss * y0], [0.0, 0.0, 1.0]])
+    # What is there already (the background, or a farther tag), in the ideal image's grey
+    # levels, supersampled by repetition (nearest): its 2 x 2 blocks average back to it.
+    size = ((x1 - x0) * ss, (y1 - y0) * ss)
+    if boxed:
+        overlaps = [
+            (max(x0, bx0), max(y0, by0), min(x1, bx1), min(y1, by1), bx0, by0, prev)
+            for bx0, by0, bx1, by1, prev in drawn
+        ]
+        overlaps = [o for o in overlaps if o[0] < o[2] and o[1] < o[3]]
+        if overlaps:
+            under = np.full((y1 - y0, x1 - x0), np.float32(phot.background), dtype=np.float32)
+            for ix0, iy0, ix1, iy1, bx0, by0, prev in overlaps:
+                under[iy0 - y0 : iy1 - y0, ix0 - x0 : ix1 - x0] = prev[iy0 - by0 : iy1 - by0, ix0 - bx0 : ix1 - bx0]
+        else:  # the background alone
+            under = None
+    else:
+        under = canvas[y0:y1, x0:x1]
+    if under is None:
+        big = np.full((size[1], size[0]), np.float32(phot.background), dtype=np.float32)
+    else:
+        big = cv2.resize(under, size, interpolation=cv2.INTER_NEAREST)
+    cv2.warpPerspective(
+        lut_tex,
+        shift @ hom,
+        (big.shape[1], big.shape[0]),
+        dst=big,
+        flags=cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_TRANSPARENT,
+    )
+    box = cv2.resize(big, (x1 - x0, y1 - y0), interpolation=cv2.INTER_AREA)
+    if boxed:
+        canvas[y0:y1, x0:x1] = _finish(box * np.float32(phot.exposure), phot, None)
+        drawn.append((x0, y0, x1, y1, box))
+    else:
+        canvas[y0:y1, x0:x1] = box

@@ -20,7 +20,9 @@ the paper's controller with the planner and every controller against the constan
   in ``report.md`` and their directories ``rhc_constant_bounded/``, ``rhc_constant_saturate/``;
 - on the shipped seed (no ``--scenario``), the rows of the seed task done by a UR5e
   (:mod:`visrhc.reproduce_arm`): ``comparison.json``'s ``arm_runs``, a table in
-  ``report.md`` and ``ur5e_seed_<controller>_<desired>/`` with the joints and 3-D arm figures.
+  ``report.md`` and ``ur5e_seed_<controller>_<desired>/`` with the joints and 3-D arm figures;
+- on the shipped seed, the AprilTag rows of ``seed_tag.toml`` (:mod:`visrhc.reproduce_tag`):
+  ``rhc/navigation@tag``, ``rhc/navigation@tag_exact``, ``rhc/constant@tag``.
 
 Figs. 4–5 compare the rhc runs (the paper's setting); the passivity pair gets its own
 ``fig4_passivity.png`` and ``fig5_passivity.png``.
@@ -39,6 +41,7 @@ from visrhc.registry import CONTROLLERS, DESIRED, is_ok, run_key, status_text
 from visrhc.report import command_line, command_section, markdown_table, num, text_table
 from visrhc.reproduce_arm import arm_cells, arm_key, arm_key_of, arm_section, is_arm
 from visrhc.reproduce_limits import LIMITS_TAGS, limits_cells, limits_findings, limits_keys, limits_rows
+from visrhc.reproduce_tag import TAG_TAGS, measurement_of, tag_cells, tag_findings, tag_keys, tag_rows, tag_section
 from visrhc.result import SimulationResult
 from visrhc.scenario import Scenario
 from visrhc.study import Cell, Outcome, Progress, run_grid
@@ -60,7 +63,7 @@ SENSOR = "sensor"
 
 #: The tags of the variants keyed ``<controller>/<desired>@<tag>``: the sensor runs and the
 #: bounded-vs-clip runs (:mod:`visrhc.reproduce_limits`).
-VARIANT_TAGS = (SENSOR, *LIMITS_TAGS)
+VARIANT_TAGS = (SENSOR, *LIMITS_TAGS, *TAG_TAGS)
 
 
 def _variant(outcome: Outcome) -> str | None:
@@ -177,6 +180,7 @@ def _table_rows(runs: dict[str, dict[str, Any]]) -> list[tuple[str, list[str]]]:
         ("planner final ϕ", col(lambda r: num(m(r)["planner"]["final_phi"], 3))),
         ("planner ϕ monotone", col(lambda r: num(m(r)["planner"]["phi_monotone"]))),
         *((label, col(f)) for label, f in limits_rows()),
+        *((label, col(f)) for label, f in tag_rows()),
         ("compute time (s)", col(lambda r: f"{r['compute_time_s']:.3f}")),
     ]
 
@@ -340,6 +344,7 @@ def report_markdown(comparison: dict[str, Any]) -> str:
     if bounded:
         lines += ["**Bounds on the camera command: inside the problem or clipped** (`[limits]`; the "
                   "same bounds, the same controller and goal). " + " ".join(bounded), ""]
+    lines += tag_section(comparison, tag_findings(comparison))
     if "methods_figure" in comparison:
         lines += ["## Every method on one image plane", "",
                   "The features' trajectories of every run (controller / desired motion) on one image "
@@ -408,13 +413,14 @@ def reproduce_seed(
     controllers = CONTROLLERS
     extra = arm_cells() if (scenario is None if arm is None else arm) else []
     bounded = limits_cells(None if scenario is None else sc)
-    runs = run_comparison(sc, controllers, jobs=jobs, progress=progress, arm=extra, limits=bounded)
+    tagged = tag_cells(None if scenario is None else sc)
+    runs = run_comparison(sc, controllers, jobs=jobs, progress=progress, arm=extra, limits=[*bounded, *tagged])
     if not all(run_key(c, d) in runs for c in controllers for d in DESIRED) or (
         value_in_effect(sc, "simulation.visibility") != SENSOR
         and not all(f"{run_key(c, d)}@{SENSOR}" in runs for c, d in SENSOR_RUNS)
     ) or not all(arm_key_of(c) in runs for c in extra) or (
         bounded and not all(k in runs for k in limits_keys())
-    ):  # Ctrl-C: keep the runs that finished
+    ) or (tagged and not all(k in runs for k in tag_keys())):  # Ctrl-C: keep the runs that finished
         with staged_output(out_dir, force) as stage:
             # Data only: drawing each run's figures would hold a Ctrl-C up for seconds.
             for r in runs.values():
@@ -469,6 +475,7 @@ def _write_comparison(
                 "derived": derived_figures(r.result),
                 "scenario": r.cell.scenario.name,
                 "visibility": value_in_effect(r.cell.scenario, "simulation.visibility"),
+                "measurement": measurement_of(r.cell.scenario),
                 "dir": run_dir(r),
             }
             for key, r in runs.items()

@@ -1,4 +1,5 @@
 //! The checks of `simulation.measurement`, `[target] texture` / `tag_id` and `[render]`
+//! (the geometry of `target.tags` is [`super::tags`])
 //! (issue 9, item 4; [`crate::sim::measure`]).
 
 use nalgebra::Vector3;
@@ -11,11 +12,12 @@ use crate::lie::Pose;
 use crate::sim::measure::{MeasurementKind, RenderSettings, Texture};
 use crate::sim::plant::Visibility;
 
-/// tag36h11 has 587 codes.
-const TAG36H11_CODES: u32 = 587;
+use super::tags::{check_tag_id, Tag};
 
 /// The measurement of a scenario. A rendered camera sees only its sensor, so it sets
-/// `visibility` to sensor (an explicit `visibility = "ideal"` is an error).
+/// `visibility` to sensor (an explicit `visibility = "ideal"` is an error). `tags` are
+/// the checked `target.tags`; the single-tag form (`target.points` with
+/// `texture = "apriltag"`) adds its one tag there.
 pub(super) fn check_measurement(
     spec: &ScenarioSpec,
     intrinsics: Option<&Intrinsics>,
@@ -23,6 +25,7 @@ pub(super) fn check_measurement(
     g_co0: &Pose,
     depth_sign: f64,
     visibility: &mut Visibility,
+    tags: &mut Vec<Tag>,
 ) -> Result<MeasurementKind, FieldError> {
     let sim = &spec.simulation;
     let rendered = match sim.measurement.as_deref() {
@@ -71,6 +74,18 @@ pub(super) fn check_measurement(
     }
     visibility.sensor = true;
     let texture = match target.texture.as_deref() {
+        None | Some("apriltag") if !tags.is_empty() => {
+            for (i, corners) in points.chunks_exact(4).enumerate() {
+                check_tag_faces_camera(corners, g_co0, depth_sign, &format!("target.tags[{i}]"))?;
+            }
+            Texture::AprilTag
+        }
+        Some(other) if !tags.is_empty() => {
+            return Err(FieldError::new(
+                "target.texture",
+                format!("with target.tags the target is drawn as its tags: \"apriltag\" (or leave it out), got {other:?}"),
+            ))
+        }
         None | Some("dots") => {
             if target.tag_id.is_some() {
                 return Err(FieldError::new(
@@ -81,16 +96,15 @@ pub(super) fn check_measurement(
             Texture::Dots
         }
         Some("apriltag") => {
-            let id = target.tag_id.unwrap_or(0);
-            if id >= TAG36H11_CODES {
-                return Err(FieldError::new(
-                    "target.tag_id",
-                    format!("must be a tag36h11 id in [0, 586], got {id}"),
-                ));
-            }
+            let id = check_tag_id("target.tag_id", target.tag_id.unwrap_or(0))?;
             let size = tag_square(points)?;
-            check_tag_faces_camera(points, g_co0, depth_sign)?;
-            Texture::AprilTag { id, size }
+            check_tag_faces_camera(points, g_co0, depth_sign, "target.points")?;
+            tags.push(Tag {
+                id,
+                size,
+                pose: Pose::identity(),
+            });
+            Texture::AprilTag
         }
         Some(other) => {
             return Err(FieldError::new(
@@ -176,11 +190,13 @@ fn tag_square(points: &[Vector3<f64>]) -> Result<f64, FieldError> {
 }
 
 /// The tag's printed face must face the camera at the start: its corners, in order,
-/// go around it so that the detector (which reads the face) sees them unmirrored.
+/// go around it so that the detector (which reads the face) sees them unmirrored. The
+/// error names `path` (the single tag's points, or `target.tags[i]`).
 fn check_tag_faces_camera(
     points: &[Vector3<f64>],
     g_co0: &Pose,
     depth_sign: f64,
+    path: &str,
 ) -> Result<(), FieldError> {
     let pc: Vec<Vector3<f64>> = points
         .iter()
@@ -194,8 +210,8 @@ fn check_tag_faces_camera(
         Ok(())
     } else {
         Err(FieldError::new(
-            "target.points",
-            "the tag's printed face (its corners in the listed order) faces away from the camera at the initial pose: list the corners the other way round",
+            path,
+            "the tag's printed face (its corners in order) faces away from the camera at the initial pose: list the corners the other way round, or turn the tag",
         ))
     }
 }
@@ -205,7 +221,7 @@ mod tests {
     use super::super::Scenario;
     use crate::sim::measure::{MeasurementKind, Texture};
 
-    const TAG: &str = include_str!("../../../../scenarios/seed_tag.toml");
+    const TAG: &str = include_str!("../../../../scenarios/seed_tag_flat.toml");
     const DOTS: &str = include_str!("../../../../scenarios/seed_pixels_rendered.toml");
     const EXACT: &str = include_str!("../../../../scenarios/seed_pixels.toml");
 
@@ -220,7 +236,11 @@ mod tests {
         let MeasurementKind::Rendered(r) = tag.measurement else {
             panic!("seed_tag is rendered")
         };
-        assert_eq!(r.texture, Texture::AprilTag { id: 0, size: 0.2 });
+        assert_eq!(r.texture, Texture::AprilTag);
+        assert_eq!(
+            (tag.tags.len(), tag.tags[0].id, tag.tags[0].size),
+            (1, 0, 0.2)
+        );
         assert!(
             tag.visibility.sensor,
             "a rendered camera sees its sensor only"

@@ -14,6 +14,7 @@ mod exact;
 mod measurement;
 mod robot;
 pub mod spec;
+mod tags;
 
 use nalgebra::{Vector2, Vector3};
 
@@ -25,6 +26,7 @@ pub use checks::{
 use controllers::*;
 use robot::{check_robot, FREE_CAMERA};
 pub use spec::*;
+pub use tags::{tag_corners, Tag, TAG36H11_CODES};
 
 use crate::camera::{Camera, FeatureModel, MIN_DEPTH};
 use crate::choices::choices;
@@ -90,6 +92,9 @@ pub struct Scenario {
     pub latency: Latency,
     /// Where they come from (`simulation.measurement`, `[render]`, `target.texture`).
     pub measurement: MeasurementKind,
+    /// The target's AprilTags, whose corners are `features.points` (4 a tag, in order):
+    /// `target.tags`, or the single tag of `texture = "apriltag"`; empty otherwise.
+    pub tags: Vec<Tag>,
     pub target_motion: TargetMotion,
     /// `target.feedforward` (default none).
     pub feedforward: FeedforwardKind,
@@ -251,7 +256,8 @@ impl Scenario {
             ),
         };
         check_noise(&spec.simulation, &noise_bound)?;
-        let points = check_points(&spec.target.points)?;
+        let (written, mut tags) = tags::target_points(&spec.target)?;
+        let points = check_points(&written)?;
         let target_motion = match &spec.target.motion {
             None => TargetMotion::Static,
             Some(m) => check_motion(m)?,
@@ -434,6 +440,7 @@ impl Scenario {
             &g_co0,
             depth_sign,
             &mut visibility,
+            &mut tags,
         )?;
 
         Ok(Self {
@@ -447,6 +454,7 @@ impl Scenario {
             visibility,
             latency,
             measurement,
+            tags,
             target_motion,
             feedforward,
             target_estimator,
@@ -522,8 +530,20 @@ impl Scenario {
         sim["measurement"] = json!(self.measurement.name());
         if let MeasurementKind::Rendered(r) = &self.measurement {
             v["target"]["texture"] = json!(r.texture.name());
-            if let Texture::AprilTag { id, .. } = r.texture {
-                v["target"]["tag_id"] = json!(id);
+            if r.texture == Texture::AprilTag {
+                if self.spec.target.tags.is_none() {
+                    v["target"]["tag_id"] = json!(self.tags[0].id);
+                }
+                let tags: Vec<_> = self
+                    .tags
+                    .iter()
+                    .map(|t| {
+                        let (p, r) = (t.pose.translation(), t.pose.rotation_vector());
+                        json!({"id": t.id, "size": t.size, "position": [p.x, p.y, p.z],
+                               "rotation_vector": [r.x, r.y, r.z]})
+                    })
+                    .collect();
+                v["target"]["tags"] = json!(tags);
             }
             for (key, value) in [
                 ("dot_radius_px", r.dot_radius_px),

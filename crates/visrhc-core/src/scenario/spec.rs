@@ -125,9 +125,18 @@ impl MotionSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TargetSpec {
-    /// Feature points `p_oi` in the object frame (m ≥ 4).
-    #[serde(deserialize_with = "exact::vec_of_arrays")]
+    /// Feature points `p_oi` in the object frame (m ≥ 4). Left out (empty) when
+    /// `tags` gives the target: the points are then the tags' corners.
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        deserialize_with = "exact::vec_of_arrays"
+    )]
     pub points: Vec<[f64; 3]>,
+    /// AprilTags (tag36h11) on the target, in place of `points`: the features are each
+    /// tag's 4 black-square corners in pupil-apriltags' order, tag after tag.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tags: Option<Vec<TagSpec>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub motion: Option<MotionSpec>,
     /// What the loop feeds forward of the target's motion: `none` (the paper's
@@ -146,6 +155,21 @@ pub struct TargetSpec {
     /// With `texture = "apriltag"`: the tag36h11 id (0–586, default 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tag_id: Option<u32>,
+}
+
+/// One AprilTag of `target.tags`: its tag36h11 id, the side of its black square (m) and
+/// its pose in the object frame. The tag's frame has x to the right of the printed
+/// face, y up it and z out of it toward the viewer, its origin at the square's centre:
+/// the identity pose lays the tag in the object's `z = 0` plane facing `+z`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TagSpec {
+    pub id: u32,
+    pub size: f64,
+    #[serde(default, deserialize_with = "exact::array")]
+    pub position: [f64; 3],
+    #[serde(default, deserialize_with = "exact::array")]
+    pub rotation_vector: [f64; 3],
 }
 
 /// The target-twist estimator's Kalman filter (`crate::target_estimator`); every key

@@ -34,16 +34,17 @@ use crate::lie::Pose;
 pub enum Texture {
     /// One anti-aliased dot per model point, matched to the prediction.
     Dots,
-    /// A tag36h11 AprilTag whose black square's corners are the 4 model points (in the
-    /// detector's corner order), matched by id and corner order; `size` is its side (m).
-    AprilTag { id: u32, size: f64 },
+    /// tag36h11 AprilTags (the scenario's `tags`) whose black squares' corners are the
+    /// model points, 4 a tag in the detector's corner order, matched by id and corner
+    /// order.
+    AprilTag,
 }
 
 impl Texture {
     pub fn name(self) -> &'static str {
         match self {
             Self::Dots => "dots",
-            Self::AprilTag { .. } => "apriltag",
+            Self::AprilTag => "apriltag",
         }
     }
 }
