@@ -4,10 +4,20 @@ Design note
 -----------
 Block: none of the paper's loop; issue 9, item 5 (``visrhc run … --video out.gif|mp4``).
 
-- Left, the image as the camera sees it: the field of view D (the rectangle of Fig. 4), every
-  feature's trail so far, its position now (filled when inside D, a red ring when outside D or
-  behind the camera, where a real sensor would not measure it) and the desired features f_cd of
-  the same instant (crosses: where the planner, or the constant goal, wants them).
+- Left, the image as the camera sees it, one of two (``image``, CLI ``--video-image``):
+
+  * ``ideal``: the image plane of Fig. 4 in the loop's coordinates: the field of view D (the
+    rectangle of Fig. 4), every feature's trail so far, its position now (filled when inside
+    D, a red ring when outside D or behind the camera, where a real sensor would not measure
+    it) and the desired features f_cd of the same instant (crosses: where the planner, or the
+    constant goal, wants them).
+  * ``rendered`` (the default when ``simulation.measurement = "rendered"``; offered for any
+    pixel camera): the sensor's 8-bit image as the detector saw it, in pixels, re-rendered
+    from the logged poses with the scenario's ``[render]`` settings and its seeded noise
+    (:mod:`visrhc.video_image`: no image is stored during the run), with the detector's
+    features (green rings; red rings where a feature on the sensor was not detected), the
+    true features' trails, f_cd (crosses) and D (its border mapped through the lens
+    distortion) drawn over it.
 - Right, the 3-D path of the camera in the target's frame (the position of g_oc = g_co⁻¹), the
   target's points, and the camera's optical axis now.
 - Frames follow the simulated clock: frame k shows the last sample at or before t = k / fps, so
@@ -88,31 +98,37 @@ def in_view(result: Run) -> np.ndarray:
     return inside & (depth * sign > 0)
 
 
-def write_video(result: Run, path: str | Path, fps: float = 20.0, max_frames: int = 600, dpi: int = 80) -> Path:
-    """Writes the animation of ``result`` (module docstring) to ``path`` (.gif or .mp4)."""
-    import matplotlib.pyplot as plt
-    from matplotlib import animation  # noqa: F401  (the writers register on import)
+IMAGES = ("ideal", "rendered")
 
-    if not (fps > 0 and np.isfinite(fps)):
-        raise VideoError(f"fps: must be a finite number > 0, got {fps}")
-    p = check_video_path(path)
-    a = result.arrays
-    t = np.asarray(a["t"])
-    if len(t) == 0:
-        raise VideoError(f"{p}: the run has no samples to show")
-    idx, speed = frame_samples(t, fps, max_frames)
-    scale, unit = _units(result.setup)
-    f = a["f"] * scale
-    f_cd = a["f_cd"] * scale if "f_cd" in a else None
-    seen = in_view(result)
-    g_oc = np.linalg.inv(a["g_co"])
-    path3 = g_oc[:, :3, 3]
-    pts = np.asarray(result.setup.points) if result.setup is not None else np.zeros((0, 3))
+
+def default_image(scenario: Any) -> str:
+    """``rendered`` for a scenario whose measurement is rendered, else ``ideal``."""
+    if scenario is not None and scenario._core.value_in_effect("simulation.measurement") == "rendered":
+        return "rendered"
+    return "ideal"
+
+
+def check_image(image: str, scenario: Any) -> str:
+    """The image mode, checked against the scenario (one-line :class:`VideoError`)."""
+    if image not in IMAGES:
+        raise VideoError(f"image: must be one of {', '.join(IMAGES)}, got {image!r}")
+    if image == "rendered" and (scenario is None or scenario.intrinsics is None):
+        raise VideoError("image: rendered needs the run's scenario on a pixel camera "
+                         "([camera] fx, fy, cx, cy, width, height)")
+    if image == "rendered":
+        from visrhc.optional import MissingDependencyError, require
+
+        try:
+            require("cv2", "a rendered video image")
+        except MissingDependencyError as e:
+            raise VideoError(str(e)) from None
+    return image
+
+
+def _ideal_panel(ax: Any, result: Run, f: np.ndarray, f_cd: np.ndarray | None, seen: np.ndarray,
+                 scale: float, unit: str) -> Any:
+    """The image plane of Fig. 4: D, trails, features now (red rings outside D), f_cd."""
     m = f.shape[1]
-
-    fig = plt.figure(figsize=(10, 5.0))
-    ax = fig.add_subplot(1, 2, 1)
-    ax3 = fig.add_subplot(1, 2, 2, projection="3d")
     if result.setup is not None:
         (x0, x1), (y0, y1) = result.setup.camera.fov_x, result.setup.camera.fov_y
         ax.plot(np.array([x0, x1, x1, x0, x0]) * scale, np.array([y0, y0, y1, y1, y0]) * scale, "k-", lw=1.2,
@@ -135,6 +151,105 @@ def write_video(result: Run, path: str | Path, fps: float = 20.0, max_frames: in
     lost = ax.scatter([], [], s=90, facecolors="none", edgecolors="red", lw=1.5, zorder=4, label="outside D")
     want = ax.scatter([], [], s=40, marker="x", c="k", zorder=3, label="desired $f_{cd}$")
     ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.11), ncol=3, fontsize=7, frameon=False)
+
+    def draw(k: int, n: int) -> None:
+        for i, line in enumerate(trails):
+            line.set_data(f[: n + 1, i, 0], f[: n + 1, i, 1])
+        now.set_offsets(f[n])
+        lost.set_offsets(f[n][~seen[n]] if (~seen[n]).any() else np.zeros((0, 2)))
+        want.set_offsets(f_cd[n] if f_cd is not None else np.zeros((0, 2)))
+
+    return draw
+
+
+def _rendered_panel(ax: Any, result: Run, scenario: Any, idx: np.ndarray) -> Any:
+    """The sensor's 8-bit image as the detector saw it (:mod:`visrhc.video_image`), in
+    pixels, with the detections, the true features' trails, f_cd and D drawn over it."""
+    from visrhc.video_image import camera_frames, pixels_of
+
+    a = result.arrays
+    cam = scenario.intrinsics
+    sign = float(scenario.depth_sign)
+    w, h = cam.width, cam.height
+    uv = pixels_of(cam, a["f"], sign)
+    uv_cd = pixels_of(cam, a["f_cd"], sign) if "f_cd" in a else None
+    (x0, x1), (y0, y1) = scenario.camera.fov_x, scenario.camera.fov_y
+    s = np.linspace(0.0, 1.0, 60)
+    xs, ys = x0 + (x1 - x0) * s, y0 + (y1 - y0) * s
+    lo_x, hi_x, lo_y, hi_y = (np.full_like(s, v) for v in (x0, x1, y0, y1))
+    edge = np.concatenate([np.c_[xs, lo_y], np.c_[hi_x, ys], np.c_[xs[::-1], hi_y], np.c_[lo_x, ys[::-1]]])
+    d_px = pixels_of(cam, edge, sign)
+    m = uv.shape[1]
+    shown = np.unique(idx)
+    frames: dict[int, Any] = {}  # the frame of the sample now shown, replayed in order as frames are drawn
+    stream = camera_frames(scenario, a, shown)
+    sample_of = np.rint(np.asarray(a["t"]) / float(scenario.period)).astype(int)
+
+    pic = ax.imshow(np.zeros((h, w), dtype=np.uint8), cmap="gray", vmin=0, vmax=255, interpolation="nearest",
+                    extent=(-0.5, w - 0.5, h - 0.5, -0.5))
+    ax.plot(d_px[:, 0], d_px[:, 1], "-", color="tab:orange", lw=1.0, label="D")
+    trails = [ax.plot([], [], "-", color=COLORS[i % len(COLORS)], lw=0.8, alpha=0.8)[0] for i in range(m)]
+    got = ax.scatter([], [], s=70, facecolors="none", edgecolors="lime", lw=1.2, zorder=4, label="detected")
+    lost = ax.scatter([], [], s=90, facecolors="none", edgecolors="red", lw=1.5, zorder=4, label="not detected")
+    want = ax.scatter([], [], s=40, marker="x", c="tab:cyan", zorder=3, label="desired $f_{cd}$")
+    ax.set_xlim(-0.5, w - 0.5)
+    ax.set_ylim(h - 0.5, -0.5)  # image rows down, as the sensor reads them
+    ax.set_xlabel("u (px)")
+    ax.set_ylabel("v (px)")
+    ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.11), ncol=5, fontsize=7, frameon=False)
+
+    def draw(k: int, n: int) -> None:
+        while sample_of[n] not in frames:
+            fr = next(stream)
+            frames.clear()
+            frames[fr.sample] = fr
+        fr = frames[sample_of[n]]
+        pic.set_data(fr.image)
+        for i, line in enumerate(trails):
+            line.set_data(uv[: n + 1, i, 0], uv[: n + 1, i, 1])
+        got.set_offsets(fr.detected_px[fr.found] if fr.found.any() else np.zeros((0, 2)))
+        missed = uv[n][~fr.found]
+        missed = missed[np.isfinite(missed).all(axis=1)]
+        lost.set_offsets(missed if len(missed) else np.zeros((0, 2)))
+        want.set_offsets(uv_cd[n] if uv_cd is not None else np.zeros((0, 2)))
+
+    return draw
+
+
+def write_video(result: Run, path: str | Path, fps: float = 20.0, max_frames: int = 600, dpi: int = 80,
+                *, scenario: Any = None, image: str | None = None) -> Path:
+    """Writes the animation of ``result`` (module docstring) to ``path`` (.gif or .mp4).
+
+    ``image``: ``"ideal"`` (the image plane of Fig. 4) or ``"rendered"`` (the sensor's image,
+    re-rendered from ``scenario``, the run's :class:`visrhc.Scenario` on a pixel camera);
+    default: rendered when the scenario's measurement is, else ideal."""
+    import matplotlib.pyplot as plt
+    from matplotlib import animation  # noqa: F401  (the writers register on import)
+
+    if not (fps > 0 and np.isfinite(fps)):
+        raise VideoError(f"fps: must be a finite number > 0, got {fps}")
+    image = check_image(default_image(scenario) if image is None else image, scenario)
+    p = check_video_path(path)
+    a = result.arrays
+    t = np.asarray(a["t"])
+    if len(t) == 0:
+        raise VideoError(f"{p}: the run has no samples to show")
+    idx, speed = frame_samples(t, fps, max_frames)
+    scale, unit = _units(result.setup)
+    seen = in_view(result)
+    g_oc = np.linalg.inv(a["g_co"])
+    path3 = g_oc[:, :3, 3]
+    pts = np.asarray(result.setup.points) if result.setup is not None else np.zeros((0, 3))
+    m = a["f"].shape[1]
+
+    fig = plt.figure(figsize=(10, 5.0))
+    ax = fig.add_subplot(1, 2, 1)
+    ax3 = fig.add_subplot(1, 2, 2, projection="3d")
+    if image == "rendered":
+        draw_image = _rendered_panel(ax, result, scenario, idx)
+    else:
+        draw_image = _ideal_panel(ax, result, a["f"] * scale, a["f_cd"] * scale if "f_cd" in a else None, seen,
+                                  scale, unit)
     fig.subplots_adjust(bottom=0.2, top=0.9, wspace=0.15)
 
     ax3.scatter(pts[:, 0], pts[:, 1], pts[:, 2], c="k", s=12, label="target")
@@ -158,11 +273,7 @@ def write_video(result: Run, path: str | Path, fps: float = 20.0, max_frames: in
 
     def draw(k: int) -> None:
         n = idx[k]
-        for i, line in enumerate(trails):
-            line.set_data(f[: n + 1, i, 0], f[: n + 1, i, 1])
-        now.set_offsets(f[n])
-        lost.set_offsets(f[n][~seen[n]] if (~seen[n]).any() else np.zeros((0, 2)))
-        want.set_offsets(f_cd[n] if f_cd is not None else np.zeros((0, 2)))
+        draw_image(k, n)
         done3.set_data_3d(path3[: n + 1, 0], path3[: n + 1, 1], path3[: n + 1, 2])
         o, z = g_oc[n, :3, 3], g_oc[n, :3, 2]
         tip = o + sign * axis_len * z
@@ -185,4 +296,5 @@ def write_video(result: Run, path: str | Path, fps: float = 20.0, max_frames: in
     return p
 
 
-__all__ = ["VideoError", "check_video_path", "frame_samples", "in_view", "write_video", "MM"]
+__all__ = ["IMAGES", "VideoError", "check_image", "check_video_path", "default_image", "frame_samples", "in_view",
+           "write_video", "MM"]

@@ -19,13 +19,19 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     scenario = Scenario.load(args.scenario)
     check_out(args)
+    if args.video_image is not None and args.video is None:
+        raise UserError("--video-image: needs --video PATH")
     if args.video is not None:
-        from visrhc.video import VideoError, check_video_path
+        from visrhc.video import VideoError, check_image, check_video_path, default_image
 
         try:
             check_video_path(args.video)
         except VideoError as e:
             raise UserError(f"--video: {e}") from None
+        try:
+            video_image = check_image(args.video_image or default_image(scenario), scenario)
+        except VideoError as e:
+            raise UserError(f"--video-image: {e}") from None
     progress = None if args.quiet else progress_bar(Path(args.scenario).stem)
     result = simulate(scenario, controller=args.controller, desired=args.desired, progress=progress,
                       **interrupt_options())
@@ -42,7 +48,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.video is not None:
         from visrhc.video import write_video
 
-        write_video(result, args.video, fps=args.video_fps)
+        write_video(result, args.video, fps=args.video_fps, scenario=scenario, image=video_image)
     if not args.quiet:
         print(summary(result))
         print(f"wrote {out}/metrics.json, trajectory.npz" + ("" if args.no_plots else ", image_plane.png, errors.png")
@@ -130,4 +136,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="also write an animation of the camera's view beside its 3-D path (.gif; .mp4 with ffmpeg)")
     r.add_argument("--video-fps", type=_positive_float, default=20.0, metavar="FPS",
                    help="frames per second of simulated time in the video (default 20; at most 600 frames)")
+    r.add_argument("--video-image", choices=["rendered", "ideal"],
+                   help="the video's camera view: the sensor's 8-bit image as the detector saw it (re-rendered; "
+                        "default for measurement = \"rendered\", any pixel camera) or the ideal image plane "
+                        "(default otherwise)")
     r.add_argument("--quiet", action="store_true", help="print nothing but warnings and errors")
