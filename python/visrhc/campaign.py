@@ -57,6 +57,13 @@ deterministic metric flattened (``solver.fallbacks``, ``planner.stalled``,
 ``depth_range_m[0]``), and wall-clock figures apart under ``timing.*`` (the solver's update
 times from the core's timings; ``compute_time_s``, the mean per run of its batch). A chunk's
 starts go to the core in one call per method (``_core.simulate_batch``, the GIL released).
+
+*Rendered scenarios* (``simulation.measurement = "rendered"``, issue 9) run one by one, each
+with a renderer and detector of its own seeded by the run's ``simulation.seed`` (drawn per run,
+as above), so a record is what ``visrhc run`` of the run's scenario gives, whatever the workers
+or chunks. The detector is Python and holds the GIL while it renders and detects (most of a
+rendered run's time): threads in one process run rendered runs nearly one at a time, the
+engine's worker processes in parallel (README, "Campaigns of rendered scenarios").
 """
 
 from __future__ import annotations
@@ -89,6 +96,7 @@ from visrhc.campaign_fields import (
     vec3,
 )
 from visrhc.engine import Study, StudyReport, run_study
+from visrhc.measure import RenderedMeasurement, is_rendered
 from visrhc.registry import CONTROLLERS, DESIRED, status_text
 from visrhc.scenario import Scenario, resolve_scenario_path, shipped_scenarios
 
@@ -580,7 +588,9 @@ def run_starts(spec: CampaignSpec, runs: range) -> list[dict[str, Any]]:
     for c, d in spec.methods():
         t0 = time.perf_counter()
         try:
-            raw = _core.simulate_batch([sc._core for _run, sc in runnable], controller=c, desired=d)
+            raw = _simulate_all([sc for _run, sc in runnable], c, d)
+        except KeyboardInterrupt:
+            raise
         except Exception as e:  # a checked scenario that cannot run is a bug: say which runs
             raise RuntimeError(f"runs {runs.start}..{runs.stop - 1} ({c}/{d}): {type(e).__name__}: {e}") from e
         per_run = (time.perf_counter() - t0) / max(1, len(runnable))
@@ -604,6 +614,25 @@ def run_starts(spec: CampaignSpec, runs: range) -> list[dict[str, Any]]:
             rec["outcome"] = stats.outcome(rec, spec.require_in_view)
             records.append(rec)
     return records
+
+
+def _simulate_all(scenarios: list[Scenario], controller: str, desired: str) -> list[dict[str, Any]]:
+    """Each scenario run with one method: the exact ones in one core call (GIL released), a
+    rendered one (``simulation.measurement = "rendered"``) with a renderer and detector of its
+    own (:class:`visrhc.measure.RenderedMeasurement`, seeded by the run's ``simulation.seed``),
+    so its records are what ``visrhc run`` of the same scenario gives. Ctrl-C during a
+    rendered run (its detector is Python, where the signal lands) is a ``KeyboardInterrupt``
+    here, not an ``interrupted`` record."""
+    if not any(is_rendered(sc._core) for sc in scenarios):
+        return _core.simulate_batch([sc._core for sc in scenarios], controller=controller, desired=desired)
+    out = []
+    for sc in scenarios:
+        measure = RenderedMeasurement(sc._core) if is_rendered(sc._core) else None
+        raw = _core.simulate(sc._core, controller=controller, desired=desired, measure=measure)
+        if status_text(raw["metrics"]["status"]) == "interrupted":
+            raise KeyboardInterrupt
+        out.append(raw)
+    return out
 
 
 def run_start(spec: CampaignSpec, run: int) -> list[dict[str, Any]]:

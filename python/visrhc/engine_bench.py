@@ -17,6 +17,11 @@ The engine's overhead is ``1 − rate(engine, steady) / rate(threads)``; the rec
 are checked to be identical (timing aside) so the comparison is of the same work.
 
 Run: ``visrhc bench --engine 1000 [--workers 2] [--chunk-size 20]``.
+
+``--campaign random_starts_rendered`` times the same starts on the seed's pixel camera with
+its dots rendered and detected each sample (issue 9): there a run's time is mostly the
+Python renderer and detector, which holds the GIL, so *threads* shows what the GIL costs and
+*engine* (worker processes) what processes win back.
 """
 
 from __future__ import annotations
@@ -36,10 +41,12 @@ def _strip(records: list[dict[str, Any]]) -> list[str]:
             for r in records]
 
 
-def benchmark(runs: int = 200, workers: int | None = None, chunk_size: int = 20) -> dict[str, Any]:
-    """Times the three ways (module docstring); returns their runs per second and the overhead."""
+def benchmark(runs: int = 200, workers: int | None = None, chunk_size: int = 20,
+              campaign: str = "random_starts") -> dict[str, Any]:
+    """Times the three ways (module docstring) on ``campaign`` (a shipped name or a file);
+    returns their runs per second and the overhead."""
     workers = workers or default_workers()
-    d = CampaignSpec.load("random_starts").to_dict()
+    d = CampaignSpec.load(campaign).to_dict()
     spec = CampaignSpec.from_context({**d, "runs": runs, "controllers": ["rhc"], "desired": ["navigation"]},
                                      chunk_size)
     ctx = spec.to_dict()
@@ -65,7 +72,10 @@ def benchmark(runs: int = 200, workers: int | None = None, chunk_size: int = 20)
         "runs": runs,
         "workers": workers,
         "chunk_size": chunk_size,
-        "run": "seed-length: RHC + planner, 6 s at 2 ms (random starts of random_starts.toml)",
+        "campaign": campaign,
+        "run": f"RHC + planner, {d['base_scenario']['simulation']['duration']:g} s at "
+               f"{1e3 * d['base_scenario']['simulation']['period']:g} ms (random starts of {campaign}), "
+               f"measurement {d['base_scenario']['simulation'].get('measurement', 'exact')}",
         "sequential_runs_per_s": runs / t_seq,
         "threads_runs_per_s": runs / t_thr,
         "engine_runs_per_s": runs / t_eng,
@@ -80,9 +90,10 @@ def benchmark(runs: int = 200, workers: int | None = None, chunk_size: int = 20)
 
 def summary_line(r: dict[str, Any]) -> str:
     """The one-line reading of :func:`benchmark`'s result."""
-    return (f"{r['runs']} seed-length runs, {r['workers']} worker(s): sequential {r['sequential_runs_per_s']:.1f} "
-            f"runs/s, threads {r['threads_runs_per_s']:.1f} runs/s, engine {r['engine_steady_runs_per_s']:.1f} "
-            f"runs/s steady ({r['engine_runs_per_s']:.1f} with {r['engine_startup_s']:.1f} s of cluster start-up): "
+    return (f"{r['runs']} runs of {r['campaign']}, {r['workers']} worker(s): "
+            f"sequential {r['sequential_runs_per_s']:.1f} runs/s, threads {r['threads_runs_per_s']:.1f} runs/s, "
+            f"engine {r['engine_steady_runs_per_s']:.1f} runs/s steady "
+            f"({r['engine_runs_per_s']:.1f} with {r['engine_startup_s']:.1f} s of cluster start-up): "
             f"overhead {100 * r['engine_overhead_vs_threads']:.1f} % "
             f"({100 * r['engine_overhead_vs_threads_with_startup']:.1f} % with start-up); "
             f"records identical: {r['identical_records']}")

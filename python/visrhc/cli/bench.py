@@ -16,6 +16,8 @@ MAX_PROCESSES = 100
 def cmd_bench(args: argparse.Namespace) -> int:
     if args.engine is not None:
         return _engine(args)
+    if args.campaign is not None:
+        raise UserError("--campaign: needs --engine RUNS")
     from visrhc.bench import run_bench, steady_bench, table
     from visrhc.scenario import Scenario
 
@@ -35,7 +37,12 @@ def _engine(args: argparse.Namespace) -> int:
     for name, v in (("--engine", args.engine), ("--workers", args.workers), ("--chunk-size", args.chunk_size)):
         if v is not None and v < 1:
             raise UserError(f"{name}: must be ≥ 1, got {v}")
-    r = benchmark(args.engine, args.workers, args.chunk_size or 20)
+    from visrhc.campaign_fields import CampaignError
+
+    try:
+        r = benchmark(args.engine, args.workers, args.chunk_size or 20, args.campaign or "random_starts")
+    except CampaignError as e:
+        raise UserError(f"--campaign: {e}") from None
     print(json.dumps(r, indent=2) if args.json else summary_line(r))
     return 0
 
@@ -68,3 +75,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--workers", type=int, metavar="N", help="with --engine: threads / worker processes "
                    "(default: one per core)")
     b.add_argument("--chunk-size", type=int, metavar="N", help="with --engine: runs per engine task (default 20)")
+    b.add_argument("--campaign", metavar="NAME",
+                   help="with --engine: the campaign whose starts are timed, a shipped name or a file (default "
+                        "random_starts; random_starts_rendered renders and detects every sample)")

@@ -1,0 +1,157 @@
+"""Campaigns of rendered scenarios (issue 9 with issue 11): each run renders and detects with a
+renderer of its own seeded by the run, so the records are identical on one or two workers, on
+threads or in sequence, equal ``visrhc run`` of the run's scenario, and Ctrl-C still stops a
+study that a rerun resumes."""
+
+import _thread
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import pytest
+
+from visrhc import campaign as cp
+from visrhc import engine
+from visrhc.cli import main
+
+pytest.importorskip("cv2")
+distributed = pytest.importorskip("distributed")
+pytest.importorskip("pyarrow")
+
+START = {"position_min": [-0.3, -0.35, -1.6], "position_max": [0.3, 0.35, -1.1], "tilt_max": 0.2,
+         "min_fov_margin": 0.02}
+
+
+def rendered(runs: int = 3, duration: float = 0.2, noise: float = 3.0, **kw) -> cp.CampaignSpec:
+    """The seed on its pixel camera, rendered, with sensor noise (so the runs' seeds matter)."""
+    d = {"scenario": "seed_pixels_rendered", "runs": runs, "seed": 7, "controllers": ["rhc"],
+         "desired": ["navigation", "constant"], "start": START,
+         "overrides": {"simulation": {"duration": duration}, "render": {"noise_sigma": noise}}}
+    d.update(kw)
+    return cp.CampaignSpec.from_dict(d)
+
+
+def canonical(records) -> list[str]:
+    return [json.dumps({k: v for k, v in r.items() if not k.startswith("timing.") and v is not None},
+                       sort_keys=True) for r in records]
+
+
+@pytest.fixture(scope="module")
+def spec_and_reference():
+    spec = rendered(desired=["navigation"])
+    return spec, canonical(cp.run_chunk(spec.to_dict(), 0, spec.runs))
+
+
+def test_a_rendered_campaign_ran_to_the_end_and_its_seeds_matter(spec_and_reference) -> None:
+    spec, reference = spec_and_reference
+    records = [json.loads(r) for r in reference]
+    assert len(records) == 3
+    assert all(r["status"] == "ok" for r in records), [r.get("status_detail") for r in records]
+    # Each run its own noise seed: the same start rendered with another seed gives other numbers.
+    _start, _cols, sc, _why = spec.run_scenario(0)
+    other = cp.CampaignSpec.from_context({**spec.to_dict(), "seed": 8})
+    assert sc.to_dict()["simulation"]["seed"] != other.run_scenario(0)[2].to_dict()["simulation"]["seed"]
+    again = sc.with_overrides({"simulation.seed": sc.to_dict()["simulation"]["seed"] + 1})
+    a = cp._simulate_all([sc], "rhc", "navigation")[0]["metrics"]
+    b = cp._simulate_all([again], "rhc", "navigation")[0]["metrics"]
+    assert a["final_position_error_m"] != b["final_position_error_m"]
+
+
+def test_identical_records_on_one_and_two_workers_and_on_threads(tmp_path, spec_and_reference) -> None:
+    spec, reference = spec_and_reference
+    one = cp.run_campaign(spec, tmp_path / "one", workers=1, chunk_size=3, figures=False, dashboard=False,
+                          echo=None)
+    assert canonical(one.records) == reference
+    two = cp.run_campaign(spec, tmp_path / "two", workers=2, chunk_size=1, figures=False, dashboard=False,
+                          echo=None)
+    assert two.report.chunks == 3 and canonical(two.records) == reference
+    ctx = spec.to_dict()
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        parts = list(pool.map(lambda ab: cp.run_chunk(ctx, *ab), [(0, 2), (2, 3)]))
+    assert canonical([r for p in parts for r in p]) == reference
+
+
+def test_a_record_is_what_visrhc_run_of_the_drawn_scenario_gives(tmp_path, spec_and_reference) -> None:
+    spec, reference = spec_and_reference
+    records = [json.loads(r) for r in reference]
+    for r in records:
+        _start, _cols, scenario, _why = spec.run_scenario(r["run"])
+        path = tmp_path / f"run{r['run']}.toml"
+        scenario.save(path)
+        out = tmp_path / f"out{r['run']}_{r['desired']}"
+        assert main(["run", str(path), "--out", str(out), "--controller", r["controller"], "--desired",
+                     r["desired"], "--no-plots", "--quiet"]) == 0
+        metrics = json.loads((out / "metrics.json").read_text())
+        flat = cp._flatten_tables(metrics, lists=True)
+        keys = [k for k in flat if k not in ("controller", "desired_motion") and flat[k] is not None]
+        assert len(keys) >= 15 and "final_position_error_m" in keys
+        assert {k: flat[k] for k in keys} == {k: r[k] for k in keys}
+
+
+def test_ctrl_c_in_a_sequential_rendered_chunk_is_an_interrupt_not_a_record() -> None:
+    spec = rendered(runs=2, duration=6.0, noise=0.0)
+    timer = threading.Timer(0.5, _thread.interrupt_main)
+    timer.start()
+    t0 = time.monotonic()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            cp.run_chunk(spec.to_dict(), 0, 2)
+    finally:
+        timer.cancel()
+    assert time.monotonic() - t0 < 5.0
+
+
+INTERRUPTED = textwrap.dedent("""
+    import sys
+    from visrhc.campaign import CampaignSpec, run_campaign
+    from visrhc.engine import StudyInterrupted
+
+    def main():
+        spec = CampaignSpec.from_dict({SPEC})
+        try:
+            run_campaign(spec, sys.argv[1], workers=2, chunk_size=1, dashboard=False, figures=False)
+        except StudyInterrupted as e:
+            print(f"visrhc: {e}", file=sys.stderr)
+            return 130
+        return 0
+
+    if __name__ == "__main__":
+        sys.exit(main())
+""")
+
+
+def test_ctrl_c_stops_a_rendered_study_and_a_rerun_resumes_it(tmp_path) -> None:
+    d = {"scenario": "seed_pixels_rendered", "runs": 12, "seed": 7, "controllers": ["rhc"], "desired": ["navigation"],
+         "start": START, "overrides": {"simulation": {"duration": 1.0}}}
+    spec = cp.CampaignSpec.from_dict(d)
+    script = tmp_path / "study.py"
+    script.write_text(INTERRUPTED.replace("{SPEC}", repr(d)))
+    out = tmp_path / "study"
+    proc = subprocess.Popen([sys.executable, str(script), str(out)], stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120
+        while len(list(out.joinpath("chunks").glob("*.parquet"))) < 2:
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.monotonic() < deadline, "the study wrote no chunk in 120 s"
+            time.sleep(0.05)
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C in a terminal: the whole process group
+        rc = proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=10)
+    err = proc.stderr.read()
+    assert rc == 130, err
+    assert "Traceback" not in err, err
+    finished = len(list(out.joinpath("chunks").glob("*.parquet")))
+    assert 2 <= finished < 12
+    report = engine.run_study(spec.study(1), out, workers=2, dashboard=False, echo=None)
+    assert (report.resumed, report.computed) == (finished, 12 - finished)
+    assert canonical(report.records()) == canonical(cp.run_chunk(spec.to_dict(), 0, 12))
