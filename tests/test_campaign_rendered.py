@@ -13,6 +13,7 @@ import textwrap
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import pytest
 
@@ -155,3 +156,16 @@ def test_ctrl_c_stops_a_rendered_study_and_a_rerun_resumes_it(tmp_path) -> None:
     report = engine.run_study(spec.study(1), out, workers=2, dashboard=False, echo=None)
     assert (report.resumed, report.computed) == (finished, 12 - finished)
     assert canonical(report.records()) == canonical(cp.run_chunk(spec.to_dict(), 0, 12))
+
+
+def test_a_rendered_sweep_gives_the_same_runs_in_process_and_on_two_workers() -> None:
+    import visrhc
+    from visrhc import sweep as sw
+
+    path = Path(__file__).parent.parent / "scenarios" / "seed_pixels_rendered.toml"
+    base = visrhc.Scenario.load(path).with_overrides({"simulation.duration": 0.2, "render.noise_sigma": 3.0})
+    args = (base, 3, ("initial.position=normal:0.01",))
+    here = sw.sweep(*args, controllers=("rhc",), desired=("navigation",), seed=3)
+    rows = here.runs_csv().splitlines()
+    assert len(rows) == 1 + 3 and all(",ok," in r for r in rows[1:]), rows
+    assert sw.sweep(*args, controllers=("rhc",), desired=("navigation",), seed=3, jobs=2).runs_csv() == here.runs_csv()

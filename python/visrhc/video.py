@@ -196,7 +196,7 @@ def _rendered_panel(ax: Any, result: Run, scenario: Any, idx: np.ndarray) -> Any
     ax.set_ylim(h - 0.5, -0.5)  # image rows down, as the sensor reads them
     ax.set_xlabel("u (px)")
     ax.set_ylabel("v (px)")
-    ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.11), ncol=5, fontsize=7, frameon=False)
+    ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.16), ncol=5, fontsize=7, frameon=False)
 
     def draw(k: int, n: int) -> None:
         while sample_of[n] not in frames:
