@@ -67,3 +67,15 @@ def test_bench_engine_times_the_same_runs_three_ways_and_finds_them_identical() 
     bad = subprocess.run([sys.executable, "-m", "visrhc.cli", "bench", "--engine", "0"], capture_output=True,
                          text=True, timeout=120)
     assert bad.returncode == 2 and bad.stderr.strip() == "visrhc: error: --engine: must be ≥ 1, got 0"
+
+
+def test_bench_engine_campaign_option_errors_are_one_line() -> None:
+    for argv, line in [
+        (["--campaign", "random_starts_rendered"], "visrhc: error: --campaign: needs --engine RUNS"),
+        (["--engine", "2", "--campaign", "nope"],
+         "visrhc: error: --campaign: nope: no such campaign file, nor a shipped campaign (shipped: "
+         "random_starts, random_starts_rendered)"),
+    ]:
+        bad = subprocess.run([sys.executable, "-m", "visrhc.cli", "bench", *argv], capture_output=True, text=True,
+                             timeout=120)
+        assert bad.returncode == 2 and bad.stderr.strip() == line, bad.stderr
