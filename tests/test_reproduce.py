@@ -193,7 +193,7 @@ def test_with_a_real_sensor_the_previous_method_loses_the_target_and_the_propose
     assert c["runs"]["ibvs/constant@sensor"]["metrics"]["features_lost_fraction"] == 0.0
     report = (tmp_path / "e" / "report.md").read_text()
     assert f"loses the target at t = {prev['target_lost_time_s']:.3f} s" in report
-    seed = reproduce_seed(tmp_path / "s")
+    seed = reproduce_seed(tmp_path / "s", tags=False)  # the tag rows: test_reproduce_seed_cli_writes_every_file
     assert seed["runs"]["rhc/constant@sensor"]["metrics"]["integrated_cost"] == \
         seed["runs"]["rhc/constant"]["metrics"]["integrated_cost"]
     assert "to the last digit" in (tmp_path / "s" / "report.md").read_text()

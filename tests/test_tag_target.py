@@ -93,3 +93,17 @@ def test_a_nearer_tag_hides_the_one_behind_it():
     assert match_tag(dets, 1)[1].all() and match_tag(dets, 2)[1].all()
     with pytest.raises(ValueError, match=r"^corners_cam: 2 tags' corners for 1 tags$"):
         render_tags(apart, cam, [far])
+
+
+def test_without_the_camera_extra_the_reproduction_leaves_the_tag_rows_out_and_says_why(monkeypatch):
+    import sys
+
+    from visrhc.reproduce_tag import tag_cells, tag_keys, tag_section
+
+    assert [f"{c.key}@{c.tag}" for c in tag_cells(None)] == tag_keys()
+    monkeypatch.setitem(sys.modules, "pupil_apriltags", None)  # import fails
+    assert tag_cells(None) == []
+    (line, _) = tag_section({"scenario_path": None, "runs": {}}, [])
+    assert line.startswith("**AprilTag rows** left out:") and "pupil-apriltags" in line and "\n" not in line
+    # A --scenario without target.tags has no tag rows, and nothing to say about them.
+    assert tag_section({"scenario_path": "x.toml", "runs": {}}, []) == []

@@ -61,8 +61,8 @@ SENSOR_RUNS = (("rhc", "navigation"), *((c, "constant") for c in CONTROLLERS))
 SENSOR = "sensor"
 
 
-#: The tags of the variants keyed ``<controller>/<desired>@<tag>``: the sensor runs and the
-#: bounded-vs-clip runs (:mod:`visrhc.reproduce_limits`).
+#: The tags of the variants keyed ``<controller>/<desired>@<tag>``: the sensor runs, the
+#: bounded-vs-clip runs (:mod:`visrhc.reproduce_limits`) and the AprilTag rows (:mod:`visrhc.reproduce_tag`).
 VARIANT_TAGS = (SENSOR, *LIMITS_TAGS, *TAG_TAGS)
 
 
@@ -396,11 +396,13 @@ def reproduce_seed(
     progress: Progress | None = None,
     force: bool = False,
     arm: bool | None = None,
+    tags: bool = True,
 ) -> dict[str, Any]:
     """Runs the comparison on ``scenario`` (default: ``scenarios/seed.toml``), writes every
     file of the module docstring into ``out_dir`` and returns the content of
     ``comparison.json`` (with ``total_compute_time_s``). ``arm`` adds the rows of the seed
-    task on a UR5e (default: only for the shipped seed, ``scenario`` None). ``jobs`` > 1 runs the four
+    task on a UR5e (default: only for the shipped seed, ``scenario`` None); ``tags=False`` leaves out
+    the AprilTag rows (:mod:`visrhc.reproduce_tag`). ``jobs`` > 1 runs the four
     simulations on a Dask LocalCluster of that many worker processes (:func:`visrhc.study.run_grid`;
     the files but the wall-clock figures do not depend on it).
     The files are written all at once (:mod:`visrhc.outdir`): earlier results in ``out_dir``
@@ -413,7 +415,7 @@ def reproduce_seed(
     controllers = CONTROLLERS
     extra = arm_cells() if (scenario is None if arm is None else arm) else []
     bounded = limits_cells(None if scenario is None else sc)
-    tagged = tag_cells(None if scenario is None else sc)
+    tagged = tag_cells(None if scenario is None else sc) if tags else []
     runs = run_comparison(sc, controllers, jobs=jobs, progress=progress, arm=extra, limits=[*bounded, *tagged])
     if not all(run_key(c, d) in runs for c in controllers for d in DESIRED) or (
         value_in_effect(sc, "simulation.visibility") != SENSOR
