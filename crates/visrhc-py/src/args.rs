@@ -5,7 +5,7 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use nalgebra::{Matrix3, Matrix4, SMatrix, Vector3, Vector6};
+use nalgebra::{Matrix3, Matrix4, SMatrix, Vector2, Vector3, Vector6};
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
     PyUntypedArrayMethods,
@@ -15,6 +15,16 @@ use pyo3::prelude::*;
 
 use visrhc_core::lie::{Pose, Twist};
 use visrhc_core::linalg::is_rotation;
+
+/// A 2-d float array argument (poses, point sets), converted from any float dtype.
+pub(crate) type Arr2<'py> = numpy::PyArrayLike2<'py, f64, numpy::AllowTypeChange>;
+/// A 1-d float array argument (twists, states, inputs), converted from any float dtype.
+pub(crate) type Arr1<'py> = numpy::PyArrayLike1<'py, f64, numpy::AllowTypeChange>;
+
+/// A 2-d float array result.
+pub(crate) type Mat<'py> = Bound<'py, PyArray2<f64>>;
+/// A 1-d float array result.
+pub(crate) type Vector<'py> = Bound<'py, PyArray1<f64>>;
 
 /// Runs `f`, turning a panic of the core into a `RuntimeError`.
 pub(crate) fn guard<T>(
@@ -103,22 +113,47 @@ pub(crate) fn twist_arg(name: &str, a: &PyReadonlyArray1<f64>) -> PyResult<Twist
     Ok(Vector6::from(vec_arg::<6>(name, a)?))
 }
 
-pub(crate) fn points_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Vec<Vector3<f64>>> {
+/// An `(m, C)` array of finite values as its rows, `m ≥ min_rows`.
+fn rows_arg<const C: usize>(
+    name: &str,
+    a: &PyReadonlyArray2<f64>,
+    min_rows: usize,
+) -> PyResult<Vec<[f64; C]>> {
     let shape = a.shape();
-    if shape.len() != 2 || shape[1] != 3 || shape[0] == 0 {
+    if shape.len() != 2 || shape[1] != C || shape[0] < min_rows {
+        let at_least = match min_rows {
+            0 => String::new(),
+            n => format!(" with m ≥ {n}"),
+        };
         return Err(value_error(
             name,
-            format!("must be an (m, 3) array with m ≥ 1, got shape {shape:?}"),
+            format!("must be an (m, {C}) array{at_least}, got shape {shape:?}"),
         ));
     }
     let v = a.as_array();
     all_finite(name, v.iter())?;
     Ok((0..shape[0])
-        .map(|i| Vector3::new(v[[i, 0]], v[[i, 1]], v[[i, 2]]))
+        .map(|i| std::array::from_fn(|j| v[[i, j]]))
         .collect())
 }
 
-pub(crate) fn pose_out<'py>(py: Python<'py>, g: &Pose) -> PyResult<Bound<'py, PyArray2<f64>>> {
+/// An `(m, 3)` array of points, m ≥ 1.
+pub(crate) fn points_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Vec<Vector3<f64>>> {
+    Ok(rows_arg::<3>(name, a, 1)?
+        .into_iter()
+        .map(Vector3::from)
+        .collect())
+}
+
+/// An `(m, 2)` array of image points (pixels or normalized coordinates).
+pub(crate) fn pixels_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Vec<Vector2<f64>>> {
+    Ok(rows_arg::<2>(name, a, 0)?
+        .into_iter()
+        .map(Vector2::from)
+        .collect())
+}
+
+pub(crate) fn pose_out<'py>(py: Python<'py>, g: &Pose) -> PyResult<Mat<'py>> {
     let m = g.to_matrix();
     let v: Vec<f64> = (0..16).map(|k| m[(k / 4, k % 4)]).collect();
     v.into_pyarray(py).reshape([4, 4])
@@ -129,11 +164,11 @@ pub(crate) fn mat_out<'py>(
     data: Vec<f64>,
     rows: usize,
     cols: usize,
-) -> PyResult<Bound<'py, PyArray2<f64>>> {
+) -> PyResult<Mat<'py>> {
     data.into_pyarray(py).reshape([rows, cols])
 }
 
-pub(crate) fn vec_out<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
+pub(crate) fn vec_out<'py>(py: Python<'py>, v: &[f64]) -> Vector<'py> {
     PyArray1::from_slice(py, v)
 }
 
@@ -144,3 +179,13 @@ pub(crate) fn to_python<'py, T: serde::Serialize>(
     pythonize::pythonize(py, v)
         .map_err(|e| PyRuntimeError::new_err(format!("internal error converting results: {e}")))
 }
+
+/// Adds each `#[pyfunction]` to the module `m`.
+macro_rules! add_functions {
+    ($m:expr, $($f:ident),+ $(,)?) => {{
+        $($m.add_function(::pyo3::wrap_pyfunction!($f, $m)?)?;)+
+        Ok(())
+    }};
+}
+
+pub(crate) use add_functions;

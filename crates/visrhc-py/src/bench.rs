@@ -1,15 +1,27 @@
 //! Timing entry points for `visrhc bench`: the loops run in Rust, Python only reads
 //! the distributions.
 
-use numpy::{IntoPyArray, PyArray1};
+use numpy::IntoPyArray;
 use pyo3::prelude::*;
 
 use visrhc_core::bench;
 
+use crate::args::{add_functions, Vector};
 use crate::{guard, sim_options, PyScenario, ScenarioError};
 
 fn scenario_err(e: visrhc_core::error::FieldError) -> PyErr {
     ScenarioError::new_err(e.to_string())
+}
+
+/// The samples of a timing loop `f` of the core, run without the GIL (a panic caught as
+/// an error of `what`).
+fn timed<'py>(
+    py: Python<'py>,
+    what: &'static str,
+    f: impl FnOnce() -> Result<Vec<f64>, visrhc_core::error::FieldError> + Send,
+) -> PyResult<Vector<'py>> {
+    let v = guard(what, || py.detach(|| f().map_err(scenario_err)))?;
+    Ok(v.into_pyarray(py))
 }
 
 /// Microseconds of each receding horizon update replayed `passes` times over the
@@ -20,15 +32,11 @@ fn bench_rhc_updates<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
     passes: usize,
-) -> PyResult<Bound<'py, PyArray1<f64>>> {
+) -> PyResult<Vector<'py>> {
     let s = &scenario.inner;
-    let v = guard("bench_rhc_updates", || {
-        py.detach(|| {
-            let states = bench::rhc_benchmark_states(s).map_err(scenario_err)?;
-            bench::time_rhc_updates(s, &states, passes).map_err(scenario_err)
-        })
-    })?;
-    Ok(v.into_pyarray(py))
+    timed(py, "bench_rhc_updates", || {
+        bench::time_rhc_updates(s, &bench::rhc_benchmark_states(s)?, passes)
+    })
 }
 
 /// Microseconds of each VPC update replayed `passes` times over the samples of the
@@ -39,15 +47,11 @@ fn bench_vpc_updates<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
     passes: usize,
-) -> PyResult<Bound<'py, PyArray1<f64>>> {
+) -> PyResult<Vector<'py>> {
     let s = &scenario.inner;
-    let v = guard("bench_vpc_updates", || {
-        py.detach(|| {
-            let states = bench::vpc_benchmark_states(s).map_err(scenario_err)?;
-            bench::time_vpc_updates(s, &states, passes).map_err(scenario_err)
-        })
-    })?;
-    Ok(v.into_pyarray(py))
+    timed(py, "bench_vpc_updates", || {
+        bench::time_vpc_updates(s, &bench::vpc_benchmark_states(s)?, passes)
+    })
 }
 
 /// [`bench_rhc_updates`] for the bounded RHC (`[limits]`) on the states of the same
@@ -58,18 +62,15 @@ fn bench_bounded_rhc_updates<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
     passes: usize,
-) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
+) -> PyResult<Option<Vector<'py>>> {
     let s = &scenario.inner;
     if s.limits.is_none() {
         return Ok(None);
     }
-    let v = guard("bench_bounded_rhc_updates", || {
-        py.detach(|| {
-            let states = bench::rhc_benchmark_states(s).map_err(scenario_err)?;
-            bench::time_bounded_rhc_updates(s, &states, passes).map_err(scenario_err)
-        })
-    })?;
-    Ok(Some(v.into_pyarray(py)))
+    timed(py, "bench_bounded_rhc_updates", || {
+        bench::time_bounded_rhc_updates(s, &bench::rhc_benchmark_states(s)?, passes)
+    })
+    .map(Some)
 }
 
 /// Seconds of each of `repeats` whole simulations.
@@ -81,13 +82,12 @@ fn bench_simulations<'py>(
     controller: Option<&str>,
     desired: Option<&str>,
     repeats: usize,
-) -> PyResult<Bound<'py, PyArray1<f64>>> {
+) -> PyResult<Vector<'py>> {
     let opts = sim_options(controller, desired)?;
     let s = &scenario.inner;
-    let v = guard("bench_simulations", || {
-        py.detach(|| bench::time_simulations(s, opts, repeats).map_err(scenario_err))
-    })?;
-    Ok(v.into_pyarray(py))
+    timed(py, "bench_simulations", || {
+        bench::time_simulations(s, opts, repeats)
+    })
 }
 
 /// Microseconds of each of `steps` navigation-planner steps.
@@ -97,16 +97,15 @@ fn bench_planner_steps<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
     steps: usize,
-) -> PyResult<Bound<'py, PyArray1<f64>>> {
+) -> PyResult<Vector<'py>> {
     let s = &scenario.inner;
-    let v = guard("bench_planner_steps", || {
-        py.detach(|| bench::time_planner_steps(s, steps).map_err(scenario_err))
-    })?;
-    Ok(v.into_pyarray(py))
+    timed(py, "bench_planner_steps", || {
+        bench::time_planner_steps(s, steps)
+    })
 }
 
 /// `(t, z)` arrays of a replayed loop.
-type TimedStates<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, numpy::PyArray2<f64>>);
+type TimedStates<'py> = (Vector<'py>, Bound<'py, numpy::PyArray2<f64>>);
 
 /// The states the update benchmark replays: `(t (n,), z (n, 12))`, `z` the prediction
 /// state of each sample of the scenario's RHC loop with constant desired motion.
@@ -128,11 +127,13 @@ fn rhc_benchmark_states<'py>(py: Python<'py>, scenario: &PyScenario) -> PyResult
 }
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(rhc_benchmark_states, m)?)?;
-    m.add_function(wrap_pyfunction!(bench_bounded_rhc_updates, m)?)?;
-    m.add_function(wrap_pyfunction!(bench_rhc_updates, m)?)?;
-    m.add_function(wrap_pyfunction!(bench_vpc_updates, m)?)?;
-    m.add_function(wrap_pyfunction!(bench_simulations, m)?)?;
-    m.add_function(wrap_pyfunction!(bench_planner_steps, m)?)?;
-    Ok(())
+    add_functions!(
+        m,
+        rhc_benchmark_states,
+        bench_bounded_rhc_updates,
+        bench_rhc_updates,
+        bench_vpc_updates,
+        bench_simulations,
+        bench_planner_steps
+    )
 }

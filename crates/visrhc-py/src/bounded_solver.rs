@@ -2,15 +2,14 @@
 //! camera command (`[limits]`, issue 13 item 1), stepped from Python on given error
 //! poses and a given camera-command map. For validation against CasADi + IPOPT.
 
-use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
 
 use visrhc_core::control::rhc::RhcController;
 use visrhc_core::control::rhc_problem::bounded::{BoundedRhcProblem, CommandMap};
 use visrhc_core::lie::Twist;
 
-use crate::ocp::{self, error_state, vec12, Controlled};
+use crate::args::{Arr1, Arr2, Mat, Vector};
+use crate::ocp::{solver_pymethods, vec12};
 use crate::{mat_out, pose_arg, vec_arg, vec_out, PyScenario, ScenarioError};
 
 /// The bounded receding horizon controller of a scenario's `[rhc]`, `[cost]` and
@@ -21,10 +20,9 @@ struct PyBoundedRhcSolver {
 }
 
 /// `(A, b)` as numpy arrays.
-type MapArrays<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
+type MapArrays<'py> = (Mat<'py>, Vector<'py>);
 
-#[pymethods]
-impl PyBoundedRhcSolver {
+solver_pymethods!(error_poses PyBoundedRhcSolver, "BoundedRhcSolver", {
     #[new]
     fn new(scenario: &PyScenario) -> PyResult<Self> {
         let s = &scenario.inner;
@@ -41,9 +39,9 @@ impl PyBoundedRhcSolver {
     fn set_command_map(
         &mut self,
         t: f64,
-        g_cd: PyArrayLike2<f64, AllowTypeChange>,
-        v_cd: PyArrayLike1<f64, AllowTypeChange>,
-        feedforward_c: PyArrayLike1<f64, AllowTypeChange>,
+        g_cd: Arr2,
+        v_cd: Arr1,
+        feedforward_c: Arr1,
     ) -> PyResult<()> {
         let g = pose_arg("g_cd", &g_cd)?;
         let v: Twist = vec_arg::<6>("v_cd", &v_cd)?.into();
@@ -52,46 +50,8 @@ impl PyBoundedRhcSolver {
         Ok(())
     }
 
-    /// The zero-horizon start at `t` from the error poses.
-    fn init(
-        &mut self,
-        t: f64,
-        g_ec: PyArrayLike2<f64, AllowTypeChange>,
-        g_ee: PyArrayLike2<f64, AllowTypeChange>,
-    ) -> PyResult<()> {
-        let s = error_state(&g_ec, &g_ee)?;
-        ocp::init("BoundedRhcSolver", &mut self.inner, t, &s)
-    }
-
-    /// One C/GMRES update at `t`; returns `{"u", "residual", "fallback", "gmres_iterations"}`.
-    fn update<'py>(
-        &mut self,
-        py: Python<'py>,
-        t: f64,
-        g_ec: PyArrayLike2<f64, AllowTypeChange>,
-        g_ee: PyArrayLike2<f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let s = error_state(&g_ec, &g_ee)?;
-        ocp::update(py, "BoundedRhcSolver", &mut self.inner, t, &s)
-    }
-
-    /// `U = (u_0 … u_{N−1})`, shape (N, 12).
-    fn inputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        ocp::inputs(py, &self.inner)
-    }
-
-    /// `T(t)`.
-    fn horizon(&self, t: f64) -> f64 {
-        self.inner.horizon_at(t)
-    }
-
-    #[getter]
-    fn steps(&self) -> usize {
-        self.inner.horizon_steps()
-    }
-
     /// `[v_max; w_max]` (6,; `inf` on an unbounded axis) and `r_d`.
-    fn limits<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, f64) {
+    fn limits<'py>(&self, py: Python<'py>) -> (Vector<'py>, f64) {
         let l = self.inner.solver().problem().limits();
         (vec_out(py, l.max.as_slice()), l.dummy_weight)
     }
@@ -112,16 +72,11 @@ impl PyBoundedRhcSolver {
     }
 
     /// The stage cost with the condensed dummy-input term, `l(z, u) + P(A u_c + b)`.
-    fn stage_cost(
-        &self,
-        t: f64,
-        z: PyArrayLike1<f64, AllowTypeChange>,
-        u: PyArrayLike1<f64, AllowTypeChange>,
-    ) -> PyResult<f64> {
+    fn stage_cost(&self, t: f64, z: Arr1, u: Arr1) -> PyResult<f64> {
         let (z, u) = (vec12("z", &z)?, vec12("u", &u)?);
         Ok(self.inner.solver().problem().stage_cost(t, &z, &u))
     }
-}
+});
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyBoundedRhcSolver>()

@@ -2,13 +2,13 @@
 //! the image Jacobian of eqs. 32–33 and the in-view test.
 
 use nalgebra::{Vector2, Vector3};
-use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike2};
+use numpy::PyArray1;
 use pyo3::prelude::*;
 
 use visrhc_core::camera::{Camera, FeatureModel};
 use visrhc_core::lie::Pose;
 
-use crate::args::{mat_out, points_arg, pose_arg, value_error};
+use crate::args::{mat_out, points_arg, pose_arg, value_error, Arr2, Mat};
 
 /// A pinhole camera (eq. 3) with the field of view `D`.
 #[pyclass(name = "Camera", module = "visrhc._core", frozen, from_py_object)]
@@ -95,15 +95,8 @@ impl PyCamera {
 
     /// The image `(m, 2)` of the object-frame `points` seen from `pose` = g_co (eq. 3).
     /// A point on the image plane (z = 0) or behind the camera is an error.
-    fn project<'py>(
-        &self,
-        py: Python<'py>,
-        pose: PyArrayLike2<f64, AllowTypeChange>,
-        points: PyArrayLike2<f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let g = pose_arg("pose", &pose)?;
-        let pts = points_arg("points", &points)?;
-        let side = self.side(&g, &pts);
+    fn project<'py>(&self, py: Python<'py>, pose: Arr2, points: Arr2) -> PyResult<Mat<'py>> {
+        let (g, pts, side) = self.seen(&pose, &points)?;
         let mut out = Vec::with_capacity(2 * pts.len());
         for (i, p) in pts.iter().enumerate() {
             let (f, z) = self.inner.project_point(&g, p);
@@ -128,14 +121,8 @@ impl PyCamera {
     }
 
     /// The stacked image Jacobian `J_L` (2m × 6) of eq. 32–33, rows x1, y1, x2, y2, …
-    fn image_jacobian<'py>(
-        &self,
-        py: Python<'py>,
-        pose: PyArrayLike2<f64, AllowTypeChange>,
-        points: PyArrayLike2<f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let g = pose_arg("pose", &pose)?;
-        let pts = points_arg("points", &points)?;
+    fn image_jacobian<'py>(&self, py: Python<'py>, pose: Arr2, points: Arr2) -> PyResult<Mat<'py>> {
+        let (g, pts, _) = self.seen(&pose, &points)?;
         let mut out = Vec::with_capacity(12 * pts.len());
         for (i, p) in pts.iter().enumerate() {
             if g.act(p).z.abs() <= visrhc_core::camera::MIN_DEPTH {
@@ -158,12 +145,10 @@ impl PyCamera {
     fn in_view<'py>(
         &self,
         py: Python<'py>,
-        pose: PyArrayLike2<f64, AllowTypeChange>,
-        points: PyArrayLike2<f64, AllowTypeChange>,
+        pose: Arr2,
+        points: Arr2,
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
-        let g = pose_arg("pose", &pose)?;
-        let pts = points_arg("points", &points)?;
-        let side = self.side(&g, &pts);
+        let (g, pts, side) = self.seen(&pose, &points)?;
         let v: Vec<bool> = pts
             .iter()
             .map(|p| {
@@ -188,10 +173,15 @@ impl PyCamera {
 }
 
 impl PyCamera {
-    /// The side points are in front of: the fixed one, else point 0's at `g`.
-    fn side(&self, g: &Pose, pts: &[Vector3<f64>]) -> f64 {
-        self.depth_sign
-            .unwrap_or_else(|| FeatureModel::seen_from(self.inner, pts.to_vec(), g).depth_sign)
+    /// The checked `pose` and `points` of a call, and the side points are in front of:
+    /// the fixed one, else point 0's at `pose`.
+    fn seen(&self, pose: &Arr2, points: &Arr2) -> PyResult<(Pose, Vec<Vector3<f64>>, f64)> {
+        let g = pose_arg("pose", pose)?;
+        let pts = points_arg("points", points)?;
+        let side = self
+            .depth_sign
+            .unwrap_or_else(|| FeatureModel::seen_from(self.inner, pts.clone(), &g).depth_sign);
+        Ok((g, pts, side))
     }
 }
 

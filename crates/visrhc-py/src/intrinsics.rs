@@ -5,7 +5,7 @@
 //! and the row; a bad field is a `ValueError` naming the field.
 
 use nalgebra::{Vector2, Vector3};
-use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
@@ -13,7 +13,9 @@ use visrhc_core::intrinsics::{
     model_normalized, opencv_point, Distortion, Intrinsics, IntrinsicsSpec, UndistortFault,
 };
 
-use crate::{all_finite, guard, mat_out, points_arg, value_error, PyCamera};
+use crate::args::pixels_arg;
+use crate::args::{Mat, Vector};
+use crate::{guard, mat_out, points_arg, value_error, PyCamera};
 
 /// A pixel camera: `fx, fy, cx, cy` (pixels), `width × height`, plumb_bob distortion
 /// `k1, k2, p1, p2, k3` and a margin in pixels for the field of view.
@@ -38,21 +40,6 @@ fn depth_sign_arg(depth_sign: f64) -> PyResult<f64> {
             format!("must be 1 or -1, got {depth_sign}"),
         ))
     }
-}
-
-pub(crate) fn pixels_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Vec<Vector2<f64>>> {
-    let shape = a.shape();
-    if shape.len() != 2 || shape[1] != 2 {
-        return Err(value_error(
-            name,
-            format!("must be an (m, 2) array, got shape {shape:?}"),
-        ));
-    }
-    let v = a.as_array();
-    all_finite(name, v.iter())?;
-    Ok((0..shape[0])
-        .map(|i| Vector2::new(v[[i, 0]], v[[i, 1]]))
-        .collect())
 }
 
 fn flat2(v: &[Vector2<f64>]) -> Vec<f64> {
@@ -136,14 +123,14 @@ impl PyIntrinsics {
 
     /// `K` (3×3), for OpenCV.
     #[getter]
-    fn camera_matrix<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn camera_matrix<'py>(&self, py: Python<'py>) -> PyResult<Mat<'py>> {
         let k = self.inner.camera_matrix();
         mat_out(py, k.iter().flatten().copied().collect(), 3, 3)
     }
 
     /// `[k1, k2, p1, p2, k3]`, OpenCV's order.
     #[getter]
-    fn distortion<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+    fn distortion<'py>(&self, py: Python<'py>) -> Vector<'py> {
         PyArray1::from_slice(py, &self.inner.spec().distortion.to_array())
     }
 
@@ -167,11 +154,7 @@ impl PyIntrinsics {
 
     /// `cv2.projectPoints` of camera-frame points (OpenCV frame) → `(m, 2)` pixels.
     /// A point not in front of the camera is an error naming its row.
-    fn project<'py>(
-        &self,
-        py: Python<'py>,
-        points: PyReadonlyArray2<f64>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn project<'py>(&self, py: Python<'py>, points: PyReadonlyArray2<f64>) -> PyResult<Mat<'py>> {
         let pts = points_arg("points", &points)?;
         let mut out = Vec::with_capacity(pts.len());
         for (i, p) in pts.iter().enumerate() {
@@ -215,11 +198,7 @@ impl PyIntrinsics {
     /// Pixels → undistorted normalized coordinates (OpenCV frame), iterated to
     /// convergence (`cv2.undistortPointsIter` with a tight criterion, not the 5 fixed
     /// iterations of `cv2.undistortPoints`).
-    fn undistort<'py>(
-        &self,
-        py: Python<'py>,
-        pixels: PyReadonlyArray2<f64>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn undistort<'py>(&self, py: Python<'py>, pixels: PyReadonlyArray2<f64>) -> PyResult<Mat<'py>> {
         let px = pixels_arg("pixels", &pixels)?;
         let mut out = Vec::with_capacity(px.len());
         for (i, p) in px.iter().enumerate() {
@@ -243,7 +222,7 @@ impl PyIntrinsics {
         &self,
         py: Python<'py>,
         normalized: PyReadonlyArray2<f64>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    ) -> PyResult<Mat<'py>> {
         let m = pixels_arg("normalized", &normalized)?;
         let out: Vec<Vector2<f64>> = m
             .iter()
@@ -257,7 +236,7 @@ impl PyIntrinsics {
         &self,
         py: Python<'py>,
         points: PyReadonlyArray2<f64>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    ) -> PyResult<Mat<'py>> {
         let pts = points_arg("points", &points)?;
         let mut out = Vec::with_capacity(6 * pts.len());
         for (i, p) in pts.iter().enumerate() {
@@ -294,7 +273,7 @@ fn opencv_points<'py>(
     py: Python<'py>,
     points: PyReadonlyArray2<f64>,
     depth_sign: f64,
-) -> PyResult<Bound<'py, PyArray2<f64>>> {
+) -> PyResult<Mat<'py>> {
     let s = depth_sign_arg(depth_sign)?;
     let pts = points_arg("points", &points)?;
     let v: Vec<f64> = pts
@@ -314,7 +293,7 @@ fn model_normalized_points<'py>(
     py: Python<'py>,
     normalized: PyReadonlyArray2<f64>,
     depth_sign: f64,
-) -> PyResult<Bound<'py, PyArray2<f64>>> {
+) -> PyResult<Mat<'py>> {
     let s = depth_sign_arg(depth_sign)?;
     let m = pixels_arg("normalized", &normalized)?;
     let out: Vec<Vector2<f64>> = m.iter().map(|p| model_normalized(p, s)).collect();

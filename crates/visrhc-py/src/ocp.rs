@@ -5,7 +5,7 @@
 
 use std::fmt;
 
-use numpy::{PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -14,6 +14,7 @@ use visrhc_core::control::vpc::{VpcController, VpcStep};
 use visrhc_core::control::vpc_problem::{VpcState, VPC_INPUTS};
 use visrhc_core::error_system::{ErrorState, Vector12};
 
+use crate::args::Mat;
 use crate::args::{guard, mat_out, pose_arg, vec_arg, vec_out};
 
 /// A receding horizon controller on C/GMRES, as the solver bindings drive it.
@@ -133,10 +134,7 @@ pub(crate) fn update<'py, C: Controlled>(
 }
 
 /// `Class.inputs`: `U = (u_0 … u_{N−1})`, shape (N, inputs per stage).
-pub(crate) fn inputs<'py, C: Controlled>(
-    py: Python<'py>,
-    c: &C,
-) -> PyResult<Bound<'py, PyArray2<f64>>> {
+pub(crate) fn inputs<'py, C: Controlled>(py: Python<'py>, c: &C) -> PyResult<Mat<'py>> {
     let u = c.input_sequence().to_vec();
     let n = u.len() / C::INPUTS;
     mat_out(py, u, n, C::INPUTS)
@@ -157,3 +155,66 @@ pub(crate) fn error_state(
 pub(crate) fn vec12(name: &str, a: &PyReadonlyArray1<f64>) -> PyResult<Vector12> {
     Ok(Vector12::from(vec_arg::<12>(name, a)?))
 }
+
+/// The `#[pymethods]` block of a solver binding `$ty` (Python class `$class`) whose
+/// field `inner` is [`Controlled`]: the shared `inputs`, `horizon` and `steps`, then the
+/// class's own methods. With `error_poses`, also `init` and `update` from the error
+/// poses `g_ec`, `g_ee` (4×4, eqs. 9–10), as the two RHC bindings take them.
+macro_rules! solver_pymethods {
+    (error_poses $ty:ident, $class:literal, { $($own:tt)* }) => {
+        $crate::ocp::solver_pymethods!($ty, $class, {
+            /// The zero-horizon start at `t` from the error poses `g_ec`, `g_ee` (4×4).
+            fn init(
+                &mut self,
+                t: f64,
+                g_ec: $crate::args::Arr2<'_>,
+                g_ee: $crate::args::Arr2<'_>,
+            ) -> ::pyo3::PyResult<()> {
+                let s = $crate::ocp::error_state(&g_ec, &g_ee)?;
+                $crate::ocp::init($class, &mut self.inner, t, &s)
+            }
+
+            /// One C/GMRES update at `t`; returns `{"u", "residual", "fallback",
+            /// "gmres_iterations"}`.
+            fn update<'py>(
+                &mut self,
+                py: ::pyo3::Python<'py>,
+                t: f64,
+                g_ec: $crate::args::Arr2<'_>,
+                g_ee: $crate::args::Arr2<'_>,
+            ) -> ::pyo3::PyResult<::pyo3::Bound<'py, ::pyo3::types::PyDict>> {
+                let s = $crate::ocp::error_state(&g_ec, &g_ee)?;
+                $crate::ocp::update(py, $class, &mut self.inner, t, &s)
+            }
+
+            $($own)*
+        });
+    };
+    ($ty:ident, $class:literal, { $($own:tt)* }) => {
+        #[::pyo3::pymethods]
+        impl $ty {
+            /// The whole input sequence `U = (u_0 … u_{N−1})`, shape (N, inputs per stage).
+            fn inputs<'py>(
+                &self,
+                py: ::pyo3::Python<'py>,
+            ) -> ::pyo3::PyResult<::pyo3::Bound<'py, ::numpy::PyArray2<f64>>> {
+                $crate::ocp::inputs(py, &self.inner)
+            }
+
+            /// `T(t) = T_f (1 − e^{−α t})`.
+            fn horizon(&self, t: f64) -> f64 {
+                $crate::ocp::Controlled::horizon_at(&self.inner, t)
+            }
+
+            /// `N`.
+            #[getter]
+            fn steps(&self) -> usize {
+                $crate::ocp::Controlled::horizon_steps(&self.inner)
+            }
+
+            $($own)*
+        }
+    };
+}
+
+pub(crate) use solver_pymethods;

@@ -1,12 +1,12 @@
 //! `solve_pnp`: the pose of one image alone in a scenario's camera, the optional pose
 //! source of PBVS (`pbvs.pose = "pnp"`; `visrhc_core::pnp`).
 
-use numpy::{AllowTypeChange, PyArray2, PyArrayLike2};
 use pyo3::prelude::*;
 
 use visrhc_core::pnp::{PnpFault, PnpSolver};
 
-use crate::intrinsics::pixels_arg;
+use crate::args::pixels_arg;
+use crate::args::{Arr2, Mat};
 use crate::{guard, pose_arg, pose_out, value_error, PyScenario};
 
 /// The pose `g_co` (4×4) whose image in the scenario's camera best fits `measured`
@@ -16,9 +16,9 @@ use crate::{guard, pose_arg, pose_out, value_error, PyScenario};
 fn solve_pnp<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
-    measured: PyArrayLike2<f64, AllowTypeChange>,
-    start: PyArrayLike2<f64, AllowTypeChange>,
-) -> PyResult<(Bound<'py, PyArray2<f64>>, usize)> {
+    measured: Arr2,
+    start: Arr2,
+) -> PyResult<(Mat<'py>, usize)> {
     guard("solve_pnp", || {
         let model = &scenario.inner.features;
         let f = pixels_arg("measured", &measured)?;

@@ -7,7 +7,7 @@
 //! argument; a fault of the arm (joint at its limit, singular configuration) raises
 //! `RobotFaultError`; no panic reaches Python.
 
-use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 
@@ -16,6 +16,7 @@ use visrhc_core::robot::{
     MAX_DOF,
 };
 
+use crate::args::{Mat, Vector};
 use crate::{all_finite, guard, mat_out, pose_arg, pose_out, twist_arg, value_error, vec_out};
 
 pyo3::create_exception!(
@@ -74,7 +75,7 @@ fn frame_arg(name: &str, a: &PyReadonlyArray2<f64>) -> PyResult<Frame> {
     Ok(from_pose(&pose_arg(name, a)?))
 }
 
-fn frame_out<'py>(py: Python<'py>, f: &Frame) -> PyResult<Bound<'py, PyArray2<f64>>> {
+fn frame_out<'py>(py: Python<'py>, f: &Frame) -> PyResult<Mat<'py>> {
     pose_out(py, &to_pose(f))
 }
 
@@ -142,51 +143,39 @@ impl PyArm {
     }
     /// Lower joint position limits (rad).
     #[getter]
-    fn lower<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+    fn lower<'py>(&self, py: Python<'py>) -> Vector<'py> {
         vec_out(py, self.inner.limits().0)
     }
     /// Upper joint position limits (rad).
     #[getter]
-    fn upper<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+    fn upper<'py>(&self, py: Python<'py>) -> Vector<'py> {
         vec_out(py, self.inner.limits().1)
     }
     /// Joint speed limits (rad/s).
     #[getter]
-    fn velocity_limits<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+    fn velocity_limits<'py>(&self, py: Python<'py>) -> Vector<'py> {
         vec_out(py, self.inner.limits().2)
     }
     /// The camera in the flange frame (4×4).
     #[getter]
-    fn hand_eye<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn hand_eye<'py>(&self, py: Python<'py>) -> PyResult<Mat<'py>> {
         frame_out(py, self.inner.hand_eye())
     }
 
     /// The flange in the base frame at `q` (4×4).
-    fn flange_pose<'py>(
-        &self,
-        py: Python<'py>,
-        q: PyReadonlyArray1<f64>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn flange_pose<'py>(&self, py: Python<'py>, q: PyReadonlyArray1<f64>) -> PyResult<Mat<'py>> {
         let f = self.at_joints("Arm.flange_pose", &q, |a, q| a.flange_pose(q))?;
         frame_out(py, &f)
     }
 
     /// The camera in the base frame at `q` (4×4): flange pose · hand_eye.
-    fn camera_pose<'py>(
-        &self,
-        py: Python<'py>,
-        q: PyReadonlyArray1<f64>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn camera_pose<'py>(&self, py: Python<'py>, q: PyReadonlyArray1<f64>) -> PyResult<Mat<'py>> {
         let f = self.at_joints("Arm.camera_pose", &q, |a, q| a.camera_pose(q))?;
         frame_out(py, &f)
     }
 
     /// The camera's body Jacobian `(6, dof)` at `q`: `[v, ω] = J q̇` (translation first).
-    fn jacobian<'py>(
-        &self,
-        py: Python<'py>,
-        q: PyReadonlyArray1<f64>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn jacobian<'py>(&self, py: Python<'py>, q: PyReadonlyArray1<f64>) -> PyResult<Mat<'py>> {
         let n = self.inner.dof();
         let mut col_major = vec![0.0; 6 * n];
         self.at_joints("Arm.jacobian", &q, |a, q| {
@@ -202,11 +191,7 @@ impl PyArm {
     }
 
     /// The origin of each joint's axis frame in the base frame, `(dof, 3)`.
-    fn joint_origins<'py>(
-        &self,
-        py: Python<'py>,
-        q: PyReadonlyArray1<f64>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn joint_origins<'py>(&self, py: Python<'py>, q: PyReadonlyArray1<f64>) -> PyResult<Mat<'py>> {
         let n = self.inner.dof();
         let mut out = vec![0.0; 3 * n];
         self.at_joints("Arm.joint_origins", &q, |a, q| a.joint_origins(q, &mut out))?;
@@ -273,7 +258,7 @@ impl PyArm {
         target: PyReadonlyArray2<f64>,
         seed: PyReadonlyArray1<f64>,
         max_iterations: Option<usize>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    ) -> PyResult<Vector<'py>> {
         let g = frame_arg("target", &target)?;
         let s = self.joints("seed", &seed)?;
         let n = self.inner.dof();

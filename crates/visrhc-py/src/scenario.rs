@@ -2,13 +2,13 @@
 //! the `ScenarioError` its checks raise, and the run's controller / desired-motion
 //! choices read from strings.
 
-use numpy::PyArray2;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
 use visrhc_core::diagram::Choices;
 use visrhc_core::scenario::{spec_error, ControllerKind, DesiredKind, Scenario, ScenarioSpec};
 
+use crate::args::Mat;
 use crate::args::{guard, mat_out, pose_out, to_python, value_error};
 use crate::camera::PyCamera;
 use crate::intrinsics;
@@ -136,7 +136,7 @@ impl PyScenario {
         self.inner.features.depth_sign
     }
     #[getter]
-    fn points<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn points<'py>(&self, py: Python<'py>) -> PyResult<Mat<'py>> {
         let v: Vec<f64> = self
             .inner
             .features
@@ -147,15 +147,15 @@ impl PyScenario {
         mat_out(py, v, self.inner.num_points(), 3)
     }
     #[getter]
-    fn initial_pose<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn initial_pose<'py>(&self, py: Python<'py>) -> PyResult<Mat<'py>> {
         pose_out(py, &self.inner.g_co0)
     }
     #[getter]
-    fn initial_estimate<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn initial_estimate<'py>(&self, py: Python<'py>) -> PyResult<Mat<'py>> {
         pose_out(py, &self.inner.g_co0_estimate)
     }
     #[getter]
-    fn goal_pose<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn goal_pose<'py>(&self, py: Python<'py>) -> PyResult<Mat<'py>> {
         pose_out(py, &self.inner.g_cdf)
     }
 }

@@ -2,22 +2,20 @@
 //! `visrhc_core::error_system` (eqs. 9–14) as functions on 4×4 poses and 6-twists.
 
 use nalgebra::{Matrix3, Vector3};
-use numpy::{
-    AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2, PyUntypedArrayMethods,
-};
+use numpy::PyUntypedArrayMethods;
 use pyo3::prelude::*;
 
 use visrhc_core::error_system;
 use visrhc_core::lie::{self, Pose};
 
-use crate::args::{mat_out, pose_arg, pose_out, rot_arg, twist_arg, value_error, vec_arg, vec_out};
+use crate::args::{
+    add_functions, mat_out, pose_arg, pose_out, rot_arg, twist_arg, value_error, vec_arg, vec_out,
+};
+use crate::args::{Arr1, Arr2, Mat, Vector};
 
 /// `exp(V^)` of a twist `[v, ω]`, as a 4×4 pose.
 #[pyfunction]
-fn se3_exp<'py>(
-    py: Python<'py>,
-    twist: PyArrayLike1<f64, AllowTypeChange>,
-) -> PyResult<Bound<'py, PyArray2<f64>>> {
+fn se3_exp<'py>(py: Python<'py>, twist: Arr1) -> PyResult<Mat<'py>> {
     let v = twist_arg("twist", &twist)?;
     let g = Pose::exp(&v);
     if !g.is_finite() {
@@ -31,49 +29,33 @@ fn se3_exp<'py>(
 
 /// The twist `[v, ω]` (‖ω‖ ≤ π) whose exponential is `pose`.
 #[pyfunction]
-fn se3_log<'py>(
-    py: Python<'py>,
-    pose: PyArrayLike2<f64, AllowTypeChange>,
-) -> PyResult<Bound<'py, PyArray1<f64>>> {
+fn se3_log<'py>(py: Python<'py>, pose: Arr2) -> PyResult<Vector<'py>> {
     let g = pose_arg("pose", &pose)?;
     Ok(vec_out(py, g.log().as_slice()))
 }
 
 /// `Ad(g) = [[R, p^R], [0, R]]` (6×6).
 #[pyfunction]
-fn adjoint<'py>(
-    py: Python<'py>,
-    pose: PyArrayLike2<f64, AllowTypeChange>,
-) -> PyResult<Bound<'py, PyArray2<f64>>> {
+fn adjoint<'py>(py: Python<'py>, pose: Arr2) -> PyResult<Mat<'py>> {
     let a = pose_arg("pose", &pose)?.adjoint();
     mat_out(py, (0..36).map(|k| a[(k / 6, k % 6)]).collect(), 6, 6)
 }
 
 /// `g⁻¹`.
 #[pyfunction]
-fn se3_inverse<'py>(
-    py: Python<'py>,
-    pose: PyArrayLike2<f64, AllowTypeChange>,
-) -> PyResult<Bound<'py, PyArray2<f64>>> {
+fn se3_inverse<'py>(py: Python<'py>, pose: Arr2) -> PyResult<Mat<'py>> {
     pose_out(py, &pose_arg("pose", &pose)?.inverse())
 }
 
 /// `g₁ g₂`.
 #[pyfunction]
-fn se3_compose<'py>(
-    py: Python<'py>,
-    a: PyArrayLike2<f64, AllowTypeChange>,
-    b: PyArrayLike2<f64, AllowTypeChange>,
-) -> PyResult<Bound<'py, PyArray2<f64>>> {
+fn se3_compose<'py>(py: Python<'py>, a: Arr2, b: Arr2) -> PyResult<Mat<'py>> {
     pose_out(py, &pose_arg("a", &a)?.compose(&pose_arg("b", &b)?))
 }
 
 /// The error vector `e(g) = [p, e_R(R)]`.
 #[pyfunction]
-fn error_vector<'py>(
-    py: Python<'py>,
-    pose: PyArrayLike2<f64, AllowTypeChange>,
-) -> PyResult<Bound<'py, PyArray1<f64>>> {
+fn error_vector<'py>(py: Python<'py>, pose: Arr2) -> PyResult<Vector<'py>> {
     Ok(vec_out(
         py,
         error_system::error_vector(&pose_arg("pose", &pose)?).as_slice(),
@@ -82,10 +64,7 @@ fn error_vector<'py>(
 
 /// The pose rebuilt from an error vector `[p, e_R]` by eq. 11 (valid for θ ≤ π/2).
 #[pyfunction]
-fn pose_from_error_vector<'py>(
-    py: Python<'py>,
-    e: PyArrayLike1<f64, AllowTypeChange>,
-) -> PyResult<Bound<'py, PyArray2<f64>>> {
+fn pose_from_error_vector<'py>(py: Python<'py>, e: Arr1) -> PyResult<Mat<'py>> {
     let e = twist_arg("e", &e)?;
     if e.fixed_rows::<3>(3).norm() > 1.0 {
         return Err(value_error("e", "‖e_R‖ must be ≤ 1 (θ ≤ π/2, eq. 11)"));
@@ -95,7 +74,7 @@ fn pose_from_error_vector<'py>(
 
 /// The rotation potential `φ(R) = tr(I − R)/2` of eq. 14.
 #[pyfunction]
-fn rotation_potential(rotation: PyArrayLike2<f64, AllowTypeChange>) -> PyResult<f64> {
+fn rotation_potential(rotation: Arr2) -> PyResult<f64> {
     Ok(error_system::rotation_potential(&rot_arg(
         "rotation", &rotation,
     )?))
@@ -103,20 +82,14 @@ fn rotation_potential(rotation: PyArrayLike2<f64, AllowTypeChange>) -> PyResult<
 
 /// `hat(w)` (3×3).
 #[pyfunction]
-fn hat<'py>(
-    py: Python<'py>,
-    w: PyArrayLike1<f64, AllowTypeChange>,
-) -> PyResult<Bound<'py, PyArray2<f64>>> {
+fn hat<'py>(py: Python<'py>, w: Arr1) -> PyResult<Mat<'py>> {
     let m = lie::hat(&Vector3::from(vec_arg::<3>("w", &w)?));
     mat_out(py, (0..9).map(|k| m[(k / 3, k % 3)]).collect(), 3, 3)
 }
 
 /// `vee(M)` of a 3×3 matrix (its skew part).
 #[pyfunction]
-fn vee<'py>(
-    py: Python<'py>,
-    m: PyArrayLike2<f64, AllowTypeChange>,
-) -> PyResult<Bound<'py, PyArray1<f64>>> {
+fn vee<'py>(py: Python<'py>, m: Arr2) -> PyResult<Vector<'py>> {
     if m.shape() != [3, 3] {
         return Err(value_error(
             "m",
@@ -129,14 +102,17 @@ fn vee<'py>(
 }
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(se3_exp, m)?)?;
-    m.add_function(wrap_pyfunction!(se3_log, m)?)?;
-    m.add_function(wrap_pyfunction!(se3_inverse, m)?)?;
-    m.add_function(wrap_pyfunction!(se3_compose, m)?)?;
-    m.add_function(wrap_pyfunction!(adjoint, m)?)?;
-    m.add_function(wrap_pyfunction!(error_vector, m)?)?;
-    m.add_function(wrap_pyfunction!(pose_from_error_vector, m)?)?;
-    m.add_function(wrap_pyfunction!(rotation_potential, m)?)?;
-    m.add_function(wrap_pyfunction!(hat, m)?)?;
-    m.add_function(wrap_pyfunction!(vee, m)?)
+    add_functions!(
+        m,
+        se3_exp,
+        se3_log,
+        se3_inverse,
+        se3_compose,
+        adjoint,
+        error_vector,
+        pose_from_error_vector,
+        rotation_potential,
+        hat,
+        vee
+    )
 }

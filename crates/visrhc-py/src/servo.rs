@@ -2,7 +2,7 @@
 //! camera velocity out, every control period.
 
 use nalgebra::Vector2;
-use numpy::{AllowTypeChange, PyArrayLike1, PyArrayLike2, PyUntypedArrayMethods};
+use numpy::PyUntypedArrayMethods;
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -11,6 +11,7 @@ use visrhc_core::diagram::servo_loop;
 use visrhc_core::robot::MAX_DOF;
 use visrhc_core::servo::{ServoFault, ServoLoop, ServoOutput};
 
+use crate::args::{Arr1, Arr2};
 use crate::{
     all_finite, guard, pose_out, sim_options, value_error, vec_out, PyScenario, ScenarioError,
 };
@@ -78,7 +79,7 @@ impl PyServoLoop {
         &mut self,
         py: Python<'py>,
         t: f64,
-        features: PyArrayLike2<f64, AllowTypeChange>,
+        features: Arr2,
         visible: Option<Vec<bool>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let masked = self.read_features(t, &features, visible)?;
@@ -109,8 +110,8 @@ impl PyServoLoop {
         &mut self,
         py: Python<'py>,
         t: f64,
-        features: PyArrayLike2<f64, AllowTypeChange>,
-        q: PyArrayLike1<f64, AllowTypeChange>,
+        features: Arr2,
+        q: Arr1,
         visible: Option<Vec<bool>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let Some(dof) = self.inner.arm().map(|a| a.dof()) else {
@@ -227,7 +228,7 @@ impl PyServoLoop {
     fn read_features(
         &mut self,
         t: f64,
-        features: &PyArrayLike2<f64, AllowTypeChange>,
+        features: &Arr2,
         visible: Option<Vec<bool>>,
     ) -> PyResult<bool> {
         if let Some(v) = &visible {

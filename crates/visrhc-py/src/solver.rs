@@ -2,16 +2,16 @@
 //! given error poses. For validation against an independent solver and for studies of
 //! the solver itself; the simulator never goes through Python.
 
-use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2, PyReadonlyArray1};
+use numpy::PyReadonlyArray1;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
 
 use visrhc_core::control::rhc::RhcController;
 use visrhc_core::control::rhc_problem::{prediction_state, HeldTarget, RhcProblem};
 use visrhc_core::error_system::Vector12;
 use visrhc_core::solver::OcpProblem;
 
-use crate::ocp::{self, error_state, vec12, Controlled};
+use crate::args::{Arr1, Arr2, Vector};
+use crate::ocp::{error_state, solver_pymethods, vec12};
 use crate::{guard, vec_arg, vec_out, PyScenario, ScenarioError};
 
 /// The stabilizing receding horizon controller (eqs. 17–20) of a scenario's `[rhc]`
@@ -22,8 +22,7 @@ struct PyRhcSolver {
     problem: RhcProblem,
 }
 
-#[pymethods]
-impl PyRhcSolver {
+solver_pymethods!(error_poses PyRhcSolver, "RhcSolver", {
     #[new]
     fn new(scenario: &PyScenario) -> PyResult<Self> {
         let inner = visrhc_core::diagram::rhc_controller(&scenario.inner)
@@ -32,28 +31,6 @@ impl PyRhcSolver {
             problem: RhcProblem::new(scenario.inner.weights),
             inner,
         })
-    }
-
-    /// The zero-horizon start at `t` from the error poses `g_ec`, `g_ee` (4×4).
-    fn init(
-        &mut self,
-        t: f64,
-        g_ec: PyArrayLike2<f64, AllowTypeChange>,
-        g_ee: PyArrayLike2<f64, AllowTypeChange>,
-    ) -> PyResult<()> {
-        ocp::init("RhcSolver", &mut self.inner, t, &error_state(&g_ec, &g_ee)?)
-    }
-
-    /// One C/GMRES update at `t`; returns `{"u", "residual", "fallback", "gmres_iterations"}`.
-    fn update<'py>(
-        &mut self,
-        py: Python<'py>,
-        t: f64,
-        g_ec: PyArrayLike2<f64, AllowTypeChange>,
-        g_ee: PyArrayLike2<f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyDict>> {
-        let s = error_state(&g_ec, &g_ee)?;
-        ocp::update(py, "RhcSolver", &mut self.inner, t, &s)
     }
 
     /// Holds a moving target's twist `v_wo` (6,) and the feed-forward `feedforward` (12,)
@@ -82,29 +59,8 @@ impl PyRhcSolver {
         Ok(())
     }
 
-    /// The whole input sequence `U = (u_0 … u_{N−1})`, shape (N, 12).
-    fn inputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        ocp::inputs(py, &self.inner)
-    }
-
-    /// `T(t) = T_f (1 − e^{−α t})`.
-    fn horizon(&self, t: f64) -> f64 {
-        self.inner.horizon_at(t)
-    }
-
-    /// `N`.
-    #[getter]
-    fn steps(&self) -> usize {
-        self.inner.horizon_steps()
-    }
-
     /// `‖F(U, z, t)‖` of the current `U` at the given error poses.
-    fn optimality_residual(
-        &mut self,
-        t: f64,
-        g_ec: PyArrayLike2<f64, AllowTypeChange>,
-        g_ee: PyArrayLike2<f64, AllowTypeChange>,
-    ) -> PyResult<f64> {
+    fn optimality_residual(&mut self, t: f64, g_ec: Arr2, g_ee: Arr2) -> PyResult<f64> {
         let s = error_state(&g_ec, &g_ee)?;
         let z = prediction_state(&s);
         guard("RhcSolver.optimality_residual", || {
@@ -116,22 +72,13 @@ impl PyRhcSolver {
 
     /// The prediction state `z = [p_ec, r_ec, p_ee, r_ee]` (exponential coordinates).
     #[staticmethod]
-    fn prediction_state<'py>(
-        py: Python<'py>,
-        g_ec: PyArrayLike2<f64, AllowTypeChange>,
-        g_ee: PyArrayLike2<f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn prediction_state<'py>(py: Python<'py>, g_ec: Arr2, g_ee: Arr2) -> PyResult<Vector<'py>> {
         let s = error_state(&g_ec, &g_ee)?;
         Ok(vec_out(py, prediction_state(&s).as_slice()))
     }
 
     /// The prediction model `ż = f(z, u)`.
-    fn dynamics<'py>(
-        &self,
-        py: Python<'py>,
-        z: PyArrayLike1<f64, AllowTypeChange>,
-        u: PyArrayLike1<f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn dynamics<'py>(&self, py: Python<'py>, z: Arr1, u: Arr1) -> PyResult<Vector<'py>> {
         let (z, u) = (vec12("z", &z)?, vec12("u", &u)?);
         let mut out = Vector12::zeros();
         self.problem.state_eq(0.0, &z, &u, &mut out);
@@ -139,11 +86,7 @@ impl PyRhcSolver {
     }
 
     /// The stage cost `l(z, u)` (eq. 18) and the terminal cost `ρV(z)` (eq. 19).
-    fn costs(
-        &self,
-        z: PyArrayLike1<f64, AllowTypeChange>,
-        u: PyArrayLike1<f64, AllowTypeChange>,
-    ) -> PyResult<(f64, f64)> {
+    fn costs(&self, z: Arr1, u: Arr1) -> PyResult<(f64, f64)> {
         let (z, u) = (vec12("z", &z)?, vec12("u", &u)?);
         Ok((
             self.problem.stage_cost(&z, &u),
@@ -152,16 +95,11 @@ impl PyRhcSolver {
     }
 
     /// The CLF law `u_k = (ρ/2) R⁻¹ x` at the error poses.
-    fn clf_law<'py>(
-        &self,
-        py: Python<'py>,
-        g_ec: PyArrayLike2<f64, AllowTypeChange>,
-        g_ee: PyArrayLike2<f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn clf_law<'py>(&self, py: Python<'py>, g_ec: Arr2, g_ee: Arr2) -> PyResult<Vector<'py>> {
         let s = error_state(&g_ec, &g_ee)?;
         Ok(vec_out(py, self.inner.weights().clf_law(&s.x).as_slice()))
     }
-}
+});
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRhcSolver>()

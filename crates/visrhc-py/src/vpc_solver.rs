@@ -3,7 +3,6 @@
 //! the same discretized problem (CasADi + IPOPT) and for studies; the simulator never
 //! goes through Python.
 
-use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -11,7 +10,8 @@ use visrhc_core::control::vpc::VpcController;
 use visrhc_core::control::vpc_problem::{VpcState, VPC_POINTS};
 use visrhc_core::solver::OcpProblem;
 
-use crate::ocp::{self, Controlled};
+use crate::args::{Arr1, Arr2, Mat, Vector};
+use crate::ocp::{self, solver_pymethods};
 use crate::{mat_out, pose_arg, vec_arg, vec_out, PyScenario, ScenarioError};
 
 /// Visual predictive control with the field of view as a constraint, on C/GMRES.
@@ -20,12 +20,11 @@ struct PyVpcSolver {
     inner: VpcController,
 }
 
-fn state(x: &PyArrayLike1<f64, AllowTypeChange>) -> PyResult<VpcState> {
+fn state(x: &Arr1) -> PyResult<VpcState> {
     Ok(VpcState::from(vec_arg::<12>("x", x)?))
 }
 
-#[pymethods]
-impl PyVpcSolver {
+solver_pymethods!(PyVpcSolver, "VpcSolver", {
     #[new]
     fn new(scenario: &PyScenario) -> PyResult<Self> {
         let inner = visrhc_core::diagram::vpc_controller(&scenario.inner)
@@ -34,21 +33,13 @@ impl PyVpcSolver {
     }
 
     /// The prediction state of `g_co` (4×4): every feature point in the camera frame, (12,).
-    fn state_of<'py>(
-        &self,
-        py: Python<'py>,
-        g_co: PyArrayLike2<f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn state_of<'py>(&self, py: Python<'py>, g_co: Arr2) -> PyResult<Vector<'py>> {
         let g = pose_arg("g_co", &g_co)?;
         Ok(vec_out(py, self.inner.state_of(&g).as_slice()))
     }
 
     /// Sets the goal image from the desired pose `g_cd`; returns it, normalised, (4, 2).
-    fn set_goal<'py>(
-        &mut self,
-        py: Python<'py>,
-        g_cd: PyArrayLike2<f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn set_goal<'py>(&mut self, py: Python<'py>, g_cd: Arr2) -> PyResult<Mat<'py>> {
         let g = pose_arg("g_cd", &g_cd)?;
         let goal = self.inner.goal_of(&g).ok_or_else(|| {
             crate::value_error("g_cd", "puts a feature on or behind the image plane")
@@ -58,43 +49,17 @@ impl PyVpcSolver {
     }
 
     /// The zero-horizon start at `t` from the state `x` (12,).
-    fn init(&mut self, t: f64, x: PyArrayLike1<f64, AllowTypeChange>) -> PyResult<()> {
+    fn init(&mut self, t: f64, x: Arr1) -> PyResult<()> {
         ocp::init("VpcSolver", &mut self.inner, t, &state(&x)?)
     }
 
     /// One C/GMRES update at `t` from the state `x`; `{"v_wc", "residual", "fallback"}`.
-    fn update<'py>(
-        &mut self,
-        py: Python<'py>,
-        t: f64,
-        x: PyArrayLike1<f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyDict>> {
+    fn update<'py>(&mut self, py: Python<'py>, t: f64, x: Arr1) -> PyResult<Bound<'py, PyDict>> {
         ocp::update(py, "VpcSolver", &mut self.inner, t, &state(&x)?)
     }
 
-    /// The whole input sequence `U = (u_0 … u_{N−1})`, shape (N, 6).
-    fn inputs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        ocp::inputs(py, &self.inner)
-    }
-
-    /// `T(t)`.
-    fn horizon(&self, t: f64) -> f64 {
-        self.inner.horizon_at(t)
-    }
-
-    /// `N`.
-    #[getter]
-    fn steps(&self) -> usize {
-        self.inner.horizon_steps()
-    }
-
     /// The prediction model `ẋ = f(x, u)`.
-    fn dynamics<'py>(
-        &self,
-        py: Python<'py>,
-        x: PyArrayLike1<f64, AllowTypeChange>,
-        u: PyArrayLike1<f64, AllowTypeChange>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn dynamics<'py>(&self, py: Python<'py>, x: Arr1, u: Arr1) -> PyResult<Vector<'py>> {
         let x = state(&x)?;
         let u = nalgebra::Vector6::from(vec_arg::<6>("u", &u)?);
         let mut out = VpcState::zeros();
@@ -106,17 +71,13 @@ impl PyVpcSolver {
     }
 
     /// The stage cost `L(x) + uᵀRu` and the terminal cost `w_T L(x)` at the current goal.
-    fn costs(
-        &self,
-        x: PyArrayLike1<f64, AllowTypeChange>,
-        u: PyArrayLike1<f64, AllowTypeChange>,
-    ) -> PyResult<(f64, f64)> {
+    fn costs(&self, x: Arr1, u: Arr1) -> PyResult<(f64, f64)> {
         let x = state(&x)?;
         let u = nalgebra::Vector6::from(vec_arg::<6>("u", &u)?);
         let p = self.inner.solver().problem();
         Ok((p.stage_cost(&x, &u), p.terminal_cost(&x)))
     }
-}
+});
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyVpcSolver>()
