@@ -17,6 +17,29 @@ def pose(p, w):
     return g
 
 
+def optimum(solved):
+    """The inputs of a CasADi reference's ``solve`` (its ``(inputs, stats)``), after
+    asserting that IPOPT converged."""
+    best, stats = solved
+    assert stats["success"], stats["return_status"]
+    return best
+
+
+def rel_diff(a, b):
+    """``‖a − b‖ / ‖b‖``."""
+    return np.linalg.norm(a - b) / np.linalg.norm(b)
+
+
+def error_step(g_ec, g_ee, u, dt, step_wo=None):
+    """The error poses one sample ``dt`` on under the input ``u = [u_c; u_e]`` held over it
+    (eq. 13), with the target's own step ``step_wo`` on the right when it moves."""
+    g_ec = visrhc.se3_exp(-u[:6] * dt) @ g_ec
+    g_ee = visrhc.se3_exp(-u[6:] * dt) @ g_ee
+    if step_wo is not None:
+        g_ec, g_ee = g_ec @ step_wo, g_ee @ step_wo
+    return g_ec, g_ee
+
+
 @pytest.fixture(scope="session")
 def seed() -> visrhc.Scenario:
     return visrhc.Scenario.load(SEED)

@@ -9,7 +9,7 @@ import pytest
 import visrhc
 from visrhc import _core, reference
 
-from .conftest import SEED_BOUNDED, pose
+from .conftest import SEED_BOUNDED, error_step, optimum, pose, rel_diff
 
 pytestmark = pytest.mark.skipif(not reference.available(), reason="casadi is not installed")
 
@@ -57,22 +57,19 @@ def test_bounded_cgmres_tracks_the_ipopt_optimum(bounded, name):
         u = step["u"]
         y = a @ u[:6] + b
         assert np.all(np.abs(y) < m), (t, y / m)
-        g_ec = visrhc.se3_exp(-u[:6] * DT) @ g_ec
-        g_ee = visrhc.se3_exp(-u[6:] * DT) @ g_ee
+        g_ec, g_ee = error_step(g_ec, g_ee, u, DT)
         if k in (50, 250, 500, 1000):
             z = _core.RhcSolver.prediction_state(g_ec, g_ee)
             horizon = solver.horizon(t + DT)
             mine = solver.inputs()
             ratio = np.max(np.abs(mine[:, :6] @ a.T + b) / m)
-            best, stats = same.solve(z, horizon, a, b, mine)
-            assert stats["success"], stats["return_status"]
-            rel = np.linalg.norm(mine - best) / np.linalg.norm(best)
+            best = optimum(same.solve(z, horizon, a, b, mine))
+            rel = rel_diff(mine, best)
             j_mine, j_best = same.cost(mine, z, horizon, a, b), same.cost(best, z, horizon, a, b)
-            strict, hstats = hard.solve(z, horizon, a, b, mine)
-            assert hstats["success"], hstats["return_status"]
-            rel_hard = np.linalg.norm(mine - strict) / np.linalg.norm(strict)
+            strict = optimum(hard.solve(z, horizon, a, b, mine))
+            rel_hard = rel_diff(mine, strict)
             hard_ratio = np.max(np.abs(strict[:, :6] @ a.T + b) / m)
-            rel_c = np.linalg.norm(mine[:, :6] - best[:, :6]) / np.linalg.norm(best[:, :6])
+            rel_c = rel_diff(mine[:, :6], best[:, :6])
             found.append((t, ratio, rel_c, rel, rel_hard, hard_ratio))
             assert rel_c < 1e-3, (t, rel_c)
             assert rel < (1e-2 if k < 250 else 1e-3), (t, rel)
@@ -150,19 +147,16 @@ def test_norm_bounded_cgmres_tracks_the_ipopt_optimum(bounded, axes_too):
         assert not step["fallback"], t
         u = step["u"]
         assert ratios(u[None, :])[0] < 1.0, t
-        g_ec = visrhc.se3_exp(-u[:6] * DT) @ g_ec
-        g_ee = visrhc.se3_exp(-u[6:] * DT) @ g_ee
+        g_ec, g_ee = error_step(g_ec, g_ee, u, DT)
         if k in (50, 100, 250, 500, 1000):
             z = _core.RhcSolver.prediction_state(g_ec, g_ee)
             horizon = solver.horizon(t + DT)
             mine = solver.inputs()
-            best, stats = same.solve(z, horizon, a, b, mine)
-            assert stats["success"], stats["return_status"]
-            strict, hstats = hard.solve(z, horizon, a, b, mine)
-            assert hstats["success"], hstats["return_status"]
-            rel_c = np.linalg.norm(mine[:, :6] - best[:, :6]) / np.linalg.norm(best[:, :6])
-            rel = np.linalg.norm(mine - best) / np.linalg.norm(best)
-            rel_hard = np.linalg.norm(mine - strict) / np.linalg.norm(strict)
+            best = optimum(same.solve(z, horizon, a, b, mine))
+            strict = optimum(hard.solve(z, horizon, a, b, mine))
+            rel_c = rel_diff(mine[:, :6], best[:, :6])
+            rel = rel_diff(mine, best)
+            rel_hard = rel_diff(mine, strict)
             j_mine, j_best = same.cost(mine, z, horizon, a, b), same.cost(best, z, horizon, a, b)
             found.append((t, ratios(mine).max(), ratios(strict).max(), rel_c, rel, rel_hard))
             # Measured: camera half 5.6e-3 at t = 0.1 s settling to 1e-3 at 0.2 s, 2e-4 from

@@ -7,7 +7,7 @@ import pytest
 import visrhc
 from visrhc import _core, reference
 
-from .conftest import pose
+from .conftest import error_step, optimum, pose, rel_diff
 
 pytestmark = pytest.mark.skipif(not reference.available(), reason="casadi is not installed")
 
@@ -66,15 +66,13 @@ def test_cgmres_tracks_the_ipopt_optimum(seed, solver_and_reference, name):
         t = k * DT
         u = solver.update(t, g_ec, g_ee)["u"]
         # U ← U + δU̇ is the sequence for the next sample: compare it there.
-        g_ec = visrhc.se3_exp(-u[:6] * DT) @ g_ec
-        g_ee = visrhc.se3_exp(-u[6:] * DT) @ g_ee
+        g_ec, g_ee = error_step(g_ec, g_ee, u, DT)
         if k in (25, 50, 250, 500, 1000):
             z = _core.RhcSolver.prediction_state(g_ec, g_ee)
             horizon = solver.horizon(t + DT)
             mine = solver.inputs()
-            best, stats = ref.solve(z, horizon, mine)
-            assert stats["success"], stats["return_status"]
-            rel = np.linalg.norm(mine - best) / np.linalg.norm(best)
+            best = optimum(ref.solve(z, horizon, mine))
+            rel = rel_diff(mine, best)
             checked.append(rel)
             assert rel < 1e-4, (t, rel)
             # The IPOPT optimum is no worse than the C/GMRES sequence, and not by much.
@@ -158,15 +156,13 @@ def test_cgmres_tracks_the_ipopt_optimum_with_a_moving_target(seed, moving_refer
         target = held()
         solver.set_target(*target)
         u = solver.update(t, g_ec, g_ee)["u"] + target[1]
-        g_ec = visrhc.se3_exp(-u[:6] * DT) @ g_ec @ step_wo
-        g_ee = visrhc.se3_exp(-u[6:] * DT) @ g_ee @ step_wo
+        g_ec, g_ee = error_step(g_ec, g_ee, u, DT, step_wo)
         if k in (25, 100, 500):
             z = _core.RhcSolver.prediction_state(g_ec, g_ee)
             horizon = solver.horizon(t + DT)
             mine = solver.inputs()
-            best, stats = moving_reference.solve(z, horizon, mine, target=target)
-            assert stats["success"], stats["return_status"]
-            rel = np.linalg.norm(mine - best) / np.linalg.norm(best)
+            best = optimum(moving_reference.solve(z, horizon, mine, target=target))
+            rel = rel_diff(mine, best)
             checked.append(rel)
             assert rel < 1e-4, (t, rel)
             j_mine = moving_reference.cost(mine, z, horizon, target)

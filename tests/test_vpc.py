@@ -17,6 +17,8 @@ import visrhc
 from visrhc import _core, reference_vpc
 from visrhc.registry import CONTROLLERS
 
+from .conftest import optimum, rel_diff
+
 DT = 0.002
 
 
@@ -107,9 +109,8 @@ def test_cgmres_tracks_the_ipopt_optimum(seed, reference, start):
             x = solver.state_of(g)
             horizon = solver.horizon(t + DT)
             mine = solver.inputs()
-            best, stats = reference.solve(x, horizon, goal, warm_start=mine)
-            assert stats["success"], stats["return_status"]
-            rel = np.linalg.norm(mine - best) / np.linalg.norm(best)
+            best = optimum(reference.solve(x, horizon, goal, warm_start=mine))
+            rel = rel_diff(mine, best)
             checked.append(rel)
             assert rel < 1e-4, (t, rel)
             j_mine, j_best = reference.cost(mine, x, horizon, goal), reference.cost(best, x, horizon, goal)

@@ -36,6 +36,14 @@ def available() -> bool:
     return ca is not None
 
 
+def ipopt(name: str, nlp: dict[str, Any], tol: float, print_level: int = 0, **options: Any) -> Any:
+    """CasADi's IPOPT on ``nlp``, quiet (no banner, no timings) to ``tol``; ``options``
+    are further IPOPT options without their ``ipopt.`` prefix."""
+    opts = {"ipopt.tol": tol, "ipopt.print_level": print_level, "print_time": False, "ipopt.sb": "yes"}
+    opts.update({f"ipopt.{k}": v for k, v in options.items()})
+    return ca.nlpsol(name, "ipopt", nlp, opts)
+
+
 @dataclass(frozen=True)
 class Weights:
     q_pc: float
@@ -157,15 +165,8 @@ class CasadiRhc:
         params = [z0, horizon] + ([v_wo, ff] if moving else [])
         self._cost = ca.Function("J", [u, *params], [cost])
         nlp = {"x": u, "p": ca.vertcat(*params), "f": cost}
-        opts = {
-            "ipopt.tol": tol,
-            "ipopt.print_level": print_level,
-            "print_time": False,
-            "ipopt.sb": "yes",
-            "ipopt.hessian_approximation": "exact",
-            "ipopt.warm_start_init_point": "yes",
-        }
-        self._solver = ca.nlpsol("rhc", "ipopt", nlp, opts)
+        self._solver = ipopt("rhc", nlp, tol, print_level, hessian_approximation="exact",
+                             warm_start_init_point="yes")
         extra = [v_wo, ff] if moving else []
         f = ca.Function("f", [z0, u[0:12], *extra], [dynamics(z0, u[0:12], v_wo, ff)])
         self.dynamics = lambda zz, uu, *target: np.asarray(f(zz, uu, *target)).ravel()
@@ -258,16 +259,8 @@ class CasadiBoundedRhc:
         if gs:
             nlp["g"] = ca.vertcat(*gs)
         self._ubg = np.array(ubg)
-        opts = {
-            "ipopt.tol": tol,
-            "ipopt.print_level": 0,
-            "print_time": False,
-            "ipopt.sb": "yes",
-            "ipopt.bound_relax_factor": 0.0,
-            "ipopt.mu_strategy": "adaptive",
-            "ipopt.max_iter": 3000,
-        }
-        self._solver = ca.nlpsol("rhc_bounded", "ipopt", nlp, opts)
+        self._solver = ipopt("rhc_bounded", nlp, tol, bound_relax_factor=0.0, mu_strategy="adaptive",
+                             max_iter=3000)
         shrink = 1.0 if hard else 1.0 - 1e-12
         lo = np.concatenate([np.r_[-self.bounds * shrink, np.full(6, -np.inf)] for _ in range(steps)])
         self._lbx, self._ubx = lo, -lo

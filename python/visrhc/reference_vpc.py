@@ -23,6 +23,8 @@ from typing import Any
 
 import numpy as np
 
+from .reference import ipopt
+
 try:  # casadi is a test/benchmark dependency, not a runtime one
     import casadi as ca
 except ImportError:  # pragma: no cover - exercised only without casadi
@@ -113,14 +115,8 @@ class CasadiVpc:
         cost += weights.terminal * state_cost(weights, x, goal)
         params = ca.vertcat(x0, horizon, goal)
         self._cost = ca.Function("J", [u, params], [cost])
-        opts = {
-            "ipopt.tol": tol,
-            "ipopt.print_level": print_level,
-            "print_time": False,
-            "ipopt.sb": "yes",
-            "ipopt.hessian_approximation": "exact",
-        }
-        self._solver = ca.nlpsol("vpc", "ipopt", {"x": u, "p": params, "f": cost}, opts)
+        nlp = {"x": u, "p": params, "f": cost}
+        self._solver = ipopt("vpc", nlp, tol, print_level, hessian_approximation="exact")
         xs, us = ca.SX.sym("x", 3 * POINTS), ca.SX.sym("u", 6)
         f = ca.Function("f", [xs, us], [dynamics(xs, us)])
         lf = ca.Function("L", [xs, us, goal], [state_cost(weights, xs, goal) + ca.dot(us * r, us)])
