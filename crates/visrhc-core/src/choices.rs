@@ -1,15 +1,16 @@
 //! The registry macro of the run's named choices (`ControllerKind`, `DesiredKind`,
 //! `FeedforwardKind`): the enum, its names as the files and the CLI spell them, and
-//! `parse` / `name` between the two.
+//! `parse` / `name` between the two; serde reads and writes each by its name, so a
+//! file's unknown name is serde's error, with the list of the names it knows.
 
 /// A registry of choices: the enum, its names as the files and the CLI spell them, in
 /// the order the registry lists them (`ALL`), and `parse` / `name` between the two.
 macro_rules! choices {
     ($(#[$doc:meta])* $name:ident { $($(#[$vdoc:meta])* $variant:ident = $text:literal,)+ }) => {
         $(#[$doc])*
-        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
         pub enum $name {
-            $($(#[$vdoc])* $variant,)+
+            $($(#[$vdoc])* #[serde(rename = $text)] $variant,)+
         }
 
         impl $name {

@@ -15,40 +15,20 @@
 use nalgebra::{Matrix2x6, Matrix6, Vector2, Vector6};
 
 use crate::camera::FeatureModel;
+use crate::choices::choices;
 use crate::error::{require_positive, FieldError};
 use crate::lie::{Pose, Twist};
 use crate::linalg::pinv_sym6_apply;
 
-/// Which interaction matrix `L̂` the law inverts (Chaumette & Hutchinson 2006, Sec. 3.3).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Interaction {
-    /// `L(s, Ẑ)`: the measured features at the observer's current depth estimate.
-    Current,
-    /// `L(s*, Z*)`: the desired features at the desired depth (constant for a fixed goal).
-    Desired,
-    /// `½ (L(s, Ẑ) + L(s*, Z*))`.
-    Mean,
-}
-
-impl Interaction {
-    /// Every choice as the scenario file spells it.
-    pub const NAMES: [&'static str; 3] = ["current", "desired", "mean"];
-
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "current" => Some(Self::Current),
-            "desired" => Some(Self::Desired),
-            "mean" => Some(Self::Mean),
-            _ => None,
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Current => "current",
-            Self::Desired => "desired",
-            Self::Mean => "mean",
-        }
+choices! {
+    /// Which interaction matrix `L̂` the law inverts (Chaumette & Hutchinson 2006, Sec. 3.3).
+    Interaction {
+        /// `L(s, Ẑ)`: the measured features at the observer's current depth estimate.
+        Current = "current",
+        /// `L(s*, Z*)`: the desired features at the desired depth (constant for a fixed goal).
+        Desired = "desired",
+        /// `½ (L(s, Ẑ) + L(s*, Z*))`.
+        Mean = "mean",
     }
 }
 

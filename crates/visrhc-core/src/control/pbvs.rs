@@ -15,30 +15,22 @@
 use nalgebra::Vector2;
 
 use crate::camera::FeatureModel;
+use crate::choices::choices;
 use crate::control::ibvs::SpeedCap;
 use crate::error::{require_positive, FieldError};
 use crate::lie::{Pose, Twist};
 use crate::pnp::PnpSolver;
 
-/// Where PBVS's pose comes from (`pbvs.pose`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum PoseSource {
-    /// The visual motion observer's rebuilt pose `ḡ_co g_ee` (eq. 10).
-    #[default]
-    Observer,
-    /// The measured image alone, by perspective-n-point ([`crate::pnp`]), warm-started
-    /// from its previous solution. Where it cannot solve (fewer than four features
-    /// measured, no convergence) that sample falls back to the observer's pose and the
-    /// step is flagged as a fallback.
-    Pnp,
-}
-
-impl PoseSource {
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Observer => "observer",
-            Self::Pnp => "pnp",
-        }
+choices! {
+    /// Where PBVS's pose comes from (`pbvs.pose`; `observer` when absent).
+    PoseSource {
+        /// The visual motion observer's rebuilt pose `ḡ_co g_ee` (eq. 10).
+        Observer = "observer",
+        /// The measured image alone, by perspective-n-point ([`crate::pnp`]), warm-started
+        /// from its previous solution. Where it cannot solve (fewer than four features
+        /// measured, no convergence) that sample falls back to the observer's pose and the
+        /// step is flagged as a fallback.
+        Pnp = "pnp",
     }
 }
 

@@ -7,10 +7,10 @@ use nalgebra::DMatrix;
 
 use super::checks::*;
 use super::spec::*;
-use super::{DesiredKind, FeedforwardKind};
-use crate::control::ibvs::{AdaptiveGain, IbvsSettings, Interaction, SpeedCap};
+use super::FeedforwardKind;
+use crate::control::ibvs::{AdaptiveGain, IbvsSettings, SpeedCap};
 use crate::control::limits::{LimitMode, TwistLimits, DEFAULT_DUMMY_WEIGHT};
-use crate::control::pbvs::{PbvsSettings, PoseSource};
+use crate::control::pbvs::PbvsSettings;
 use crate::control::rhc::RhcSettings;
 use crate::control::vpc::VpcSettings;
 use crate::control::CostWeights;
@@ -172,19 +172,6 @@ pub(super) fn navigation_settings(
     Ok(s)
 }
 
-pub(super) fn check_planner_kind(p: &PlannerSpec) -> Result<DesiredKind, FieldError> {
-    DesiredKind::parse(&p.kind).ok_or_else(|| {
-        FieldError::new(
-            "planner.kind",
-            format!(
-                "must be one of {}, got {:?}",
-                quoted(DesiredKind::ALL.iter().map(|k| k.name())),
-                p.kind
-            ),
-        )
-    })
-}
-
 /// `"a", "b" or "c"`.
 pub(super) fn quoted<'a>(names: impl Iterator<Item = &'a str>) -> String {
     let v: Vec<String> = names.map(|n| format!("{n:?}")).collect();
@@ -200,18 +187,7 @@ pub(super) fn quoted<'a>(names: impl Iterator<Item = &'a str>) -> String {
 pub(super) fn check_feedforward(
     t: &TargetSpec,
 ) -> Result<(FeedforwardKind, TargetEstimatorSettings), FieldError> {
-    let kind = match &t.feedforward {
-        None => FeedforwardKind::None,
-        Some(k) => FeedforwardKind::parse(k).ok_or_else(|| {
-            FieldError::new(
-                "target.feedforward",
-                format!(
-                    "must be {}, got {k:?}",
-                    quoted(FeedforwardKind::ALL.iter().map(|k| k.name()))
-                ),
-            )
-        })?,
-    };
+    let kind = t.feedforward.unwrap_or(FeedforwardKind::None);
     let d = TargetEstimatorSettings::default();
     let settings = match &t.estimator {
         None => d,
@@ -232,21 +208,9 @@ pub(super) fn check_feedforward(
 pub(super) fn check_ibvs(spec: Option<&IbvsSpec>) -> Result<IbvsSettings, FieldError> {
     let d = IbvsSettings::default();
     let Some(t) = spec else { return Ok(d) };
-    let interaction = match &t.interaction {
-        None => d.interaction,
-        Some(i) => Interaction::parse(i).ok_or_else(|| {
-            FieldError::new(
-                "ibvs.interaction",
-                format!(
-                    "must be one of {}, got {i:?}",
-                    quoted(Interaction::NAMES.into_iter())
-                ),
-            )
-        })?,
-    };
     let settings = IbvsSettings {
         gain: t.gain.unwrap_or(d.gain),
-        interaction,
+        interaction: t.interaction.unwrap_or(d.interaction),
         adaptive: t.adaptive.as_ref().map(|a| AdaptiveGain {
             at_zero: a.at_zero,
             at_infinity: a.at_infinity,
@@ -266,16 +230,6 @@ pub(super) fn check_ibvs(spec: Option<&IbvsSpec>) -> Result<IbvsSettings, FieldE
 pub(super) fn check_pbvs(spec: Option<&PbvsSpec>) -> Result<PbvsSettings, FieldError> {
     let d = PbvsSettings::default();
     let Some(t) = spec else { return Ok(d) };
-    let pose = match t.pose.as_deref() {
-        None | Some("observer") => PoseSource::Observer,
-        Some("pnp") => PoseSource::Pnp,
-        Some(other) => {
-            return Err(FieldError::new(
-                "pbvs.pose",
-                format!("must be \"observer\" or \"pnp\", got {other:?}"),
-            ))
-        }
-    };
     let settings = PbvsSettings {
         gain: t.gain.unwrap_or(d.gain),
         cap: SpeedCap {
@@ -283,7 +237,7 @@ pub(super) fn check_pbvs(spec: Option<&PbvsSpec>) -> Result<PbvsSettings, FieldE
             max_angular_speed: t.max_angular_speed,
             max_per_axis: None,
         },
-        pose,
+        pose: t.pose.unwrap_or(d.pose),
     };
     settings.validate().map_err(|e| e.within("pbvs"))?;
     Ok(settings)

@@ -123,36 +123,40 @@ pub struct Scenario {
 }
 
 /// A deserialization error at `path` (serde_path_to_error's, `.` for the whole file)
-/// in the user's terms: `root` names the whole file, and serde's words for the tagged
-/// table `target.motion` (whose path serde reports without the key) become the key at
-/// fault; `motion_kind` is the `kind` the file gives there, if any.
+/// in the user's terms: `root` names the whole file; an unknown name of a choice
+/// (`controller`, `planner.kind`, `target.motion.kind`, …) lists the names serde knows;
+/// and serde's words for the tagged table `target.motion` (whose path serde reports
+/// without the key) become the key at fault; `motion_kind` is the `kind` the file
+/// gives there, if any.
 pub fn spec_error(path: &str, message: &str, root: &str, motion_kind: Option<&str>) -> FieldError {
     let path = if path == "." { root } else { path };
     let msg = one_line(message);
     // serde reports an unknown kind at `target.motion.kind`, a key at `target.motion`.
     let motion = path.strip_suffix(".kind").unwrap_or(path);
-    if motion.ends_with("target.motion") {
+    let is_motion = motion.ends_with("target.motion");
+    if let Some((got, known)) = unknown_variant(&msg) {
+        let path = if is_motion {
+            format!("{motion}.kind")
+        } else {
+            path.to_string()
+        };
+        let one_of = if known.matches(", ").count() + known.matches(" or ").count() > 1 {
+            "one of "
+        } else {
+            ""
+        };
+        return FieldError::new(path, format!("must be {one_of}{known}, got {got:?}"));
+    }
+    if is_motion {
         let path = motion;
         let quoted_key = |prefix: &str| {
             let rest = msg.strip_prefix(prefix)?;
             Some(rest[..rest.find('`')?].to_string())
         };
-        if let Some(got) = quoted_key("unknown variant `") {
-            return FieldError::new(
-                format!("{path}.kind"),
-                format!(
-                    "must be one of {}, got {got:?}",
-                    quoted(MotionSpec::KINDS.into_iter())
-                ),
-            );
-        }
         let kind = motion_kind.map_or_else(|| "this kind".to_string(), |k| format!("kind = {k:?}"));
         if let Some(key) = quoted_key("missing field `") {
             let reason = if key == "kind" {
-                format!(
-                    "is required (one of {})",
-                    quoted(MotionSpec::KINDS.into_iter())
-                )
+                format!("is required (one of {})", kinds_of::<MotionSpec>())
             } else {
                 format!("is required for {kind}")
             };
@@ -162,7 +166,35 @@ pub fn spec_error(path: &str, message: &str, root: &str, motion_kind: Option<&st
             return FieldError::new(format!("{path}.{key}"), format!("does not apply to {kind}"));
         }
     }
+    if let Some(key) = msg
+        .strip_prefix("missing field `")
+        .and_then(|rest| rest.split('`').next())
+    {
+        let at = if path == root {
+            key.to_string()
+        } else {
+            format!("{path}.{key}")
+        };
+        return FieldError::new(at, "is required");
+    }
     FieldError::new(path, plain_words(&msg))
+}
+
+/// serde's ``unknown variant `x`, expected one of `a`, `b`, `c` `` as `x` and
+/// `"a", "b" or "c"`.
+fn unknown_variant(msg: &str) -> Option<(&str, String)> {
+    let rest = msg.strip_prefix("unknown variant `")?;
+    let (got, known) = rest.split_once("`, expected ")?;
+    Some((got, quoted(known.split('`').skip(1).step_by(2))))
+}
+
+/// The `kind`s the tagged enum `T` knows, as serde lists them for an unknown one: the
+/// enum's own list, not a table kept beside it.
+fn kinds_of<T: serde::de::DeserializeOwned>() -> String {
+    match serde_json::from_value::<T>(serde_json::json!({ "kind": "" })) {
+        Err(e) => unknown_variant(&e.to_string()).map_or_else(String::new, |(_, known)| known),
+        Ok(_) => String::new(),
+    }
 }
 
 /// serde's words for a type mismatch in the user's terms: `invalid type: string "a",
@@ -372,10 +404,7 @@ impl Scenario {
             .transpose()?;
         let (desired, navigation) = match &spec.planner {
             None => (DesiredKind::Constant, NavigationSettings::default()),
-            Some(p) => {
-                let desired = check_planner_kind(p)?;
-                (desired, navigation_settings(p, points.len())?)
-            }
+            Some(p) => (p.kind, navigation_settings(p, points.len())?),
         };
         if desired == DesiredKind::Navigation {
             // The planner starts at g_cd(0) = ḡ_co(0) and needs its image strictly
@@ -407,16 +436,8 @@ impl Scenario {
                 &mut warnings,
             );
         }
-        let controller = match &spec.controller {
-            Some(c) => ControllerKind::parse(c).ok_or_else(|| {
-                FieldError::new(
-                    "controller",
-                    format!(
-                        "must be {}, got {c:?}",
-                        quoted(ControllerKind::ALL.iter().map(|k| k.name()))
-                    ),
-                )
-            })?,
+        let controller = match spec.controller {
+            Some(c) => c,
             None if spec.rhc.is_some() => ControllerKind::Rhc,
             None => ControllerKind::Passivity,
         };

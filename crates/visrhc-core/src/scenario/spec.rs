@@ -3,7 +3,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::exact;
+use super::{exact, ControllerKind, DesiredKind, FeedforwardKind};
+use crate::control::ibvs::Interaction;
+use crate::control::pbvs::PoseSource;
 
 /// The pinhole camera (paper eq. 3) and the field of view `D`, in one of two forms:
 /// metric (`focal_length`, `fov_x`, `fov_y`: the seed's ideal image plane) or pixel
@@ -117,11 +119,6 @@ pub enum MotionSpec {
     },
 }
 
-impl MotionSpec {
-    /// Every `kind`, as the file spells it.
-    pub const KINDS: [&'static str; 4] = ["static", "constant", "piecewise", "sinusoidal"];
-}
-
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TargetSpec {
@@ -134,7 +131,7 @@ pub struct TargetSpec {
     /// `V_wo = 0`; default), `estimated` (the target-twist estimator) or `known` (the
     /// true twist, as a conveyor's user passes it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub feedforward: Option<String>,
+    pub feedforward: Option<FeedforwardKind>,
     /// The noise settings of the target-twist estimator.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estimator: Option<EstimatorSpec>,
@@ -350,7 +347,7 @@ pub struct IbvsSpec {
     pub gain: Option<f64>,
     /// `current`, `desired` or `mean`; `current` when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub interaction: Option<String>,
+    pub interaction: Option<Interaction>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub adaptive: Option<AdaptiveGainSpec>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -373,7 +370,7 @@ pub struct PbvsSpec {
     /// Where the law's pose comes from: `observer` (eq. 10, the default) or `pnp` (one
     /// image alone, [`crate::pnp`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub pose: Option<String>,
+    pub pose: Option<PoseSource>,
 }
 
 /// Visual predictive control with the field of view as a constraint (issue 10;
@@ -421,8 +418,10 @@ pub struct VpcSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlannerSpec {
-    /// `navigation` (eqs. 29–41) or `constant` (`g_cd ≡ g_cdf`, `V_cd = 0`).
-    pub kind: String,
+    /// `navigation` (eqs. 29–41) or `constant` (`g_cd ≡ g_cdf`, `V_cd = 0`). Either
+    /// kind takes the navigation keys (checked, and used by `navigation` only), so the
+    /// table is one struct with a typed `kind`, not a tagged enum.
+    pub kind: DesiredKind,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kappa: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -537,7 +536,7 @@ pub struct ScenarioSpec {
     pub description: Option<String>,
     /// `rhc`, `passivity`, `ibvs`, `pbvs` or `vpc`; `rhc` when an `[rhc]` table is present, else `passivity`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub controller: Option<String>,
+    pub controller: Option<ControllerKind>,
     pub camera: CameraSpec,
     pub target: TargetSpec,
     pub initial: InitialSpec,

@@ -577,3 +577,44 @@ fn limits_are_read_and_checked() {
     let e = lim("v_max = 1.0\nw_max = 1.0\nv_norm = 2.0").unwrap_err();
     assert!(e.to_string().contains("v_norm"), "{e}");
 }
+
+/// Every named choice is a serde enum: an unknown name is serde's error at the key,
+/// with the names the enum knows (no table of them kept beside it).
+#[test]
+fn choices_name_the_key_and_every_name_the_enum_knows() {
+    let reason = |replace: &str, by: &str| {
+        let e = with(replace, by).expect_err("expected an error");
+        format!("{}: {}", e.path, e.reason)
+    };
+    assert_eq!(
+        reason("controller = \"rhc\"", "controller = \"pid\""),
+        "controller: must be one of \"rhc\", \"passivity\", \"ibvs\", \"pbvs\" or \"vpc\", got \"pid\""
+    );
+    assert_eq!(
+        reason("kind = \"navigation\"", "kind = \"astar\""),
+        "planner.kind: must be \"navigation\" or \"constant\", got \"astar\""
+    );
+    assert_eq!(
+        reason("kind = \"navigation\"", ""),
+        "planner.kind: is required"
+    );
+    assert_eq!(
+        reason("[target]\n", "[target]\nfeedforward = \"guessed\"\n"),
+        "target.feedforward: must be one of \"none\", \"estimated\" or \"known\", got \"guessed\""
+    );
+    assert_eq!(
+        reason("[rhc]", "[ibvs]\ninteraction = \"median\"\n\n[rhc]"),
+        "ibvs.interaction: must be one of \"current\", \"desired\" or \"mean\", got \"median\""
+    );
+    assert_eq!(
+        reason("[rhc]", "[pbvs]\npose = \"gps\"\n\n[rhc]"),
+        "pbvs.pose: must be \"observer\" or \"pnp\", got \"gps\""
+    );
+    // `constant` still takes (and checks) the navigation keys.
+    let constant = SEED.replacen("kind = \"navigation\"", "kind = \"constant\"", 1);
+    let s = Scenario::from_toml_str(&constant.replacen("kappa = 1.0", "kappa = 3.0", 1)).unwrap();
+    assert_eq!(s.desired, DesiredKind::Constant);
+    assert_eq!(s.navigation.kappa, 3.0);
+    let e = Scenario::from_toml_str(&constant.replacen("kappa = 1.0", "kappa = -1.0", 1));
+    assert_eq!(e.unwrap_err().path, "planner.kappa");
+}
