@@ -28,6 +28,24 @@ G_CD = {
 }
 
 
+def _started(s, desired):
+    """The bounded solver of ``s`` on the command map ``G_CD[desired]``, started at the
+    scenario's initial error poses (returned), and its two CasADi references on the
+    solver's own bounds: the same problem, and the bounds as hard constraints."""
+    solver = _core.BoundedRhcSolver(s._core)
+    m, r_d = solver.limits()
+    n = np.array(solver.norm_limits())  # (inf, inf), the reference's default, without norm bounds
+    g_cd, v_cd = G_CD[desired]
+    solver.set_command_map(0.0, g_cd, v_cd, np.zeros(6))
+    w = reference.Weights.of(s)
+    same = reference.CasadiBoundedRhc(w, solver.steps, m, r_d, norm_bounds=n)
+    hard = reference.CasadiBoundedRhc(w, solver.steps, m, r_d, hard=True, norm_bounds=n)
+    g_ec = np.linalg.solve(s.goal_pose, s.initial_pose)
+    g_ee = pose([0.05, -0.03, 0.1], [0.2, 0.1, -0.3])
+    solver.init(0.0, g_ec, g_ee)
+    return solver, same, hard, (g_ec, g_ee)
+
+
 @pytest.mark.parametrize("name", list(G_CD))
 def test_bounded_cgmres_tracks_the_ipopt_optimum(bounded, name):
     """The C/GMRES sequence of the bounded problem is IPOPT's optimum of the same
@@ -38,17 +56,9 @@ def test_bounded_cgmres_tracks_the_ipopt_optimum(bounded, name):
     observer half, unconstrained, settles more slowly than without bounds (rel 3e-3 at
     t = 0.1 s, 2e-5 from t = 0.5 s): GMRES(5) runs on the joint system, whose camera block
     the barrier makes stiff. So the whole sequence is compared once settled."""
-    solver = _core.BoundedRhcSolver(bounded._core)
-    m, r_d = solver.limits()
-    g_cd, v_cd = G_CD[name]
-    solver.set_command_map(0.0, g_cd, v_cd, np.zeros(6))
+    solver, same, hard, (g_ec, g_ee) = _started(bounded, name)
+    m, _ = solver.limits()
     a, b = solver.command_map()
-    w = reference.Weights.of(bounded)
-    same = reference.CasadiBoundedRhc(w, solver.steps, m, r_d)
-    hard = reference.CasadiBoundedRhc(w, solver.steps, m, r_d, hard=True)
-    g_ec = np.linalg.solve(bounded.goal_pose, bounded.initial_pose)
-    g_ee = pose([0.05, -0.03, 0.1], [0.2, 0.1, -0.3])
-    solver.init(0.0, g_ec, g_ee)
     found = []
     for k in range(1001):
         t = k * DT
@@ -121,19 +131,11 @@ def test_norm_bounded_cgmres_tracks_the_ipopt_optimum(bounded, axes_too):
     eliminated: ``−r_d √(n² − ‖w‖²)``), the norm bounds active, never broken; and it is
     close to the optimum with the bounds as hard constraints while they are active."""
     s = _norm_scenario(bounded, axes_too)
-    solver = _core.BoundedRhcSolver(s._core)
-    m, r_d = solver.limits()
+    solver, same, hard, (g_ec, g_ee) = _started(s, "tilted desired frame, moving")
+    m, _ = solver.limits()
     n = np.array(solver.norm_limits())
     assert np.all(n == [0.4, 1.2]) and (np.all(np.isinf(m)) != axes_too)
-    g_cd, v_cd = G_CD["tilted desired frame, moving"]
-    solver.set_command_map(0.0, g_cd, v_cd, np.zeros(6))
     a, b = solver.command_map()
-    w = reference.Weights.of(s)
-    same = reference.CasadiBoundedRhc(w, solver.steps, m, r_d, norm_bounds=n)
-    hard = reference.CasadiBoundedRhc(w, solver.steps, m, r_d, hard=True, norm_bounds=n)
-    g_ec = np.linalg.solve(s.goal_pose, s.initial_pose)
-    g_ee = pose([0.05, -0.03, 0.1], [0.2, 0.1, -0.3])
-    solver.init(0.0, g_ec, g_ee)
 
     def ratios(inputs):
         y = inputs[:, :6] @ a.T + b

@@ -4,7 +4,7 @@
 
 use nalgebra::Vector3;
 
-use crate::camera::Camera;
+use crate::camera::{Camera, FeatureModel};
 use crate::control::CostWeights;
 use crate::error_system::Vector12;
 
@@ -21,6 +21,15 @@ pub(crate) fn seed_points() -> Vec<Vector3<f64>> {
         Vector3::new(-0.1, -0.1, 0.0),
         Vector3::new(0.1, -0.1, 0.0),
     ]
+}
+
+/// The seed camera and points with the seed's side of the camera (`z < 0` in front).
+pub(crate) fn seed_model() -> FeatureModel {
+    FeatureModel {
+        camera: seed_camera(),
+        points: seed_points(),
+        depth_sign: -1.0,
+    }
 }
 
 /// Cost weights with every entry distinct (no symmetry hides a transposed index), for

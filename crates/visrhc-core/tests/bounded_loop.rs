@@ -4,6 +4,7 @@
 
 use visrhc_core::diagram::{simulate, Choices};
 use visrhc_core::scenario::{ControllerKind, DesiredKind, Scenario};
+use visrhc_core::sim::metrics::LimitsMetrics;
 use visrhc_core::sim::{Metrics, RunStatus};
 
 const BOUNDED: &str = include_str!("../../../scenarios/seed_bounded.toml");
@@ -16,6 +17,20 @@ fn run(mode: &str, controller: ControllerKind) -> Metrics {
         desired: Some(DesiredKind::Constant),
     };
     simulate(&s, choices).unwrap().metrics
+}
+
+/// The bounded run `lb` keeps its command inside the bounds, which are active (its
+/// ratio just below 1), so the loop's saturation never acts; the saturated run `ls`
+/// breaks them more than `broken` times over.
+fn kept_and_broken(lb: &LimitsMetrics, ls: &LimitsMetrics, broken: f64) {
+    assert!(lb.max_command_ratio < 1.0, "{}", lb.max_command_ratio);
+    assert!(
+        lb.max_command_ratio > 0.99,
+        "the bounds are active: {}",
+        lb.max_command_ratio
+    );
+    assert_eq!(lb.saturated_fraction, 0.0);
+    assert!(ls.max_command_ratio > broken, "{}", ls.max_command_ratio);
 }
 
 /// The bounded RHC's own command never breaks a bound (the loop's saturation never
@@ -31,14 +46,7 @@ fn bounded_rhc_keeps_the_bounds_and_beats_saturation() {
     }
     let (lb, ls) = (b.limits.as_ref().unwrap(), s.limits.as_ref().unwrap());
     assert_eq!((lb.enforced_by, ls.enforced_by), ("problem", "saturation"));
-    assert!(lb.max_command_ratio < 1.0, "{}", lb.max_command_ratio);
-    assert!(
-        lb.max_command_ratio > 0.99,
-        "the bounds are active: {}",
-        lb.max_command_ratio
-    );
-    assert_eq!(lb.saturated_fraction, 0.0);
-    assert!(ls.max_command_ratio > 5.0, "{}", ls.max_command_ratio);
+    kept_and_broken(lb, ls, 5.0);
     assert_eq!(b.solver.as_ref().unwrap().fallbacks, 0);
     assert!(
         b.integrated_cost < 0.8 * s.integrated_cost,
@@ -111,14 +119,7 @@ fn bounded_rhc_keeps_norm_bounds() {
         let s = run_norm("saturate", axes_too);
         assert_eq!(b.status, RunStatus::Ok, "{}", b.status_detail);
         let (lb, ls) = (b.limits.as_ref().unwrap(), s.limits.as_ref().unwrap());
-        assert!(lb.max_command_ratio < 1.0, "{}", lb.max_command_ratio);
-        assert!(
-            lb.max_command_ratio > 0.99,
-            "active: {}",
-            lb.max_command_ratio
-        );
-        assert_eq!(lb.saturated_fraction, 0.0);
-        assert!(ls.max_command_ratio > 3.0, "{}", ls.max_command_ratio);
+        kept_and_broken(lb, ls, 3.0);
         assert!(ls.saturated_fraction > 0.1);
         assert!(b.convergence_time_s.is_some());
         // The applied command, in both modes, keeps ‖v‖ ≤ 0.4 and ‖ω‖ ≤ 1.2 (the bounded

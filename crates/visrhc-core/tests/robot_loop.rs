@@ -8,7 +8,7 @@ use visrhc_core::diagram::{simulate, Choices};
 use visrhc_core::lie::Pose;
 use visrhc_core::robot::to_pose;
 use visrhc_core::scenario::Scenario;
-use visrhc_core::sim::RunStatus;
+use visrhc_core::sim::{RunStatus, SimResult};
 
 const UR5E_SEED: &str = include_str!("../../../scenarios/ur5e_seed.toml");
 
@@ -19,6 +19,13 @@ fn with(replacements: &[(&str, &str)]) -> String {
 /// The checked scenario of [`with`].
 fn scenario_with(replacements: &[(&str, &str)]) -> Scenario {
     Scenario::from_toml_str(&with(replacements)).unwrap()
+}
+
+/// [`scenario_with`] and its run with the scenario's own choices.
+fn run_with(replacements: &[(&str, &str)]) -> (Scenario, SimResult) {
+    let s = scenario_with(replacements);
+    let r = simulate(&s, Choices::default()).unwrap();
+    (s, r)
 }
 
 fn pose_at(col: &[f64], k: usize) -> nalgebra::Matrix4<f64> {
@@ -97,11 +104,10 @@ fn the_ur5e_carries_the_seed_task_within_its_limits_and_follows_the_free_camera(
 fn a_singular_arm_stops_the_run_with_the_fault_and_its_time() {
     // The run's manipulability falls from 0.0458 to 0.0419 m³: a singular threshold in
     // between stops it; the damping (on below 0.05) was applied until then.
-    let s = scenario_with(&[(
+    let (s, r) = run_with(&[(
         "[robot.hand_eye]",
         "[robot.dls]\ndamping_threshold = 0.05\nsingular_threshold = 0.044\n\n[robot.hand_eye]",
     )]);
-    let r = simulate(&s, Choices::default()).unwrap();
     let m = &r.metrics;
     assert_eq!(m.status, RunStatus::RobotFault);
     assert!(
@@ -388,11 +394,10 @@ fn with_latency_and_its_compensation_the_arm_still_follows_the_free_camera() {
     // time and replays the stored camera twists, on an arm the twists J_c q̇ its joints
     // produced. Undamped and unscaled, the arm's camera then follows the free camera of
     // the same scene with the same latency as closely as without latency.
-    let s = scenario_with(&[(
+    let (s, r) = run_with(&[(
         "[simulation]\n",
         "[simulation]\nlatency = 0.02\nlatency_compensation = true\n",
     )]);
-    let r = simulate(&s, Choices::default()).unwrap();
     assert_eq!(
         r.metrics.status,
         RunStatus::Ok,

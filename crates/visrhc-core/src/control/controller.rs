@@ -9,7 +9,7 @@ use crate::camera::FeatureModel;
 use crate::control::ibvs::IbvsController;
 use crate::control::passivity::PassivityController;
 use crate::control::pbvs::PbvsController;
-use crate::control::rhc::RhcController;
+use crate::control::rhc::{RhcController, RhcStep};
 use crate::control::rhc_problem::bounded::{BoundedRhcProblem, CommandMap};
 use crate::control::rhc_problem::HeldTarget;
 use crate::control::vpc::VpcController;
@@ -70,6 +70,17 @@ pub struct ControlStep {
     pub residual: f64,
     /// The step applied the CLF fallback instead of the solver's input.
     pub fallback: bool,
+}
+
+impl From<RhcStep> for ControlStep {
+    /// The loop's view of a receding horizon update (its GMRES count left out).
+    fn from(step: RhcStep) -> Self {
+        Self {
+            u: step.u,
+            residual: step.residual,
+            fallback: step.fallback,
+        }
+    }
 }
 
 impl Controller {
@@ -144,22 +155,8 @@ impl Controller {
                 residual: f64::NAN,
                 fallback: false,
             },
-            Self::Rhc(c) => {
-                let step = c.update(t, err);
-                ControlStep {
-                    u: step.u,
-                    residual: step.residual,
-                    fallback: step.fallback,
-                }
-            }
-            Self::RhcBounded(c) => {
-                let step = c.update(t, err);
-                ControlStep {
-                    u: step.u,
-                    residual: step.residual,
-                    fallback: step.fallback,
-                }
-            }
+            Self::Rhc(c) => c.update(t, err).into(),
+            Self::RhcBounded(c) => c.update(t, err).into(),
             Self::Ibvs(c) => {
                 let v =
                     c.law

@@ -233,17 +233,9 @@ impl IbvsController {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::camera::FeatureModel;
-    use crate::test_fixtures::{seed_camera, seed_points};
+    use crate::test_fixtures::seed_model as model;
     use nalgebra::Vector3;
 
-    fn model() -> FeatureModel {
-        FeatureModel {
-            camera: seed_camera(),
-            points: seed_points(),
-            depth_sign: -1.0,
-        }
-    }
 
     /// `λ L(s, Z)` at the true depth is the project's own image Jacobian (eq. 33) for
     /// the camera body velocity: `ḟ = J_L V` with `V = −Ad(g⁻¹) V_wc` (eq. 2).

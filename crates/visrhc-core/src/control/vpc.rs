@@ -267,16 +267,9 @@ impl VpcController {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_fixtures::{seed_camera, seed_points};
+    use crate::test_fixtures::seed_model as model;
     use std::f64::consts::FRAC_PI_2;
 
-    fn model() -> FeatureModel {
-        FeatureModel {
-            camera: seed_camera(),
-            points: seed_points(),
-            depth_sign: -1.0,
-        }
-    }
 
     fn seed_poses() -> (Pose, Pose) {
         (
