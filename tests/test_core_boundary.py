@@ -77,3 +77,32 @@ def test_servo_step_and_plan_path_are_typed(seed):
     path = visrhc.plan_path(seed, duration=0.01)
     assert isinstance(path, visrhc.PlannedPath)
     assert path.g_cd.shape == (len(path.t), 4, 4) and path.status["phi_monotone"]
+
+
+CHOICE_CASES = {
+    "controller": (('controller = "rhc"', 'controller = "pid"'),
+                   'controller: must be one of "rhc", "passivity", "ibvs", "pbvs" or "vpc", got "pid"'),
+    "planner_kind": (('kind = "navigation"', 'kind = "astar"'),
+                     'planner.kind: must be "navigation" or "constant", got "astar"'),
+    "planner_kind_missing": (('kind = "navigation"\n', ""), "planner.kind: is required"),
+    "feedforward": (("[target]\n", '[target]\nfeedforward = "guessed"\n'),
+                    'target.feedforward: must be one of "none", "estimated" or "known", got "guessed"'),
+    "interaction": (("[rhc]", '[ibvs]\ninteraction = "median"\n\n[rhc]'),
+                    'ibvs.interaction: must be one of "current", "desired" or "mean", got "median"'),
+    "pbvs_pose": (("[rhc]", '[pbvs]\npose = "gps"\n\n[rhc]'),
+                  'pbvs.pose: must be "observer" or "pnp", got "gps"'),
+}
+
+
+@pytest.mark.parametrize("case", list(CHOICE_CASES))
+def test_an_unknown_choice_is_one_cli_line_listing_the_known_names(case, seed_text, tmp_path: Path, capsys):
+    """The named choices are serde enums: the CLI's one line names the key, every name
+    the enum knows and the name given, in the user's words."""
+    (old, new), message = CHOICE_CASES[case]
+    assert old in seed_text
+    path = tmp_path / f"{case}.toml"
+    path.write_text(seed_text.replace(old, new, 1))
+    assert cli.main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    captured = capsys.readouterr()
+    assert captured.err.strip().splitlines() == [f"visrhc: error: {message}"], captured.err
+    assert not (tmp_path / "out").exists()
