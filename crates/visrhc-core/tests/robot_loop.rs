@@ -32,6 +32,18 @@ fn pose_at(col: &[f64], k: usize) -> nalgebra::Matrix4<f64> {
     nalgebra::Matrix4::from_row_slice(&col[16 * k..16 * (k + 1)])
 }
 
+/// The largest distance (m) between the positions of two logged `g_co` columns over
+/// their first `n` samples.
+fn worst_position_gap(g: &[f64], other: &[f64], n: usize) -> f64 {
+    (0..n)
+        .map(|k| {
+            (pose_at(g, k) - pose_at(other, k))
+                .fixed_view::<3, 1>(0, 3)
+                .norm()
+        })
+        .fold(0.0, f64::max)
+}
+
 #[test]
 fn the_ur5e_carries_the_seed_task_within_its_limits_and_follows_the_free_camera() {
     let s = Scenario::from_toml_str(UR5E_SEED).unwrap();
@@ -87,13 +99,7 @@ fn the_ur5e_carries_the_seed_task_within_its_limits_and_follows_the_free_camera(
     assert!(free.log.column("q").unwrap().is_empty());
     assert!(free.log.column("manipulability").unwrap()[0].is_nan());
     let gf = free.log.column("g_co").unwrap();
-    let worst = (0..r.log.len())
-        .map(|k| {
-            (pose_at(g, k) - pose_at(gf, k))
-                .fixed_view::<3, 1>(0, 3)
-                .norm()
-        })
-        .fold(0.0, f64::max);
+    let worst = worst_position_gap(g, gf, r.log.len());
     assert!(worst > 0.0 && worst < 1e-4, "{worst}");
     assert!(
         (m.convergence_time_s.unwrap() - free.metrics.convergence_time_s.unwrap()).abs() < 0.05
@@ -414,13 +420,7 @@ fn with_latency_and_its_compensation_the_arm_still_follows_the_free_camera() {
         r.log.column("g_co").unwrap(),
         free.log.column("g_co").unwrap(),
     );
-    let worst = (0..r.log.len())
-        .map(|k| {
-            (pose_at(g, k) - pose_at(gf, k))
-                .fixed_view::<3, 1>(0, 3)
-                .norm()
-        })
-        .fold(0.0, f64::max);
+    let worst = worst_position_gap(g, gf, r.log.len());
     assert!(worst > 0.0 && worst < 1e-4, "{worst}");
     let (tc, tf) = (
         r.metrics.convergence_time_s.unwrap(),

@@ -236,7 +236,6 @@ mod tests {
     use crate::test_fixtures::seed_model as model;
     use nalgebra::Vector3;
 
-
     /// `λ L(s, Z)` at the true depth is the project's own image Jacobian (eq. 33) for
     /// the camera body velocity: `ḟ = J_L V` with `V = −Ad(g⁻¹) V_wc` (eq. 2).
     #[test]

@@ -270,7 +270,6 @@ mod tests {
     use crate::test_fixtures::seed_model as model;
     use std::f64::consts::FRAC_PI_2;
 
-
     fn seed_poses() -> (Pose, Pose) {
         (
             Pose::from_parts(Vector3::new(0.2, 0.2, -1.35), Vector3::zeros()),
