@@ -204,20 +204,25 @@ mod tests {
         assert_eq!(none.oldest(), Twist::zeros());
     }
 
+    /// The seed's true pose `g_co(0)`, the seed features seen from it and their exact image.
+    fn seen_from_the_seed_pose() -> (Pose, FeatureModel, Vec<Vector2<f64>>) {
+        let (cam, pts) = (seed_camera(), seed_points());
+        let truth = Pose::from_parts(Vector3::new(0.2, 0.2, -1.35), Vector3::zeros());
+        let mut f = vec![Vector2::zeros(); pts.len()];
+        cam.project_into(&truth, &pts, -1.0, &mut f).unwrap();
+        (truth, FeatureModel::seen_from(cam, pts, &truth), f)
+    }
+
     /// With the true pose fixed, u_e = K_e e_e drives ḡ_co to g_co (eq. 8).
     #[test]
     fn observer_converges_from_an_initial_error_with_the_camera_still() {
-        let (cam, pts) = (seed_camera(), seed_points());
-        let truth = Pose::from_parts(Vector3::new(0.2, 0.2, -1.35), Vector3::zeros());
+        let (truth, model, f) = seen_from_the_seed_pose();
         let start = Pose::from_parts(
             Vector3::new(0.25, 0.15, -1.2),
             Vector3::new(0.05, -0.08, 0.2),
         );
-        let mut obs = VisualMotionObserver::new(start, pts.len());
-        let model = FeatureModel::seen_from(cam, pts.clone(), &truth);
+        let mut obs = VisualMotionObserver::new(start, model.len());
         assert_eq!(model.depth_sign, -1.0);
-        let mut f = vec![Vector2::zeros(); 4];
-        cam.project_into(&truth, &pts, -1.0, &mut f).unwrap();
         for _ in 0..3000 {
             let e_e = obs.estimation_error(&model, &f).unwrap();
             obs.propagate(&Twist::zeros(), &(e_e * 3.25), 0.002);
@@ -234,17 +239,13 @@ mod tests {
     /// here; 2 points: rank 4, so the estimate converges only on what they show).
     #[test]
     fn observer_converges_with_features_hidden() {
-        let (cam, pts) = (seed_camera(), seed_points());
-        let truth = Pose::from_parts(Vector3::new(0.2, 0.2, -1.35), Vector3::zeros());
+        let (truth, model, mut f) = seen_from_the_seed_pose();
         let start = Pose::from_parts(
             Vector3::new(0.23, 0.17, -1.3),
             Vector3::new(0.02, -0.03, 0.05),
         );
-        let model = FeatureModel::seen_from(cam, pts.clone(), &truth);
-        let mut f = vec![Vector2::zeros(); 4];
-        cam.project_into(&truth, &pts, -1.0, &mut f).unwrap();
         f[3] = Vector2::new(1e3, -1e3); // never used
-        let mut obs = VisualMotionObserver::new(start, pts.len());
+        let mut obs = VisualMotionObserver::new(start, model.len());
         let visible = [true, true, true, false];
         for _ in 0..5000 {
             let e_e = obs.estimation_error_visible(&model, &f, &visible).unwrap();
@@ -256,7 +257,7 @@ mod tests {
             "{err:?}"
         );
         // Two hidden: the two visible image points are matched exactly.
-        let mut obs = VisualMotionObserver::new(start, pts.len());
+        let mut obs = VisualMotionObserver::new(start, model.len());
         f[2] = Vector2::new(f64::NAN, f64::NAN);
         let visible = [true, true, false, false];
         let e0 = obs.estimation_error_visible(&model, &f, &visible).unwrap();
