@@ -38,20 +38,26 @@ fn passivity_run_of_the_seed_scenario_converges() {
     assert!(m.max_orthonormality_error < 1e-12);
 }
 
+/// `V` (logged) never rises by more than the share `rel` of itself (plus 1e-15) from one
+/// sample to the next.
+fn never_rises(v: &[f64], rel: f64) {
+    for k in 1..v.len() {
+        assert!(
+            v[k] <= v[k - 1] * (1.0 + rel) + 1e-15,
+            "V rose at k = {k}: {} -> {}",
+            v[k - 1],
+            v[k]
+        );
+    }
+}
+
 /// Eq. 16: with V_wo = 0, V̇ = −xᵀKx ≤ 0. The sampled loop holds u over δ, so V may
 /// only rise by the discretization error, O(δ²) per step relative to V.
 #[test]
 fn energy_never_rises_under_the_passivity_law() {
     let r = simulate(&seed_with(&[]), PASSIVITY).unwrap();
     let v = &r.log.column("V").unwrap();
-    for k in 1..v.len() {
-        assert!(
-            v[k] <= v[k - 1] * (1.0 + 1e-9) + 1e-15,
-            "V rose at k = {k}: {} -> {}",
-            v[k - 1],
-            v[k]
-        );
-    }
+    never_rises(v, 1e-9);
     assert!(v[v.len() - 1] < 1e-12 * v[0]);
 }
 
@@ -64,14 +70,7 @@ fn energy_never_rises_with_an_initial_estimation_error() {
     let r = simulate(&s, PASSIVITY).unwrap();
     let v = &r.log.column("V").unwrap();
     assert!(v[0] > 0.01);
-    for k in 1..v.len() {
-        assert!(
-            v[k] <= v[k - 1] * (1.0 + 1e-6) + 1e-15,
-            "V rose at k = {k}: {} -> {}",
-            v[k - 1],
-            v[k]
-        );
-    }
+    never_rises(v, 1e-6);
 }
 
 /// The observer (eqs. 4–8) recovers g_co from an initial estimation error while the
