@@ -46,6 +46,18 @@ def _started(s, desired):
     return solver, same, hard, (g_ec, g_ee)
 
 
+def _closed_loop(solver, g_ec, g_ee, samples=1001):
+    """The solver's closed loop from the error poses: every sample's index, time, input
+    (asserted not the fallback) and the error poses one period on, where the solver's
+    sequence is compared with IPOPT's."""
+    for k in range(samples):
+        t = k * DT
+        step = solver.update(t, g_ec, g_ee)
+        assert not step["fallback"], t
+        g_ec, g_ee = error_step(g_ec, g_ee, step["u"], DT)
+        yield k, t, step["u"], (g_ec, g_ee)
+
+
 @pytest.mark.parametrize("name", list(G_CD))
 def test_bounded_cgmres_tracks_the_ipopt_optimum(bounded, name):
     """The C/GMRES sequence of the bounded problem is IPOPT's optimum of the same
@@ -56,18 +68,13 @@ def test_bounded_cgmres_tracks_the_ipopt_optimum(bounded, name):
     observer half, unconstrained, settles more slowly than without bounds (rel 3e-3 at
     t = 0.1 s, 2e-5 from t = 0.5 s): GMRES(5) runs on the joint system, whose camera block
     the barrier makes stiff. So the whole sequence is compared once settled."""
-    solver, same, hard, (g_ec, g_ee) = _started(bounded, name)
+    solver, same, hard, start = _started(bounded, name)
     m, _ = solver.limits()
     a, b = solver.command_map()
     found = []
-    for k in range(1001):
-        t = k * DT
-        step = solver.update(t, g_ec, g_ee)
-        assert not step["fallback"], t
-        u = step["u"]
+    for k, t, u, (g_ec, g_ee) in _closed_loop(solver, *start):
         y = a @ u[:6] + b
         assert np.all(np.abs(y) < m), (t, y / m)
-        g_ec, g_ee = error_step(g_ec, g_ee, u, DT)
         if k in (50, 250, 500, 1000):
             z = _core.RhcSolver.prediction_state(g_ec, g_ee)
             horizon = solver.horizon(t + DT)
@@ -131,7 +138,7 @@ def test_norm_bounded_cgmres_tracks_the_ipopt_optimum(bounded, axes_too):
     eliminated: ``−r_d √(n² − ‖w‖²)``), the norm bounds active, never broken; and it is
     close to the optimum with the bounds as hard constraints while they are active."""
     s = _norm_scenario(bounded, axes_too)
-    solver, same, hard, (g_ec, g_ee) = _started(s, "tilted desired frame, moving")
+    solver, same, hard, start = _started(s, "tilted desired frame, moving")
     m, _ = solver.limits()
     n = np.array(solver.norm_limits())
     assert np.all(n == [0.4, 1.2]) and (np.all(np.isinf(m)) != axes_too)
@@ -143,13 +150,8 @@ def test_norm_bounded_cgmres_tracks_the_ipopt_optimum(bounded, axes_too):
                           np.max(np.linalg.norm(y.reshape(-1, 2, 3), axis=2) / n, axis=1))
 
     found = []
-    for k in range(1001):
-        t = k * DT
-        step = solver.update(t, g_ec, g_ee)
-        assert not step["fallback"], t
-        u = step["u"]
+    for k, t, u, (g_ec, g_ee) in _closed_loop(solver, *start):
         assert ratios(u[None, :])[0] < 1.0, t
-        g_ec, g_ee = error_step(g_ec, g_ee, u, DT)
         if k in (50, 100, 250, 500, 1000):
             z = _core.RhcSolver.prediction_state(g_ec, g_ee)
             horizon = solver.horizon(t + DT)
