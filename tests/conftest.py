@@ -30,6 +30,14 @@ def rel_diff(a, b):
     return np.linalg.norm(a - b) / np.linalg.norm(b)
 
 
+def close_to(mine, best, t, checked, tol=1e-4):
+    """Asserts the C/GMRES sequence ``mine`` is within ``tol`` (relative) of IPOPT's
+    ``best`` at ``t``, and records the gap in ``checked``."""
+    rel = rel_diff(mine, best)
+    checked.append(rel)
+    assert rel < tol, (t, rel)
+
+
 def error_step(g_ec, g_ee, u, dt, step_wo=None):
     """The error poses one sample ``dt`` on under the input ``u = [u_c; u_e]`` held over it
     (eq. 13), with the target's own step ``step_wo`` on the right when it moves."""

@@ -7,7 +7,7 @@ import pytest
 import visrhc
 from visrhc import _core, reference
 
-from .conftest import error_step, optimum, pose, rel_diff
+from .conftest import close_to, error_step, optimum, pose
 
 pytestmark = pytest.mark.skipif(not reference.available(), reason="casadi is not installed")
 
@@ -72,9 +72,7 @@ def test_cgmres_tracks_the_ipopt_optimum(seed, solver_and_reference, name):
             horizon = solver.horizon(t + DT)
             mine = solver.inputs()
             best = optimum(ref.solve(z, horizon, mine))
-            rel = rel_diff(mine, best)
-            checked.append(rel)
-            assert rel < 1e-4, (t, rel)
+            close_to(mine, best, t, checked)
             # The IPOPT optimum is no worse than the C/GMRES sequence, and not by much.
             j_mine, j_best = ref.cost(mine, z, horizon), ref.cost(best, z, horizon)
             assert j_best <= j_mine * (1 + 1e-12)
@@ -162,9 +160,7 @@ def test_cgmres_tracks_the_ipopt_optimum_with_a_moving_target(seed, moving_refer
             horizon = solver.horizon(t + DT)
             mine = solver.inputs()
             best = optimum(moving_reference.solve(z, horizon, mine, target=target))
-            rel = rel_diff(mine, best)
-            checked.append(rel)
-            assert rel < 1e-4, (t, rel)
+            close_to(mine, best, t, checked)
             j_mine = moving_reference.cost(mine, z, horizon, target)
             j_best = moving_reference.cost(best, z, horizon, target)
             assert j_best <= j_mine * (1 + 1e-12)

@@ -17,7 +17,7 @@ import visrhc
 from visrhc import _core, reference_vpc
 from visrhc.registry import CONTROLLERS
 
-from .conftest import optimum, rel_diff
+from .conftest import close_to, optimum
 
 DT = 0.002
 
@@ -110,9 +110,7 @@ def test_cgmres_tracks_the_ipopt_optimum(seed, reference, start):
             horizon = solver.horizon(t + DT)
             mine = solver.inputs()
             best = optimum(reference.solve(x, horizon, goal, warm_start=mine))
-            rel = rel_diff(mine, best)
-            checked.append(rel)
-            assert rel < 1e-4, (t, rel)
+            close_to(mine, best, t, checked)
             j_mine, j_best = reference.cost(mine, x, horizon, goal), reference.cost(best, x, horizon, goal)
             assert j_best <= j_mine * (1 + 1e-12)
             assert j_mine - j_best <= 1e-7 * j_best
