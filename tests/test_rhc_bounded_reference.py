@@ -9,7 +9,7 @@ import pytest
 import visrhc
 from visrhc import _core, reference
 
-from .conftest import SEED_BOUNDED, pose
+from .conftest import SEED_BOUNDED, error_step, optimum, pose, rel_diff
 
 pytestmark = pytest.mark.skipif(not reference.available(), reason="casadi is not installed")
 
@@ -28,6 +28,36 @@ G_CD = {
 }
 
 
+def _started(s, desired):
+    """The bounded solver of ``s`` on the command map ``G_CD[desired]``, started at the
+    scenario's initial error poses (returned), and its two CasADi references on the
+    solver's own bounds: the same problem, and the bounds as hard constraints."""
+    solver = _core.BoundedRhcSolver(s._core)
+    m, r_d = solver.limits()
+    n = np.array(solver.norm_limits())  # (inf, inf), the reference's default, without norm bounds
+    g_cd, v_cd = G_CD[desired]
+    solver.set_command_map(0.0, g_cd, v_cd, np.zeros(6))
+    w = reference.Weights.of(s)
+    same = reference.CasadiBoundedRhc(w, solver.steps, m, r_d, norm_bounds=n)
+    hard = reference.CasadiBoundedRhc(w, solver.steps, m, r_d, hard=True, norm_bounds=n)
+    g_ec = np.linalg.solve(s.goal_pose, s.initial_pose)
+    g_ee = pose([0.05, -0.03, 0.1], [0.2, 0.1, -0.3])
+    solver.init(0.0, g_ec, g_ee)
+    return solver, same, hard, (g_ec, g_ee)
+
+
+def _closed_loop(solver, g_ec, g_ee, samples=1001):
+    """The solver's closed loop from the error poses: every sample's index, time, input
+    (asserted not the fallback) and the error poses one period on, where the solver's
+    sequence is compared with IPOPT's."""
+    for k in range(samples):
+        t = k * DT
+        step = solver.update(t, g_ec, g_ee)
+        assert not step["fallback"], t
+        g_ec, g_ee = error_step(g_ec, g_ee, step["u"], DT)
+        yield k, t, step["u"], (g_ec, g_ee)
+
+
 @pytest.mark.parametrize("name", list(G_CD))
 def test_bounded_cgmres_tracks_the_ipopt_optimum(bounded, name):
     """The C/GMRES sequence of the bounded problem is IPOPT's optimum of the same
@@ -38,41 +68,25 @@ def test_bounded_cgmres_tracks_the_ipopt_optimum(bounded, name):
     observer half, unconstrained, settles more slowly than without bounds (rel 3e-3 at
     t = 0.1 s, 2e-5 from t = 0.5 s): GMRES(5) runs on the joint system, whose camera block
     the barrier makes stiff. So the whole sequence is compared once settled."""
-    solver = _core.BoundedRhcSolver(bounded._core)
-    m, r_d = solver.limits()
-    g_cd, v_cd = G_CD[name]
-    solver.set_command_map(0.0, g_cd, v_cd, np.zeros(6))
+    solver, same, hard, start = _started(bounded, name)
+    m, _ = solver.limits()
     a, b = solver.command_map()
-    w = reference.Weights.of(bounded)
-    same = reference.CasadiBoundedRhc(w, solver.steps, m, r_d)
-    hard = reference.CasadiBoundedRhc(w, solver.steps, m, r_d, hard=True)
-    g_ec = np.linalg.solve(bounded.goal_pose, bounded.initial_pose)
-    g_ee = pose([0.05, -0.03, 0.1], [0.2, 0.1, -0.3])
-    solver.init(0.0, g_ec, g_ee)
     found = []
-    for k in range(1001):
-        t = k * DT
-        step = solver.update(t, g_ec, g_ee)
-        assert not step["fallback"], t
-        u = step["u"]
+    for k, t, u, (g_ec, g_ee) in _closed_loop(solver, *start):
         y = a @ u[:6] + b
         assert np.all(np.abs(y) < m), (t, y / m)
-        g_ec = visrhc.se3_exp(-u[:6] * DT) @ g_ec
-        g_ee = visrhc.se3_exp(-u[6:] * DT) @ g_ee
         if k in (50, 250, 500, 1000):
             z = _core.RhcSolver.prediction_state(g_ec, g_ee)
             horizon = solver.horizon(t + DT)
             mine = solver.inputs()
             ratio = np.max(np.abs(mine[:, :6] @ a.T + b) / m)
-            best, stats = same.solve(z, horizon, a, b, mine)
-            assert stats["success"], stats["return_status"]
-            rel = np.linalg.norm(mine - best) / np.linalg.norm(best)
+            best = optimum(same.solve(z, horizon, a, b, mine))
+            rel = rel_diff(mine, best)
             j_mine, j_best = same.cost(mine, z, horizon, a, b), same.cost(best, z, horizon, a, b)
-            strict, hstats = hard.solve(z, horizon, a, b, mine)
-            assert hstats["success"], hstats["return_status"]
-            rel_hard = np.linalg.norm(mine - strict) / np.linalg.norm(strict)
+            strict = optimum(hard.solve(z, horizon, a, b, mine))
+            rel_hard = rel_diff(mine, strict)
             hard_ratio = np.max(np.abs(strict[:, :6] @ a.T + b) / m)
-            rel_c = np.linalg.norm(mine[:, :6] - best[:, :6]) / np.linalg.norm(best[:, :6])
+            rel_c = rel_diff(mine[:, :6], best[:, :6])
             found.append((t, ratio, rel_c, rel, rel_hard, hard_ratio))
             assert rel_c < 1e-3, (t, rel_c)
             assert rel < (1e-2 if k < 250 else 1e-3), (t, rel)
@@ -124,19 +138,11 @@ def test_norm_bounded_cgmres_tracks_the_ipopt_optimum(bounded, axes_too):
     eliminated: ``−r_d √(n² − ‖w‖²)``), the norm bounds active, never broken; and it is
     close to the optimum with the bounds as hard constraints while they are active."""
     s = _norm_scenario(bounded, axes_too)
-    solver = _core.BoundedRhcSolver(s._core)
-    m, r_d = solver.limits()
+    solver, same, hard, start = _started(s, "tilted desired frame, moving")
+    m, _ = solver.limits()
     n = np.array(solver.norm_limits())
     assert np.all(n == [0.4, 1.2]) and (np.all(np.isinf(m)) != axes_too)
-    g_cd, v_cd = G_CD["tilted desired frame, moving"]
-    solver.set_command_map(0.0, g_cd, v_cd, np.zeros(6))
     a, b = solver.command_map()
-    w = reference.Weights.of(s)
-    same = reference.CasadiBoundedRhc(w, solver.steps, m, r_d, norm_bounds=n)
-    hard = reference.CasadiBoundedRhc(w, solver.steps, m, r_d, hard=True, norm_bounds=n)
-    g_ec = np.linalg.solve(s.goal_pose, s.initial_pose)
-    g_ee = pose([0.05, -0.03, 0.1], [0.2, 0.1, -0.3])
-    solver.init(0.0, g_ec, g_ee)
 
     def ratios(inputs):
         y = inputs[:, :6] @ a.T + b
@@ -144,25 +150,17 @@ def test_norm_bounded_cgmres_tracks_the_ipopt_optimum(bounded, axes_too):
                           np.max(np.linalg.norm(y.reshape(-1, 2, 3), axis=2) / n, axis=1))
 
     found = []
-    for k in range(1001):
-        t = k * DT
-        step = solver.update(t, g_ec, g_ee)
-        assert not step["fallback"], t
-        u = step["u"]
+    for k, t, u, (g_ec, g_ee) in _closed_loop(solver, *start):
         assert ratios(u[None, :])[0] < 1.0, t
-        g_ec = visrhc.se3_exp(-u[:6] * DT) @ g_ec
-        g_ee = visrhc.se3_exp(-u[6:] * DT) @ g_ee
         if k in (50, 100, 250, 500, 1000):
             z = _core.RhcSolver.prediction_state(g_ec, g_ee)
             horizon = solver.horizon(t + DT)
             mine = solver.inputs()
-            best, stats = same.solve(z, horizon, a, b, mine)
-            assert stats["success"], stats["return_status"]
-            strict, hstats = hard.solve(z, horizon, a, b, mine)
-            assert hstats["success"], hstats["return_status"]
-            rel_c = np.linalg.norm(mine[:, :6] - best[:, :6]) / np.linalg.norm(best[:, :6])
-            rel = np.linalg.norm(mine - best) / np.linalg.norm(best)
-            rel_hard = np.linalg.norm(mine - strict) / np.linalg.norm(strict)
+            best = optimum(same.solve(z, horizon, a, b, mine))
+            strict = optimum(hard.solve(z, horizon, a, b, mine))
+            rel_c = rel_diff(mine[:, :6], best[:, :6])
+            rel = rel_diff(mine, best)
+            rel_hard = rel_diff(mine, strict)
             j_mine, j_best = same.cost(mine, z, horizon, a, b), same.cost(best, z, horizon, a, b)
             found.append((t, ratios(mine).max(), ratios(strict).max(), rel_c, rel, rel_hard))
             # Measured: camera half 5.6e-3 at t = 0.1 s settling to 1e-3 at 0.2 s, 2e-4 from

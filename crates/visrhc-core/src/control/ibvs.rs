@@ -15,40 +15,20 @@
 use nalgebra::{Matrix2x6, Matrix6, Vector2, Vector6};
 
 use crate::camera::FeatureModel;
+use crate::choices::choices;
 use crate::error::{require_positive, FieldError};
 use crate::lie::{Pose, Twist};
 use crate::linalg::pinv_sym6_apply;
 
-/// Which interaction matrix `L̂` the law inverts (Chaumette & Hutchinson 2006, Sec. 3.3).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Interaction {
-    /// `L(s, Ẑ)`: the measured features at the observer's current depth estimate.
-    Current,
-    /// `L(s*, Z*)`: the desired features at the desired depth (constant for a fixed goal).
-    Desired,
-    /// `½ (L(s, Ẑ) + L(s*, Z*))`.
-    Mean,
-}
-
-impl Interaction {
-    /// Every choice as the scenario file spells it.
-    pub const NAMES: [&'static str; 3] = ["current", "desired", "mean"];
-
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "current" => Some(Self::Current),
-            "desired" => Some(Self::Desired),
-            "mean" => Some(Self::Mean),
-            _ => None,
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Current => "current",
-            Self::Desired => "desired",
-            Self::Mean => "mean",
-        }
+choices! {
+    /// Which interaction matrix `L̂` the law inverts (Chaumette & Hutchinson 2006, Sec. 3.3).
+    Interaction {
+        /// `L(s, Ẑ)`: the measured features at the observer's current depth estimate.
+        Current = "current",
+        /// `L(s*, Z*)`: the desired features at the desired depth (constant for a fixed goal).
+        Desired = "desired",
+        /// `½ (L(s, Ẑ) + L(s*, Z*))`.
+        Mean = "mean",
     }
 }
 
@@ -253,17 +233,8 @@ impl IbvsController {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::camera::FeatureModel;
-    use crate::test_fixtures::{seed_camera, seed_points};
+    use crate::test_fixtures::seed_model as model;
     use nalgebra::Vector3;
-
-    fn model() -> FeatureModel {
-        FeatureModel {
-            camera: seed_camera(),
-            points: seed_points(),
-            depth_sign: -1.0,
-        }
-    }
 
     /// `λ L(s, Z)` at the true depth is the project's own image Jacobian (eq. 33) for
     /// the camera body velocity: `ḟ = J_L V` with `V = −Ad(g⁻¹) V_wc` (eq. 2).
