@@ -5,11 +5,6 @@ study that a rerun resumes."""
 
 import _thread
 import json
-import os
-import signal
-import subprocess
-import sys
-import textwrap
 import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -20,6 +15,8 @@ import pytest
 from visrhc import campaign as cp
 from visrhc import engine
 from visrhc.cli import main
+
+from .interrupt import interrupt_study
 
 pytest.importorskip("cv2")
 distributed = pytest.importorskip("distributed")
@@ -108,50 +105,14 @@ def test_ctrl_c_in_a_sequential_rendered_chunk_is_an_interrupt_not_a_record() ->
     assert time.monotonic() - t0 < 5.0
 
 
-INTERRUPTED = textwrap.dedent("""
-    import sys
-    from visrhc.campaign import CampaignSpec, run_campaign
-    from visrhc.engine import StudyInterrupted
-
-    def main():
-        spec = CampaignSpec.from_dict({SPEC})
-        try:
-            run_campaign(spec, sys.argv[1], workers=2, chunk_size=1, dashboard=False, figures=False)
-        except StudyInterrupted as e:
-            print(f"visrhc: {e}", file=sys.stderr)
-            return 130
-        return 0
-
-    if __name__ == "__main__":
-        sys.exit(main())
-""")
-
-
 def test_ctrl_c_stops_a_rendered_study_and_a_rerun_resumes_it(tmp_path) -> None:
     d = {"scenario": "seed_pixels_rendered", "runs": 12, "seed": 7, "controllers": ["rhc"], "desired": ["navigation"],
          "start": START, "overrides": {"simulation": {"duration": 1.0}}}
     spec = cp.CampaignSpec.from_dict(d)
-    script = tmp_path / "study.py"
-    script.write_text(INTERRUPTED.replace("{SPEC}", repr(d)))
-    out = tmp_path / "study"
-    proc = subprocess.Popen([sys.executable, str(script), str(out)], stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
-    try:
-        deadline = time.monotonic() + 120
-        while len(list(out.joinpath("chunks").glob("*.parquet"))) < 2:
-            assert proc.poll() is None, proc.stderr.read()
-            assert time.monotonic() < deadline, "the study wrote no chunk in 120 s"
-            time.sleep(0.05)
-        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C in a terminal: the whole process group
-        rc = proc.wait(timeout=30)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=10)
-    err = proc.stderr.read()
-    assert rc == 130, err
+    run = interrupt_study(tmp_path, d, wait_s=120)
+    out, err, finished = run.out, run.stderr, run.finished
+    assert run.rc == 130, err
     assert "Traceback" not in err, err
-    finished = len(list(out.joinpath("chunks").glob("*.parquet")))
     assert 2 <= finished < 12
     report = engine.run_study(spec.study(1), out, workers=2, dashboard=False, echo=None)
     assert (report.resumed, report.computed) == (finished, 12 - finished)

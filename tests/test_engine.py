@@ -14,8 +14,6 @@ import signal
 import socket
 import subprocess
 import sys
-import textwrap
-import time
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +26,8 @@ pytest.importorskip("pyarrow")
 from visrhc import campaign as cp  # noqa: E402
 from visrhc import engine  # noqa: E402
 from visrhc.store import StoreError  # noqa: E402
+
+from .interrupt import interrupt_study  # noqa: E402
 
 START = {"position_min": [-0.3, -0.35, -1.6], "position_max": [0.3, 0.35, -1.1], "tilt_max": 0.2,
          "min_fov_margin": 0.02}
@@ -81,53 +81,14 @@ def test_results_are_identical_whatever_the_workers_and_the_chunk_size(tmp_path,
         cp.run_campaign(spec, tmp_path / "two", cluster.scheduler_address, chunk_size=3, echo=None)
 
 
-INTERRUPTED = textwrap.dedent("""
-    import sys
-    from visrhc.campaign import CampaignSpec, run_campaign
-    from visrhc.engine import StudyInterrupted
-
-    def main():
-        spec = CampaignSpec.from_dict({SPEC})
-        try:
-            run_campaign(spec, sys.argv[1], workers=2, chunk_size=1, dashboard=False, figures=False)
-        except StudyInterrupted as e:
-            print(f"visrhc: {e}", file=sys.stderr)
-            return 130
-        return 0
-
-    if __name__ == "__main__":
-        sys.exit(main())
-""")
-
-
 def test_ctrl_c_stops_promptly_keeps_finished_chunks_and_a_rerun_resumes(tmp_path, cluster) -> None:
     d = {"scenario": "seed", "runs": 40, "seed": 11, "controllers": ["rhc"], "desired": ["navigation"],
          "start": START, "overrides": {"simulation": {"duration": 2.0}}}
-    script = tmp_path / "study.py"
-    script.write_text(INTERRUPTED.replace("{SPEC}", repr(d)))
-    out = tmp_path / "study"
-    proc = subprocess.Popen([sys.executable, str(script), str(out)], stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
-    try:
-        deadline = time.monotonic() + 90
-        while len(list(out.joinpath("chunks").glob("*.parquet"))) < 2:
-            assert proc.poll() is None, proc.stderr.read()
-            assert time.monotonic() < deadline, "the study wrote no chunk in 90 s"
-            time.sleep(0.05)
-        children = psutil.Process(proc.pid).children(recursive=True)
-        t0 = time.monotonic()
-        os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole process group
-        rc = proc.wait(timeout=30)
-        stopped_after = time.monotonic() - t0
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=10)
-    err = proc.stderr.read()
-    assert rc == 130, err
-    assert stopped_after < 15, stopped_after
+    run = interrupt_study(tmp_path, d)
+    out, err, finished, children = run.out, run.stderr, run.finished, run.children
+    assert run.rc == 130, err
+    assert run.stopped_after < 15, run.stopped_after
     assert "Traceback" not in err, err
-    finished = len(list(out.joinpath("chunks").glob("*.parquet")))
     assert err.strip().splitlines()[-1] == (
         f"visrhc: {out}: interrupted with {finished} of 40 chunks finished (rerun to resume)")
     assert 2 <= finished < 40

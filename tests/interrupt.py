@@ -1,0 +1,73 @@
+"""Ctrl-C of a campaign study in its own process: the one procedure of the engine's and
+the rendered campaign's interrupt tests (start, wait for finished chunks, SIGINT to the
+whole process group as a terminal sends it, collect what the study said)."""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import psutil
+
+STUDY = textwrap.dedent("""
+    import sys
+    from visrhc.campaign import CampaignSpec, run_campaign
+    from visrhc.engine import StudyInterrupted
+
+    def main():
+        spec = CampaignSpec.from_dict({SPEC})
+        try:
+            run_campaign(spec, sys.argv[1], workers=2, chunk_size=1, dashboard=False, figures=False)
+        except StudyInterrupted as e:
+            print(f"visrhc: {e}", file=sys.stderr)
+            return 130
+        return 0
+
+    if __name__ == "__main__":
+        sys.exit(main())
+""")
+
+
+@dataclass
+class Interrupted:
+    out: Path
+    rc: int
+    stderr: str
+    finished: int
+    """Chunks on disk after the study stopped."""
+    stopped_after: float
+    """Seconds from the SIGINT to the process's exit."""
+    children: list
+    """The study's child processes (its cluster) at the moment of the SIGINT."""
+
+
+def interrupt_study(tmp_path: Path, spec: dict, chunks: int = 2, wait_s: float = 90.0) -> Interrupted:
+    """Runs the campaign ``spec`` (a dict) on 2 workers in a new session, sends SIGINT once
+    ``chunks`` chunks are written (failing if none come within ``wait_s``), and waits for
+    the study to exit."""
+    script = tmp_path / "study.py"
+    script.write_text(STUDY.replace("{SPEC}", repr(spec)))
+    out = tmp_path / "study"
+    proc = subprocess.Popen([sys.executable, str(script), str(out)], stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + wait_s
+        while len(list(out.joinpath("chunks").glob("*.parquet"))) < chunks:
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.monotonic() < deadline, f"the study wrote no chunk in {wait_s:.0f} s"
+            time.sleep(0.05)
+        children = psutil.Process(proc.pid).children(recursive=True)
+        t0 = time.monotonic()
+        os.killpg(proc.pid, signal.SIGINT)
+        rc = proc.wait(timeout=30)
+        stopped_after = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=10)
+    finished = len(list(out.joinpath("chunks").glob("*.parquet")))
+    return Interrupted(out, rc, proc.stderr.read(), finished, stopped_after, children)
