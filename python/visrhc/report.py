@@ -13,6 +13,8 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+from visrhc.registry import is_ok, status_text
+
 
 def is_real(v: Any) -> bool:
     """Whether ``v`` is a real number (an int or a float, not a boolean)."""
@@ -60,3 +62,14 @@ def command_section(command: str | None) -> list[str]:
     if not command:
         return []
     return ["## Command", "", "```", command, "```", ""]
+
+
+def convergence_phrase(m: dict[str, Any]) -> str:
+    """How a run ended, for a report's sentences, from its metrics ``m``: its fault, or that
+    it does not converge (with the final error), or when it converges."""
+    if not is_ok(m["status"]):
+        return f"stopped with status {status_text(m['status'])} ({m.get('status_detail', '')})"
+    t = m["convergence_time_s"]
+    if t is None:
+        return f"does not converge to g_cdf (final error {m['final_position_error_m']:.2e} m)"
+    return f"converges at t = {t:.3f} s"

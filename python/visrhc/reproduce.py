@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from visrhc.registry import CONTROLLERS, DESIRED, is_ok, run_key, status_text
-from visrhc.report import command_line, command_section, markdown_table, num, text_table
+from visrhc.report import command_line, command_section, convergence_phrase, markdown_table, num, text_table
 from visrhc.reproduce_arm import arm_cells, arm_key, arm_key_of, arm_section, is_arm
 from visrhc.reproduce_limits import LIMITS_TAGS, limits_cells, limits_findings, limits_keys, limits_rows
 from visrhc.reproduce_tag import TAG_TAGS, measurement_of, tag_cells, tag_findings, tag_keys, tag_rows, tag_section
@@ -218,15 +218,6 @@ def _view_sentence(who: str, m: dict[str, Any]) -> str:
             f"(min margin {margin:.3f}, negative = outside).")
 
 
-def _convergence(m: dict[str, Any]) -> str:
-    if not is_ok(m["status"]):
-        return f"stopped with status {status_text(m['status'])} ({m.get('status_detail', '')})"
-    t = m["convergence_time_s"]
-    if t is None:
-        return f"does not converge to g_cdf (final error {m['final_position_error_m']:.2e} m)"
-    return f"converges at t = {t:.3f} s"
-
-
 def findings(comparison: dict[str, Any], controller: str) -> list[str]:
     """Sentences about one controller's pair of runs, drawn from the numbers only."""
     runs = comparison["runs"]
@@ -240,7 +231,7 @@ def findings(comparison: dict[str, Any], controller: str) -> list[str]:
     both_conv = all(is_ok(m["status"]) and m["convergence_time_s"] is not None for m in (mp, mq))
     out.append(
         ("Both converge to g_cdf (1 mm, 1e-3 rad): " if both_conv else "Against g_cdf: ")
-        + f"the proposed run {_convergence(mp)}, the previous one {_convergence(mq)}."
+        + f"the proposed run {convergence_phrase(mp)}, the previous one {convergence_phrase(mq)}."
     )
     zq = mq["depth_range_m"]
     if backs_away_once(dp):
@@ -301,7 +292,7 @@ def sensor_findings(comparison: dict[str, Any]) -> list[str]:
                 seen += f", and loses the target at t = {m['target_lost_time_s']:.3f} s"
             elif is_ok(m["status"]):
                 seen += ", and the features come back into view before the target counts as lost"
-        out.append(f"{who} {seen}; it {_convergence(m)}.")
+        out.append(f"{who} {seen}; it {convergence_phrase(m)}.")
         ideal = comparison["runs"].get(run_key(c, d))
         if ideal is not None and lost > 0.0 and all(
             m[k] == ideal["metrics"][k] for k in ("final_position_error_m", "integrated_cost", "min_fov_margin")

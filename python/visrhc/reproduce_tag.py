@@ -24,7 +24,8 @@ from __future__ import annotations
 from typing import Any
 
 from visrhc.optional import MissingDependencyError, require
-from visrhc.registry import is_ok, run_key, status_text
+from visrhc.registry import run_key
+from visrhc.report import convergence_phrase
 from visrhc.scenario import Scenario
 from visrhc.study import Cell
 
@@ -80,15 +81,6 @@ def tag_keys() -> list[str]:
     return [f"{run_key(c, d)}@{tag}" for c, d, tag in TAG_RUNS]
 
 
-def _conv(m: dict[str, Any]) -> str:
-    if not is_ok(m["status"]):
-        return f"ends with status {status_text(m['status'])} at t = {m['simulated_time_s']:.3f} s"
-    t = m["convergence_time_s"]
-    if t is None:
-        return f"does not converge (final error {1e3 * m['final_position_error_m']:.3g} mm)"
-    return f"converges at t = {t:.3f} s"
-
-
 def _lost(m: dict[str, Any]) -> str:
     lost = m["features_lost_fraction"]
     if lost == 0.0:
@@ -108,9 +100,9 @@ def tag_findings(comparison: dict[str, Any]) -> list[str]:
     mr, me = rend["metrics"], exact["metrics"]
     out = [
         f"The proposed method on the rendered tags (`rhc/navigation@tag`, scenario `{rend['scenario']}`) "
-        f"{_lost(mr)}; it {_conv(mr)}, final error {1e3 * mr['final_position_error_m']:.3g} mm and "
+        f"{_lost(mr)}; it {convergence_phrase(mr)}, final error {1e3 * mr['final_position_error_m']:.3g} mm and "
         f"{mr['final_rotation_error_rad']:.2e} rad, min FOV margin {mr['min_fov_margin']:+.4f}.",
-        f"With the same corners measured exactly (`rhc/navigation@tag_exact`) it {_conv(me)}, final error "
+        f"With the same corners measured exactly (`rhc/navigation@tag_exact`) it {convergence_phrase(me)}, final error "
         f"{1e3 * me['final_position_error_m']:.3g} mm: rendering and detection "
         + (
             f"change the convergence time by {mr['convergence_time_s'] - me['convergence_time_s']:+.3f} s."
@@ -121,7 +113,7 @@ def tag_findings(comparison: dict[str, Any]) -> list[str]:
     if prev is not None:
         mp = prev["metrics"]
         out.append(
-            f"The previous method on the rendered tags (`rhc/constant@tag`) {_lost(mp)}; it {_conv(mp)} "
+            f"The previous method on the rendered tags (`rhc/constant@tag`) {_lost(mp)}; it {convergence_phrase(mp)} "
             f"(min FOV margin {mp['min_fov_margin']:+.4f})."
         )
     out.append(
