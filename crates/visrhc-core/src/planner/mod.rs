@@ -80,6 +80,11 @@ pub struct NavigationPlanner {
     margin: f64,
     /// The camera's bounds `V_cd` is time-scaled to (module doc); `None`: no scaling.
     speed_bound: Option<TwistLimits>,
+    /// The flow time `∫ s dt` since the no-progress window started: the window is
+    /// measured in the flow's own time, so a time-scaled planner is judged by how `ϕ`
+    /// falls along its path, not by how slowly it is asked to move (wall time when
+    /// `s ≡ 1`).
+    window_flow: f64,
     status: PlannerStatus,
 }
 
@@ -173,6 +178,7 @@ impl NavigationPlanner {
             grad: vec![Vector2::zeros(); m],
             margin: f64::INFINITY,
             speed_bound: None,
+            window_flow: 0.0,
             status: PlannerStatus {
                 t: 0.0,
                 steps: 0,
@@ -249,6 +255,8 @@ impl NavigationPlanner {
         }
         self.status.t += dt;
         self.status.steps += 1;
+        // The step is taken with V_cd = s V_cd of the last commit: τ advances by s dt.
+        self.window_flow += self.status.time_scale * dt;
         if self.status.fault.is_some() {
             self.status.refused_steps += 1;
         }
@@ -357,11 +365,13 @@ impl NavigationPlanner {
                 st.stall_cause = Some(StallCause::Gradient);
             }
         }
-        // The windowed no-progress test: ϕ must fall by a share of itself every window.
+        // The windowed no-progress test: ϕ must fall by a share of itself every window
+        // of flow time (`window_flow`).
         let window = self.settings.stall_window_s;
         if first {
             st.window_start = (t, ev.phi);
-        } else if window > 0.0 && t - st.window_start.0 >= window * (1.0 - 1e-9) {
+            self.window_flow = 0.0;
+        } else if window > 0.0 && self.window_flow >= window * (1.0 - 1e-9) {
             let (_, phi0) = st.window_start;
             let fell = phi0 - ev.phi;
             if ev.phi > self.settings.stall_phi_goal
@@ -372,6 +382,7 @@ impl NavigationPlanner {
                 st.stall_cause = Some(StallCause::NoDecrease);
             }
             st.window_start = (t, ev.phi);
+            self.window_flow = 0.0;
         }
         self.v_cd = if st.stalled.is_some() {
             Twist::zeros()

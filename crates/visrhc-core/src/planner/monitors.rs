@@ -12,7 +12,7 @@ pub enum StallCause {
     /// space of `J_Lᵀ`, a spurious minimum (Theorem 2's assumption fails).
     Gradient,
     /// `ϕ` fell by less than `stall_min_decrease` of itself over a `stall_window_s`
-    /// window while above `stall_phi_goal`.
+    /// window (of flow time `∫ s dt`) while above `stall_phi_goal`.
     NoDecrease,
 }
 

@@ -31,7 +31,9 @@ pub struct NavigationSettings {
     /// `−k_cd δ ‖P∇ϕ‖² + O(δ² ‖V_cd‖²)`, and both terms vanish together (`V_cd = −k_cd
     /// J_L† P∇ϕ`), so for a stable step only rounding (≈ 1e-16 ϕ) can make it positive.
     pub monotone_tol: f64,
-    /// Window of the no-progress stall test (s): every window, `ϕ` must have fallen by
+    /// Window of the no-progress stall test (s of the planner's flow time `τ = ∫ s dt`:
+    /// wall time unless the planner is time-scaled to bounds, module doc of
+    /// `planner`, "Time scaling"): every window, `ϕ` must have fallen by
     /// at least [`Self::stall_min_decrease`] of its value at the window's start while it
     /// is above `stall_phi_goal`, else the planner has stopped (a stall the cosine test
     /// misses because `∇ϕ` is still in the range of `J_L` but `‖P∇ϕ‖` is tiny). A stop

@@ -548,3 +548,36 @@ fn time_scaled_planner_traces_the_same_path_later() {
     let end = slow.g_cd.last().unwrap();
     assert!((end.translation() - seed_g_cdf().translation()).norm() < 1e-4);
 }
+
+/// The no-progress window counts the flow's own time `τ = ∫ s dt`, not wall time: a
+/// planner slowed to a small share of the bounds (here 1 %, `s` down to about 2e-3)
+/// moves `ϕ` as the unscaled one does per unit of `τ`, so it is not a stall; over a
+/// wall-clock window of 0.5 s `ϕ` falls by less than the window's 1e-3 of itself.
+#[test]
+fn a_slow_time_scaled_planner_is_not_reported_stalled() {
+    let mut limits = seed_bounds(false);
+    limits.planner_share = 0.01;
+    let m = model(seed_camera(), seed_points(), &seed_g_cd0());
+    let mut p =
+        NavigationPlanner::new(m, seed_g_cdf(), seed_g_cd0(), NavigationSettings::default())
+            .unwrap()
+            .with_speed_bound(Some(limits));
+    let (mut slowest_window, mut phi0, mut t0) = (f64::INFINITY, p.status().phi, 0.0);
+    for k in 1..=30_000 {
+        p.advance(0.002);
+        let st = p.status();
+        assert!(st.stalled.is_none(), "{k}: {st:?}");
+        if st.t - t0 >= 0.5 - 1e-9 {
+            slowest_window = slowest_window.min((phi0 - st.phi) / phi0);
+            (phi0, t0) = (st.phi, st.t);
+        }
+    }
+    let st = p.status();
+    assert!(st.time_scale_min.unwrap() < 5e-3, "{st:?}");
+    // The wall-clock test would have fired: some 0.5 s window lost less than 1e-3 of ϕ.
+    assert!(slowest_window < 1e-3, "{slowest_window}");
+    assert!(
+        st.phi_monotone && st.always_in_view && st.fault.is_none(),
+        "{st:?}"
+    );
+}
