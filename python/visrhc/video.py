@@ -181,8 +181,8 @@ def _rendered_panel(ax: Any, result: Run, scenario: Any, idx: np.ndarray) -> Any
     d_px = pixels_of(cam, edge, sign)
     m = uv.shape[1]
     shown = np.unique(idx)
-    frames: dict[int, Any] = {}  # the frame of the sample now shown, replayed in order as frames are drawn
-    stream = camera_frames(scenario, a, shown)
+    stream = camera_frames(scenario, a, shown)  # replayed in order as the frames are drawn
+    current = None  # the CameraFrame of the sample now shown
     sample_of = np.rint(np.asarray(a["t"]) / float(scenario.period)).astype(int)
 
     pic = ax.imshow(np.zeros((h, w), dtype=np.uint8), cmap="gray", vmin=0, vmax=255, interpolation="nearest",
@@ -199,11 +199,10 @@ def _rendered_panel(ax: Any, result: Run, scenario: Any, idx: np.ndarray) -> Any
     ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.16), ncol=5, fontsize=7, frameon=False)
 
     def draw(k: int, n: int) -> None:
-        while sample_of[n] not in frames:
-            fr = next(stream)
-            frames.clear()
-            frames[fr.sample] = fr
-        fr = frames[sample_of[n]]
+        nonlocal current
+        while current is None or current.sample != sample_of[n]:
+            current = next(stream)
+        fr = current
         pic.set_data(fr.image)
         for i, line in enumerate(trails):
             line.set_data(uv[: n + 1, i, 0], uv[: n + 1, i, 1])
