@@ -11,6 +11,8 @@ from visrhc.detect import detect_tags, match_tag
 from visrhc.render import TagTarget, render_tags
 from visrhc.reproduce_tag import exact_variant
 
+from .conftest import SEED
+
 cv2 = pytest.importorskip("cv2")
 pytest.importorskip("pupil_apriltags")
 
@@ -98,12 +100,16 @@ def test_a_nearer_tag_hides_the_one_behind_it():
 def test_without_the_camera_extra_the_reproduction_leaves_the_tag_rows_out_and_says_why(monkeypatch):
     import sys
 
-    from visrhc.reproduce_tag import tag_cells, tag_keys, tag_section
+    from visrhc.reproduce_tag import missing_extra, tag_cells, tag_keys, tag_section
 
     assert [f"{c.key}@{c.tag}" for c in tag_cells(None)] == tag_keys()
     monkeypatch.setitem(sys.modules, "pupil_apriltags", None)  # import fails
     assert tag_cells(None) == []
-    (line, _) = tag_section({"scenario_path": None, "runs": {}}, [])
-    assert line.startswith("**AprilTag rows** left out:") and "pupil-apriltags" in line and "\n" not in line
+    # What the reproduction of the shipped seed records (its scenario has a path: the
+    # shipped seed.toml) and the report says.
+    why = missing_extra()
+    assert why is not None and "pupil-apriltags" in why and "\n" not in why
+    (line, _) = tag_section({"scenario_path": str(SEED), "tag_rows_left_out": why, "runs": {}}, [])
+    assert line == f"**AprilTag rows** left out: {why}."
     # A --scenario without target.tags has no tag rows, and nothing to say about them.
     assert tag_section({"scenario_path": "x.toml", "runs": {}}, []) == []

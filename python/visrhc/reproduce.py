@@ -41,7 +41,16 @@ from visrhc.registry import CONTROLLERS, DESIRED, is_ok, run_key, status_text
 from visrhc.report import command_line, command_section, convergence_phrase, markdown_table, num, text_table
 from visrhc.reproduce_arm import arm_cells, arm_key, arm_key_of, arm_section, is_arm
 from visrhc.reproduce_limits import LIMITS_TAGS, limits_cells, limits_findings, limits_keys, limits_rows
-from visrhc.reproduce_tag import TAG_TAGS, measurement_of, tag_cells, tag_findings, tag_keys, tag_rows, tag_section
+from visrhc.reproduce_tag import (
+    TAG_TAGS,
+    measurement_of,
+    missing_extra,
+    tag_cells,
+    tag_findings,
+    tag_keys,
+    tag_rows,
+    tag_section,
+)
 from visrhc.result import SimulationResult
 from visrhc.scenario import Scenario
 from visrhc.study import Cell, Outcome, Progress, run_grid
@@ -407,6 +416,8 @@ def reproduce_seed(
     extra = arm_cells() if (scenario is None if arm is None else arm) else []
     bounded = limits_cells(None if scenario is None else sc)
     tagged = tag_cells(None if scenario is None else sc) if tags else []
+    # The shipped seed's tag rows need the camera extra; without it the report says so.
+    tags_left_out = missing_extra() if tags and scenario is None else None
     runs = run_comparison(sc, controllers, jobs=jobs, progress=progress, arm=extra, limits=[*bounded, *tagged])
     if not all(run_key(c, d) in runs for c in controllers for d in DESIRED) or (
         value_in_effect(sc, "simulation.visibility") != SENSOR
@@ -423,12 +434,13 @@ def reproduce_seed(
             f"interrupted; wrote the {len(runs)} finished runs to {out_dir} (metrics and trajectories, no figures)")
     with staged_output(out_dir, force) as stage:
         comparison = _write_comparison(stage, sc, controllers, runs, command if command is not None
-                                       else _command(Path(out_dir), scenario))
+                                       else _command(Path(out_dir), scenario), tags_left_out)
     return comparison
 
 
 def _write_comparison(
-    out: Path, sc: Scenario, controllers: Sequence[str], runs: dict[str, Outcome], command: str
+    out: Path, sc: Scenario, controllers: Sequence[str], runs: dict[str, Outcome], command: str,
+    tags_left_out: str | None = None,
 ) -> dict[str, Any]:
 
     from visrhc import plots  # matplotlib only once the runs are done
@@ -490,6 +502,8 @@ def _write_comparison(
         "methods_figure": methods.name,
         "command": command,
     }
+    if tags_left_out is not None:
+        comparison["tag_rows_left_out"] = tags_left_out
     (out / "comparison.json").write_text(json.dumps(comparison, indent=2, sort_keys=False) + "\n",
                                          encoding="utf-8")
     (out / "report.md").write_text(report_markdown(comparison), encoding="utf-8")

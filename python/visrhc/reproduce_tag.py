@@ -135,7 +135,8 @@ def measurement_of(scenario: Scenario) -> str:
 
 def tag_section(comparison: dict[str, Any], sentences: list[str]) -> list[str]:
     """The report's paragraph on the tag rows (``sentences`` from :func:`tag_findings`); on
-    the shipped seed without the camera extra, the reason they are missing."""
+    the shipped seed without the camera extra, the reason they are missing (recorded by the
+    reproduction as ``comparison["tag_rows_left_out"]``)."""
     if sentences:
         return [
             "**A printed target seen by a real camera pipeline** (`target.tags`: two AprilTags at "
@@ -143,7 +144,5 @@ def tag_section(comparison: dict[str, Any], sentences: list[str]) -> list[str]:
             "a tag with a corner off the sensor is not detected). " + " ".join(sentences),
             "",
         ]
-    why = missing_extra()
-    if comparison.get("scenario_path") is None and why is not None:
-        return [f"**AprilTag rows** left out: {why}.", ""]
-    return []
+    why = comparison.get("tag_rows_left_out")
+    return [f"**AprilTag rows** left out: {why}.", ""] if why else []
