@@ -61,7 +61,7 @@
 
 use nalgebra::{SVector, Vector3, Vector6};
 
-use crate::solver::OcpProblem;
+use crate::solver::{OcpProblem, Stage};
 
 /// The number of feature points the VPC predicts (the state holds each in the camera frame).
 pub const VPC_POINTS: usize = 4;
@@ -239,33 +239,9 @@ impl OcpProblem<VPC_STATES, VPC_INPUTS> for VpcProblem {
         *out *= self.weights.terminal;
     }
 
-    fn hx(&self, t: f64, x: &VpcState, u: &Vector6<f64>, lambda: &VpcState, out: &mut VpcState) {
-        let mut hu = Vector6::zeros();
-        self.hx_hu(t, x, u, lambda, out, &mut hu);
-    }
-
-    fn hu(
-        &self,
-        t: f64,
-        x: &VpcState,
-        u: &Vector6<f64>,
-        lambda: &VpcState,
-        out: &mut Vector6<f64>,
-    ) {
-        let mut hx = VpcState::zeros();
-        self.hx_hu(t, x, u, lambda, &mut hx, out);
-    }
-
     #[inline]
-    fn hx_hu(
-        &self,
-        _t: f64,
-        x: &VpcState,
-        u: &Vector6<f64>,
-        lambda: &VpcState,
-        hx: &mut VpcState,
-        hu: &mut Vector6<f64>,
-    ) {
+    fn hx_hu(&self, s: &Stage<VPC_STATES, VPC_INPUTS>, hx: &mut VpcState, hu: &mut Vector6<f64>) {
+        let (x, u, lambda) = (s.x, s.u, s.lambda);
         self.state_cost_grad(x, hx);
         let w = Vector3::new(u[3], u[4], u[5]);
         let mut sum_l = Vector3::zeros();
@@ -388,7 +364,7 @@ mod tests {
         };
         for x in states() {
             let (mut hx, mut hu) = (VpcState::zeros(), Vector6::zeros());
-            p.hx_hu(0.0, &x, &u, &lambda, &mut hx, &mut hu);
+            p.hx_hu(&Stage::new(0.0, &x, &u, &lambda), &mut hx, &mut hu);
             let eps = 1e-6;
             for k in 0..VPC_STATES {
                 let mut e = VpcState::zeros();

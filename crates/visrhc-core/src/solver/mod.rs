@@ -2,7 +2,7 @@
 //!
 //! Autogenu-style: a finite-horizon optimal control problem is one type implementing
 //! [`OcpProblem`] — its sizes fixed at compile time as const generics (`NX` states,
-//! `NU` inputs) and four functions (state equation, terminal gradient, `H_x`, `H_u`)
+//! `NU` inputs) and three functions (state equation, terminal gradient, `H_x` with `H_u`)
 //! that write into caller-provided fixed-size outputs, so the solver's hot loop has no
 //! allocation and no dynamic dispatch. [`cgmres::Cgmres`] is the generic
 //! continuation/GMRES solver of Ohtsuka (2004), [`gmres::Gmres`] its matrix-free
@@ -13,13 +13,37 @@ pub mod gmres;
 
 use nalgebra::SVector;
 
+/// A point of the horizon at which the Hamiltonian's derivatives are taken: the
+/// arguments `(t, x, u, λ)` of `H(t, x, u, λ) = l + λᵀ f` (paper eq. 17), by reference.
+#[derive(Clone, Copy, Debug)]
+pub struct Stage<'a, const NX: usize, const NU: usize> {
+    pub t: f64,
+    pub x: &'a SVector<f64, NX>,
+    pub u: &'a SVector<f64, NU>,
+    /// The costate `λ`.
+    pub lambda: &'a SVector<f64, NX>,
+}
+
+impl<'a, const NX: usize, const NU: usize> Stage<'a, NX, NU> {
+    /// The stage `(t, x, u, λ)`.
+    #[inline]
+    pub fn new(
+        t: f64,
+        x: &'a SVector<f64, NX>,
+        u: &'a SVector<f64, NU>,
+        lambda: &'a SVector<f64, NX>,
+    ) -> Self {
+        Self { t, x, u, lambda }
+    }
+}
+
 /// A finite-horizon optimal control problem
 /// `min ∫_t^{t+T} l(τ, x, u) dτ + φ_T(x(t+T))` s.t. `ẋ = f(τ, x, u)` (paper eq. 17),
 /// described by its Hamiltonian `H = l + λᵀ f`.
 ///
 /// `NX` is the number of states and `NU` the number of inputs. Every function writes
-/// its result into `out` and must not allocate; non-finite inputs may give non-finite
-/// outputs but must not panic.
+/// its result into `out` (or `hx`, `hu`) and must not allocate; non-finite inputs may
+/// give non-finite outputs but must not panic.
 pub trait OcpProblem<const NX: usize, const NU: usize> {
     /// The state equation `ẋ = f(t, x, u)`.
     fn state_eq(
@@ -33,40 +57,16 @@ pub trait OcpProblem<const NX: usize, const NU: usize> {
     /// The terminal-cost gradient `∂φ_T/∂x (t, x)`: the costate at the end of the horizon.
     fn terminal_grad(&self, t: f64, x: &SVector<f64, NX>, out: &mut SVector<f64, NX>);
 
-    /// `H_x(t, x, u, λ) = l_x + f_xᵀ λ`.
-    fn hx(
-        &self,
-        t: f64,
-        x: &SVector<f64, NX>,
-        u: &SVector<f64, NU>,
-        lambda: &SVector<f64, NX>,
-        out: &mut SVector<f64, NX>,
-    );
+    /// `H_x = l_x + f_xᵀ λ` and `H_u = l_u + f_uᵀ λ` at the stage `s`: the solver's
+    /// backward sweep always needs both, so a problem computes them together.
+    fn hx_hu(&self, s: &Stage<NX, NU>, hx: &mut SVector<f64, NX>, hu: &mut SVector<f64, NU>);
 
-    /// `H_u(t, x, u, λ) = l_u + f_uᵀ λ`.
-    fn hu(
-        &self,
-        t: f64,
-        x: &SVector<f64, NX>,
-        u: &SVector<f64, NU>,
-        lambda: &SVector<f64, NX>,
-        out: &mut SVector<f64, NU>,
-    );
-
-    /// `H_x` and `H_u` at the same point. The solver's backward sweep always needs
-    /// both; a problem can override this to share work between them.
+    /// `H_u` alone (the zero-horizon initialization): [`OcpProblem::hx_hu`] without
+    /// its `H_x`.
     #[inline]
-    fn hx_hu(
-        &self,
-        t: f64,
-        x: &SVector<f64, NX>,
-        u: &SVector<f64, NU>,
-        lambda: &SVector<f64, NX>,
-        hx: &mut SVector<f64, NX>,
-        hu: &mut SVector<f64, NU>,
-    ) {
-        self.hx(t, x, u, lambda, hx);
-        self.hu(t, x, u, lambda, hu);
+    fn hu(&self, s: &Stage<NX, NU>, out: &mut SVector<f64, NU>) {
+        let mut hx = SVector::zeros();
+        self.hx_hu(s, &mut hx, out);
     }
 
     /// [`OcpProblem::state_eq`] for a stage of the forward pass, which may also leave
@@ -90,19 +90,15 @@ pub trait OcpProblem<const NX: usize, const NU: usize> {
     /// filled at the same `(t, x, u)`. Must give exactly what `hx_hu` gives. The
     /// default ignores `cache`.
     #[inline]
-    #[allow(clippy::too_many_arguments)]
     fn hx_hu_cached(
         &self,
-        t: f64,
-        x: &SVector<f64, NX>,
-        u: &SVector<f64, NU>,
-        lambda: &SVector<f64, NX>,
+        s: &Stage<NX, NU>,
         hx: &mut SVector<f64, NX>,
         hu: &mut SVector<f64, NU>,
         cache: &StageCache,
     ) {
         let _ = cache;
-        self.hx_hu(t, x, u, lambda, hx, hu);
+        self.hx_hu(s, hx, hu);
     }
 }
 

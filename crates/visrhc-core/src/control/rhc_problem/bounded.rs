@@ -57,7 +57,7 @@ use super::{HeldTarget, RhcProblem, Vector12};
 use crate::control::limits::TwistLimits;
 use crate::control::CostWeights;
 use crate::lie::{Pose, Twist};
-use crate::solver::{OcpProblem, StageCache};
+use crate::solver::{OcpProblem, Stage, StageCache};
 
 /// The affine map `V_wc = A u_c + b` of eq. 28 at the present sample (module doc).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -234,7 +234,8 @@ impl BoundedRhcProblem {
         let mut lambda = Vector12::zeros();
         self.inner.terminal_grad(t, z, &mut lambda);
         let mut g0 = Vector12::zeros();
-        self.inner.hu(t, z, &Vector12::zeros(), &lambda, &mut g0);
+        self.inner
+            .hu(&Stage::new(t, z, &Vector12::zeros(), &lambda), &mut g0);
         let r2 = self.inner.weights().r * 2.0;
         // H_u⁰ = 2 R u + g₀ (affine in u): the observer half is unconstrained.
         let mut u = Vector12::zeros();
@@ -316,27 +317,10 @@ impl OcpProblem<12, 12> for BoundedRhcProblem {
         self.inner.terminal_grad(t, z, out);
     }
 
-    fn hx(&self, t: f64, z: &Vector12, u: &Vector12, lambda: &Vector12, out: &mut Vector12) {
-        self.inner.hx(t, z, u, lambda, out);
-    }
-
-    fn hu(&self, t: f64, z: &Vector12, u: &Vector12, lambda: &Vector12, out: &mut Vector12) {
-        self.inner.hu(t, z, u, lambda, out);
-        self.add_bound_terms(t, u, out);
-    }
-
     #[inline]
-    fn hx_hu(
-        &self,
-        t: f64,
-        z: &Vector12,
-        u: &Vector12,
-        lambda: &Vector12,
-        hx: &mut Vector12,
-        hu: &mut Vector12,
-    ) {
-        self.inner.hx_hu(t, z, u, lambda, hx, hu);
-        self.add_bound_terms(t, u, hu);
+    fn hx_hu(&self, s: &Stage<12, 12>, hx: &mut Vector12, hu: &mut Vector12) {
+        self.inner.hx_hu(s, hx, hu);
+        self.add_bound_terms(s.t, s.u, hu);
     }
 
     #[inline]
@@ -354,16 +338,13 @@ impl OcpProblem<12, 12> for BoundedRhcProblem {
     #[inline]
     fn hx_hu_cached(
         &self,
-        t: f64,
-        z: &Vector12,
-        u: &Vector12,
-        lambda: &Vector12,
+        s: &Stage<12, 12>,
         hx: &mut Vector12,
         hu: &mut Vector12,
         cache: &StageCache,
     ) {
-        self.inner.hx_hu_cached(t, z, u, lambda, hx, hu, cache);
-        self.add_bound_terms(t, u, hu);
+        self.inner.hx_hu_cached(s, hx, hu, cache);
+        self.add_bound_terms(s.t, s.u, hu);
     }
 }
 

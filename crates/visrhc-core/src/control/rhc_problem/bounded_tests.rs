@@ -106,7 +106,7 @@ fn hu_and_hx_match_finite_differences_of_the_hamiltonian() {
         let u = input_inside(&mut rng, &p, reach);
         let lambda = Vector12::from_fn(|_, _| rng.random_range(-2.0..2.0));
         let (mut hx, mut hu) = (Vector12::zeros(), Vector12::zeros());
-        p.hx_hu(0.0, &z, &u, &lambda, &mut hx, &mut hu);
+        p.hx_hu(&Stage::new(0.0, &z, &u, &lambda), &mut hx, &mut hu);
         let (fd_hu, fd_hx) = fd_gradients(&p, &z, &u, &lambda, reach);
         for k in 0..12 {
             let (fd_u, fd_x) = (fd_hu[k], fd_hx[k]);
@@ -135,9 +135,9 @@ fn bound_terms_are_a_t_grad_p_in_h_u_only() {
         Vector12::zeros(),
         Vector12::zeros(),
     );
-    p.hx_hu(0.0, &z, &u, &lambda, &mut hx, &mut hu);
+    p.hx_hu(&Stage::new(0.0, &z, &u, &lambda), &mut hx, &mut hu);
     p.unconstrained()
-        .hx_hu(0.0, &z, &u, &lambda, &mut hx0, &mut hu0);
+        .hx_hu(&Stage::new(0.0, &z, &u, &lambda), &mut hx0, &mut hu0);
     assert_eq!(hx, hx0);
     let (g, _) = p.limits().barrier_derivatives(&p.command_map().apply(&u));
     let atg = p.command_map().a.transpose() * g;
@@ -148,8 +148,9 @@ fn bound_terms_are_a_t_grad_p_in_h_u_only() {
     // At y = 0 the barrier is flat: the bounded H_u is the unconstrained one.
     let mut u0 = input_inside(&mut rng, &p, 0.0);
     u0.fixed_rows_mut::<6>(6).fill(0.3);
-    p.hu(0.0, &z, &u0, &lambda, &mut hu);
-    p.unconstrained().hu(0.0, &z, &u0, &lambda, &mut hu0);
+    p.hu(&Stage::new(0.0, &z, &u0, &lambda), &mut hu);
+    p.unconstrained()
+        .hu(&Stage::new(0.0, &z, &u0, &lambda), &mut hu0);
     assert!((hu - hu0).norm() < 1e-15);
 }
 
@@ -173,8 +174,13 @@ fn cached_path_is_the_plain_path() {
             Vector12::zeros(),
             Vector12::zeros(),
         );
-        p.hx_hu_cached(0.0, &z, &u, &lambda, &mut hx1, &mut hu1, &cache);
-        p.hx_hu(0.0, &z, &u, &lambda, &mut hx2, &mut hu2);
+        p.hx_hu_cached(
+            &Stage::new(0.0, &z, &u, &lambda),
+            &mut hx1,
+            &mut hu1,
+            &cache,
+        );
+        p.hx_hu(&Stage::new(0.0, &z, &u, &lambda), &mut hx2, &mut hu2);
         assert_eq!((hx1, hu1), (hx2, hu2));
     }
 }
@@ -189,7 +195,7 @@ fn zero_horizon_and_hu(
     let mut lambda = Vector12::zeros();
     p.terminal_grad(0.0, z, &mut lambda);
     let mut hu = Vector12::zeros();
-    p.hu(0.0, z, &u, &lambda, &mut hu);
+    p.hu(&Stage::new(0.0, z, &u, &lambda), &mut hu);
     (u, y, lambda, hu)
 }
 
@@ -209,7 +215,7 @@ fn zero_horizon_solution_is_stationary_and_inside() {
         // How far the unconstrained optimum is outside.
         let mut hu0 = Vector12::zeros();
         p.unconstrained()
-            .hu(0.0, &z, &Vector12::zeros(), &lambda, &mut hu0);
+            .hu(&Stage::new(0.0, &z, &Vector12::zeros(), &lambda), &mut hu0);
         let u_clf = -hu0.component_div(&(weights().r * 2.0));
         if p.limits().ratio(&p.command_map().apply(&u_clf)) > 2.0 {
             outside += 1;
@@ -230,7 +236,7 @@ fn zero_horizon_solution_is_stationary_and_inside() {
     p.terminal_grad(0.0, &z, &mut lambda);
     let mut hu0 = Vector12::zeros();
     p.unconstrained()
-        .hu(0.0, &z, &Vector12::zeros(), &lambda, &mut hu0);
+        .hu(&Stage::new(0.0, &z, &Vector12::zeros(), &lambda), &mut hu0);
     let u_clf = -hu0.component_div(&(weights().r * 2.0));
     assert!((u - u_clf).norm() < 1e-7 * u_clf.norm(), "{u} vs {u_clf}");
 }
@@ -328,10 +334,10 @@ fn norm_bounds_hu_and_hx_match_finite_differences() {
         }
         let lambda = Vector12::from_fn(|_, _| rng.random_range(-2.0..2.0));
         let (mut hx, mut hu) = (Vector12::zeros(), Vector12::zeros());
-        p.hx_hu(0.0, &z, &u, &lambda, &mut hx, &mut hu);
+        p.hx_hu(&Stage::new(0.0, &z, &u, &lambda), &mut hx, &mut hu);
         let (mut hx0, mut hu0) = (Vector12::zeros(), Vector12::zeros());
         p.unconstrained()
-            .hx_hu(0.0, &z, &u, &lambda, &mut hx0, &mut hu0);
+            .hx_hu(&Stage::new(0.0, &z, &u, &lambda), &mut hx0, &mut hu0);
         assert_eq!(hx, hx0, "the bounds do not enter H_x");
         let (fd_hu, fd_hx) = fd_gradients(&p, &z, &u, &lambda, reach);
         for k in 0..12 {

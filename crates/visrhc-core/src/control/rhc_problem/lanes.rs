@@ -10,7 +10,7 @@ use super::{
     SINC_SERIES,
 };
 use crate::lie::Twist;
-use crate::solver::StageCache;
+use crate::solver::{Stage, StageCache};
 use std::ops::{Add, Mul, Neg, Sub};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -244,45 +244,33 @@ pub fn state_eq(z: &Vector12, u: &Vector12, out: &mut Vector12, cache: &mut Stag
 
 /// `H_x`, `H_u` of both subsystems (module doc of [`super`]).
 #[inline(always)]
-pub fn hx_hu(
-    k: &Weights,
-    z: &Vector12,
-    u: &Vector12,
-    lambda: &Vector12,
-    a: Angle,
-    hx: &mut Vector12,
-    hu: &mut Vector12,
-) {
-    let w = V3::load(u, 3);
-    hx_hu_with(k, z, u, w, lambda, a, hx, hu);
+pub fn hx_hu(k: &Weights, s: &Stage<12, 12>, a: Angle, hx: &mut Vector12, hu: &mut Vector12) {
+    hx_hu_with(k, s, V3::load(s.u, 3), a, hx, hu);
 }
 
 /// [`hx_hu`] with the angular velocity of the dynamics, `w_dyn`, apart from the input's
 /// (they differ by the feed-forward when the target moves).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn hx_hu_with(
     k: &Weights,
-    z: &Vector12,
-    u: &Vector12,
+    s: &Stage<12, 12>,
     w_dyn: V3,
-    lambda: &Vector12,
     a: Angle,
     hx: &mut Vector12,
     hu: &mut Vector12,
 ) {
-    let (p, r) = (V3::load(z, 0), V3::load(z, 3));
-    let (v, w_in) = (V3::load(u, 0), V3::load(u, 3));
+    let (p, r) = (V3::load(s.x, 0), V3::load(s.x, 3));
+    let (v, w_in) = (V3::load(s.u, 0), V3::load(s.u, 3));
     let w = w_dyn;
-    let (lp, lr) = (V3::load(lambda, 0), V3::load(lambda, 3));
-    let Angle { th2, b, g, s } = a;
+    let (lp, lr) = (V3::load(s.lambda, 0), V3::load(s.lambda, 3));
+    let Angle { th2, b, g, s: sc } = a;
     let half = L2::splat(0.5);
     let r_w = r.dot(&w);
     let r_l = r.dot(&lr);
     let l_w = lr.dot(&w);
     let wxl = w.cross(&lr);
     (p.scale(k.q_p2) + w.cross(&lp)).store(hx, 0);
-    let coef = k.q_r * s + L2::splat(2.0) * b * l_w - g * (r_l * r_w - th2 * l_w);
+    let coef = k.q_r * sc + L2::splat(2.0) * b * l_w - g * (r_l * r_w - th2 * l_w);
     (r.scale(coef) + wxl.scale(half) - (lr.scale(r_w) + w.scale(r_l)).scale(b)).store(hx, 3);
     (k.r2_v.mul(&v) - lp).store(hu, 0);
     let rxl = r.cross(&lr);
@@ -352,27 +340,23 @@ pub fn state_eq_moving(
 
 /// `H_x`, `H_u` of both subsystems with the held target (module doc of [`super`]).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 pub fn hx_hu_moving(
     k: &Weights,
     m: &Target,
-    z: &Vector12,
-    u: &Vector12,
-    lambda: &Vector12,
+    s: &Stage<12, 12>,
     a: Angle,
     hx: &mut Vector12,
     hu: &mut Vector12,
 ) {
-    let w = V3::load(u, 3) + m.a_w;
-    hx_hu_with(k, z, u, w, lambda, a, hx, hu);
-    let r = V3::load(z, 3);
-    let (lp, lr) = (V3::load(lambda, 0), V3::load(lambda, 3));
-    let Angle { th2, b, g, s } = a;
+    hx_hu_with(k, s, V3::load(s.u, 3) + m.a_w, a, hx, hu);
+    let r = V3::load(s.x, 3);
+    let (lp, lr) = (V3::load(s.lambda, 0), V3::load(s.lambda, 3));
+    let Angle { th2, b, g, s: sc } = a;
     let (c2, c3) = exp_terms(th2);
     let half = L2::splat(0.5);
     // λ_pᵀ R(r) b_v: J_l(r) (b_v × Rᵀ λ_p).
     let rxlp = r.cross(&lp);
-    let rt_lp = lp - rxlp.scale(s) + r.cross(&rxlp).scale(c2);
+    let rt_lp = lp - rxlp.scale(sc) + r.cross(&rxlp).scale(c2);
     let y = m.b_v.cross(&rt_lp);
     let rxy = r.cross(&y);
     let from_p = y + rxy.scale(c2) + r.cross(&rxy).scale(c3);

@@ -70,7 +70,7 @@ use nalgebra::{SVector, Vector3};
 use super::CostWeights;
 use crate::error_system::{ErrorState, Vector12};
 use crate::lie::{so3_log, Twist};
-use crate::solver::{OcpProblem, StageCache, STAGE_CACHE_LEN};
+use crate::solver::{OcpProblem, Stage, StageCache, STAGE_CACHE_LEN};
 
 /// `β` and `γ = β'/θ` switch from their Taylor series (in `θ²`) to the closed forms
 /// at `θ = 3`: there the series (30 terms; radius of convergence 2π) and the closed
@@ -364,30 +364,12 @@ impl OcpProblem<12, 12> for RhcProblem {
         *out = error_vector_of(z) * self.weights.rho;
     }
 
-    fn hx(&self, t: f64, z: &Vector12, u: &Vector12, lambda: &Vector12, out: &mut Vector12) {
-        let mut hu = Vector12::zeros();
-        self.hx_hu(t, z, u, lambda, out, &mut hu);
-    }
-
-    fn hu(&self, t: f64, z: &Vector12, u: &Vector12, lambda: &Vector12, out: &mut Vector12) {
-        let mut hx = Vector12::zeros();
-        self.hx_hu(t, z, u, lambda, &mut hx, out);
-    }
-
     #[inline]
-    fn hx_hu(
-        &self,
-        _t: f64,
-        z: &Vector12,
-        u: &Vector12,
-        lambda: &Vector12,
-        hx: &mut Vector12,
-        hu: &mut Vector12,
-    ) {
-        let a = lanes::angle_terms(&lanes::V3::load(z, 3));
+    fn hx_hu(&self, s: &Stage<12, 12>, hx: &mut Vector12, hu: &mut Vector12) {
+        let a = lanes::angle_terms(&lanes::V3::load(s.x, 3));
         match &self.target {
-            None => lanes::hx_hu(&self.lanes, z, u, lambda, a, hx, hu),
-            Some(m) => lanes::hx_hu_moving(&self.lanes, m, z, u, lambda, a, hx, hu),
+            None => lanes::hx_hu(&self.lanes, s, a, hx, hu),
+            Some(m) => lanes::hx_hu_moving(&self.lanes, m, s, a, hx, hu),
         }
     }
 
@@ -410,18 +392,15 @@ impl OcpProblem<12, 12> for RhcProblem {
     #[inline]
     fn hx_hu_cached(
         &self,
-        _t: f64,
-        z: &Vector12,
-        u: &Vector12,
-        lambda: &Vector12,
+        s: &Stage<12, 12>,
         hx: &mut Vector12,
         hu: &mut Vector12,
         cache: &StageCache,
     ) {
         let a = lanes::Angle::from_cache(cache);
         match &self.target {
-            None => lanes::hx_hu(&self.lanes, z, u, lambda, a, hx, hu),
-            Some(m) => lanes::hx_hu_moving(&self.lanes, m, z, u, lambda, a, hx, hu),
+            None => lanes::hx_hu(&self.lanes, s, a, hx, hu),
+            Some(m) => lanes::hx_hu_moving(&self.lanes, m, s, a, hx, hu),
         }
     }
 }

@@ -138,6 +138,30 @@ fn assert_central_differences(
     }
 }
 
+/// `(H_x, H_u)` at `(z, u, λ)` from `hx_hu`, checked bit for bit against `hu` alone and
+/// against the cached path (`state_eq_cached`, then `hx_hu_cached`), whose `ż` is
+/// checked against `state_eq`'s.
+fn hx_hu_every_path(
+    p: &RhcProblem,
+    z: &Vector12,
+    u: &Vector12,
+    l: &Vector12,
+) -> (Vector12, Vector12) {
+    let s = Stage::new(0.0, z, u, l);
+    let (mut hx, mut hu) = (Vector12::zeros(), Vector12::zeros());
+    p.hx_hu(&s, &mut hx, &mut hu);
+    let (mut hx2, mut hu2) = (Vector12::zeros(), Vector12::zeros());
+    p.hu(&s, &mut hu2);
+    assert_eq!(hu, hu2);
+    let (mut f, mut f2, mut cache) = (Vector12::zeros(), Vector12::zeros(), [0.0; 16]);
+    p.state_eq(0.0, z, u, &mut f);
+    p.state_eq_cached(0.0, z, u, &mut f2, &mut cache);
+    assert_eq!(f, f2);
+    p.hx_hu_cached(&s, &mut hx2, &mut hu2, &cache);
+    assert_eq!((hx, hu), (hx2, hu2));
+    (hx, hu)
+}
+
 #[test]
 fn hamiltonian_derivatives_match_central_differences() {
     let p = RhcProblem::new(weights());
@@ -151,19 +175,7 @@ fn hamiltonian_derivatives_match_central_differences() {
         let z = state(&mut rng, tc, te);
         let u = vec12(&mut rng, 2.0);
         let l = vec12(&mut rng, 5.0);
-        let (mut hx, mut hu) = (Vector12::zeros(), Vector12::zeros());
-        p.hx_hu(0.0, &z, &u, &l, &mut hx, &mut hu);
-        let (mut hx2, mut hu2) = (Vector12::zeros(), Vector12::zeros());
-        p.hx(0.0, &z, &u, &l, &mut hx2);
-        p.hu(0.0, &z, &u, &l, &mut hu2);
-        assert_eq!((hx, hu), (hx2, hu2));
-        // The forward pass's cache gives exactly the same derivatives.
-        let (mut f, mut f2, mut cache) = (Vector12::zeros(), Vector12::zeros(), [0.0; 16]);
-        p.state_eq(0.0, &z, &u, &mut f);
-        p.state_eq_cached(0.0, &z, &u, &mut f2, &mut cache);
-        assert_eq!(f, f2);
-        p.hx_hu_cached(0.0, &z, &u, &l, &mut hx2, &mut hu2, &cache);
-        assert_eq!((hx, hu), (hx2, hu2));
+        let (hx, hu) = hx_hu_every_path(&p, &z, &u, &l);
         assert_central_differences(&ham, (&z, &u, &l), (&hx, &hu), (tc, te));
     }
 }
@@ -189,7 +201,7 @@ fn two_lane_stage_functions_match_the_per_subsystem_reference() {
         let l = vec12(&mut rng, 5.0);
         let (mut f, mut hx, mut hu) = (Vector12::zeros(), Vector12::zeros(), Vector12::zeros());
         p.state_eq(0.0, &z, &u, &mut f);
-        p.hx_hu(0.0, &z, &u, &l, &mut hx, &mut hu);
+        p.hx_hu(&Stage::new(0.0, &z, &u, &l), &mut hx, &mut hu);
         let (mut f2, mut hx2, mut hu2) = (Vector12::zeros(), Vector12::zeros(), Vector12::zeros());
         for (sub, o) in subsystems(p.weights()) {
             let r = v3(&z, o + 3);
@@ -358,15 +370,9 @@ fn moving_target_hamiltonian_derivatives_match_central_differences_and_the_refer
         let z = state(&mut rng, tc, te);
         let u = vec12(&mut rng, 2.0);
         let l = vec12(&mut rng, 5.0);
-        let (mut hx, mut hu) = (Vector12::zeros(), Vector12::zeros());
-        p.hx_hu(0.0, &z, &u, &l, &mut hx, &mut hu);
-        let (mut f, mut f2, mut cache) = (Vector12::zeros(), Vector12::zeros(), [0.0; 16]);
+        let (hx, hu) = hx_hu_every_path(&p, &z, &u, &l);
+        let mut f = Vector12::zeros();
         p.state_eq(0.0, &z, &u, &mut f);
-        p.state_eq_cached(0.0, &z, &u, &mut f2, &mut cache);
-        assert_eq!(f, f2);
-        let (mut hx2, mut hu2) = (Vector12::zeros(), Vector12::zeros());
-        p.hx_hu_cached(0.0, &z, &u, &l, &mut hx2, &mut hu2, &cache);
-        assert_eq!((hx, hu), (hx2, hu2));
         if tc.max(te) < 3.0 {
             assert_central_differences(&ham, (&z, &u, &l), (&hx, &hu), (tc, te));
         }

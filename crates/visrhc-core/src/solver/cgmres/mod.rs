@@ -23,7 +23,7 @@
 use nalgebra::SVector;
 
 use super::gmres::{norm, Gmres, GmresReport};
-use super::{OcpProblem, StageCache, STAGE_CACHE_LEN};
+use super::{OcpProblem, Stage, StageCache, STAGE_CACHE_LEN};
 use crate::error::{require_positive, FieldError};
 
 /// The largest Krylov dimension used by the Newton–GMRES initialization on the full
@@ -252,7 +252,8 @@ fn residual<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize>(
         .rev()
     {
         let uv = SVector::<f64, NU>::from_column_slice(ui);
-        p.hx_hu_cached(t + i as f64 * dtau, xi, &uv, &lambda, &mut hx, &mut hu, ci);
+        let s = Stage::new(t + i as f64 * dtau, xi, &uv, &lambda);
+        p.hx_hu_cached(&s, &mut hx, &mut hu, ci);
         oi.copy_from_slice(hu.as_slice());
         lambda += hx * dtau;
     }
@@ -345,7 +346,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
         self.problem.terminal_grad(t0, x0, &mut lambda);
         let mut u = SVector::<f64, NU>::zeros();
         let mut hu = SVector::<f64, NU>::zeros();
-        self.problem.hu(t0, x0, &u, &lambda, &mut hu);
+        self.problem.hu(&Stage::new(t0, x0, &u, &lambda), &mut hu);
         let mut res = hu.norm();
         let tol = 1e-14 * (1.0 + res);
         for _ in 0..ZERO_HORIZON_NEWTON_ITERATIONS {
@@ -364,7 +365,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
                     for k in 0..NU {
                         up[k] = u[k] + h * v[k];
                     }
-                    problem.hu(t0, x0, &up, &lambda, &mut hp);
+                    problem.hu(&Stage::new(t0, x0, &up, &lambda), &mut hp);
                     for k in 0..NU {
                         out[k] = (hp[k] - hu0[k]) / h;
                     }
@@ -373,7 +374,8 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
                 d.as_mut_slice(),
             );
             let cand = u + d;
-            self.problem.hu(t0, x0, &cand, &lambda, &mut hp);
+            self.problem
+                .hu(&Stage::new(t0, x0, &cand, &lambda), &mut hp);
             let cres = hp.norm();
             if cres >= res || cres.is_nan() {
                 break; // no more progress: at rounding level (or non-finite)
@@ -398,7 +400,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
         let mut lambda = SVector::<f64, NX>::zeros();
         self.problem.terminal_grad(t0, x0, &mut lambda);
         let mut hu = SVector::<f64, NU>::zeros();
-        self.problem.hu(t0, x0, u, &lambda, &mut hu);
+        self.problem.hu(&Stage::new(t0, x0, u, &lambda), &mut hu);
         self.start_from(t0, x0, u, hu.norm())
     }
 

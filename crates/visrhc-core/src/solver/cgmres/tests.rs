@@ -37,25 +37,9 @@ impl OcpProblem<3, 2> for Lq {
     fn terminal_grad(&self, _t: f64, x: &SVector<f64, 3>, out: &mut SVector<f64, 3>) {
         *out = self.s * x;
     }
-    fn hx(
-        &self,
-        _t: f64,
-        x: &SVector<f64, 3>,
-        _u: &SVector<f64, 2>,
-        l: &SVector<f64, 3>,
-        out: &mut SVector<f64, 3>,
-    ) {
-        *out = self.q * x + self.a.transpose() * l;
-    }
-    fn hu(
-        &self,
-        _t: f64,
-        _x: &SVector<f64, 3>,
-        u: &SVector<f64, 2>,
-        l: &SVector<f64, 3>,
-        out: &mut SVector<f64, 2>,
-    ) {
-        *out = self.r * u + self.b.transpose() * l;
+    fn hx_hu(&self, s: &Stage<3, 2>, hx: &mut SVector<f64, 3>, hu: &mut SVector<f64, 2>) {
+        *hx = self.q * s.x + self.a.transpose() * s.lambda;
+        *hu = self.r * s.u + self.b.transpose() * s.lambda;
     }
 }
 
