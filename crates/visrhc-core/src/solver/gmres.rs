@@ -30,8 +30,6 @@ pub struct Gmres {
     sn: Vec<f64>,
     g: Vec<f64>,
     y: Vec<f64>,
-    /// Scratch for [`Gmres::solve`]'s initial residual.
-    r0: Vec<f64>,
 }
 
 /// `h_{k+1,k} ≤ BREAKDOWN ‖A v_k‖` counts as an exact breakdown: what is left of
@@ -92,7 +90,6 @@ impl Gmres {
             sn: vec![0.0; kmax_max],
             g: vec![0.0; kmax_max + 1],
             y: vec![0.0; kmax_max],
-            r0: vec![0.0; n_max],
         }
     }
 
@@ -104,27 +101,6 @@ impl Gmres {
     /// The largest iteration count this workspace takes.
     pub fn kmax_max(&self) -> usize {
         self.kmax_max
-    }
-
-    /// Solves `A x = b` from the initial guess in `x`, in at most `kmax` iterations
-    /// (clamped to the workspace and to `x.len()`). `apply(v, out)` writes `A v`.
-    /// Costs one extra `apply` for the initial residual.
-    pub fn solve<A: FnMut(&[f64], &mut [f64])>(
-        &mut self,
-        kmax: usize,
-        mut apply: A,
-        b: &[f64],
-        x: &mut [f64],
-    ) -> GmresReport {
-        let n = x.len().min(self.n_max).min(b.len());
-        let mut r0 = std::mem::take(&mut self.r0);
-        apply(&x[..n], &mut r0[..n]);
-        for (r, bi) in r0[..n].iter_mut().zip(b) {
-            *r = bi - *r;
-        }
-        let report = self.solve_from_residual(kmax, apply, &r0[..n], &mut x[..n]);
-        self.r0 = r0;
-        report
     }
 
     /// The GMRES correction: given `r0 = b − A x` for the current `x`, adds the
@@ -240,7 +216,24 @@ mod tests {
         (a, b)
     }
 
-    /// The operator `v ↦ A v` of a dense `A`, as `Gmres::solve` takes it.
+    /// `A x = b` from the initial guess in `x` by [`Gmres::solve_from_residual`] with
+    /// `r₀ = b − A x` (one more `apply`).
+    fn solve(
+        g: &mut Gmres,
+        kmax: usize,
+        mut apply: impl FnMut(&[f64], &mut [f64]),
+        b: &[f64],
+        x: &mut [f64],
+    ) -> GmresReport {
+        let mut r0 = vec![0.0; x.len()];
+        apply(x, &mut r0);
+        for (r, bi) in r0.iter_mut().zip(b) {
+            *r = bi - *r;
+        }
+        g.solve_from_residual(kmax, apply, &r0, x)
+    }
+
+    /// The operator `v ↦ A v` of a dense `A`, as `Gmres::solve_from_residual` takes it.
     fn matvec(a: &DMatrix<f64>) -> impl Fn(&[f64], &mut [f64]) + '_ {
         move |v, out| {
             let av = a * DVector::from_column_slice(v);
@@ -255,7 +248,7 @@ mod tests {
         let exact = a.clone().lu().solve(&b).unwrap();
         let mut g = Gmres::new(n, n);
         let mut x = vec![0.3; n];
-        let rep = g.solve(n, matvec(&a), b.as_slice(), &mut x);
+        let rep = solve(&mut g, n, matvec(&a), b.as_slice(), &mut x);
         let err = (DVector::from_column_slice(&x) - &exact).norm() / exact.norm();
         assert!(err < 1e-12, "relative error {err:e}");
         assert!(rep.residual < 1e-10 * rep.initial_residual);
@@ -269,7 +262,7 @@ mod tests {
         let mut last = f64::INFINITY;
         for k in 1..=10 {
             let mut x = vec![0.0; n];
-            let rep = g.solve(k, matvec(&a), b.as_slice(), &mut x);
+            let rep = solve(&mut g, k, matvec(&a), b.as_slice(), &mut x);
             assert_eq!(rep.iterations, k);
             let true_res = (&b - &a * DVector::from_column_slice(&x)).norm();
             assert!((rep.residual - true_res).abs() < 1e-10 * b.norm(), "k={k}");
@@ -285,7 +278,8 @@ mod tests {
         let b = [1.0; 4];
         let mut g = Gmres::new(4, 4);
         let mut x = [0.0; 4];
-        let rep = g.solve(
+        let rep = solve(
+            &mut g,
             4,
             |v, out| {
                 for i in 0..4 {
@@ -305,7 +299,13 @@ mod tests {
     fn non_finite_operator_does_not_panic() {
         let mut g = Gmres::new(3, 3);
         let mut x = [0.0; 3];
-        let rep = g.solve(3, |_, out| out.fill(f64::NAN), &[1.0, 2.0, 3.0], &mut x);
+        let rep = solve(
+            &mut g,
+            3,
+            |_, out| out.fill(f64::NAN),
+            &[1.0, 2.0, 3.0],
+            &mut x,
+        );
         assert!(!rep.residual.is_finite() || rep.iterations <= 3);
         let rep = g.solve_from_residual(3, |v, out| out.copy_from_slice(v), &[f64::NAN; 3], &mut x);
         assert_eq!(rep.iterations, 0);

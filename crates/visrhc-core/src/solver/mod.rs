@@ -14,7 +14,8 @@ pub mod gmres;
 use nalgebra::SVector;
 
 /// A point of the horizon at which the Hamiltonian's derivatives are taken: the
-/// arguments `(t, x, u, λ)` of `H(t, x, u, λ) = l + λᵀ f` (paper eq. 17), by reference.
+/// arguments `(t, x, u, λ)` of `H(t, x, u, λ) = l + λᵀ f` (paper eq. 17), by reference,
+/// and what the forward pass left for it.
 #[derive(Clone, Copy, Debug)]
 pub struct Stage<'a, const NX: usize, const NU: usize> {
     pub t: f64,
@@ -22,10 +23,13 @@ pub struct Stage<'a, const NX: usize, const NU: usize> {
     pub u: &'a SVector<f64, NU>,
     /// The costate `λ`.
     pub lambda: &'a SVector<f64, NX>,
+    /// The data [`OcpProblem::state_eq_cached`] left at the same `(t, x, u)`, if any
+    /// (the solver's backward sweep); a problem may use it instead of recomputing it.
+    pub cache: Option<&'a StageCache>,
 }
 
 impl<'a, const NX: usize, const NU: usize> Stage<'a, NX, NU> {
-    /// The stage `(t, x, u, λ)`.
+    /// The stage `(t, x, u, λ)`, without a cache.
     #[inline]
     pub fn new(
         t: f64,
@@ -33,7 +37,22 @@ impl<'a, const NX: usize, const NU: usize> Stage<'a, NX, NU> {
         u: &'a SVector<f64, NU>,
         lambda: &'a SVector<f64, NX>,
     ) -> Self {
-        Self { t, x, u, lambda }
+        Self {
+            t,
+            x,
+            u,
+            lambda,
+            cache: None,
+        }
+    }
+
+    /// The same stage with the forward pass's `cache` of its `(t, x, u)`.
+    #[inline]
+    pub fn with_cache(self, cache: &'a StageCache) -> Self {
+        Self {
+            cache: Some(cache),
+            ..self
+        }
     }
 }
 
@@ -58,7 +77,8 @@ pub trait OcpProblem<const NX: usize, const NU: usize> {
     fn terminal_grad(&self, t: f64, x: &SVector<f64, NX>, out: &mut SVector<f64, NX>);
 
     /// `H_x = l_x + f_xᵀ λ` and `H_u = l_u + f_uᵀ λ` at the stage `s`: the solver's
-    /// backward sweep always needs both, so a problem computes them together.
+    /// backward sweep always needs both, so a problem computes them together. With
+    /// and without [`Stage::cache`] the result must be exactly the same.
     fn hx_hu(&self, s: &Stage<NX, NU>, hx: &mut SVector<f64, NX>, hu: &mut SVector<f64, NU>);
 
     /// `H_u` alone (the zero-horizon initialization): [`OcpProblem::hx_hu`] without
@@ -71,8 +91,8 @@ pub trait OcpProblem<const NX: usize, const NU: usize> {
 
     /// [`OcpProblem::state_eq`] for a stage of the forward pass, which may also leave
     /// per-stage data in `cache` (anything that depends on `(t, x, u)` only) for
-    /// [`OcpProblem::hx_hu_cached`] of the same stage in the backward sweep. The
-    /// default ignores `cache`.
+    /// [`OcpProblem::hx_hu`] of the same stage in the backward sweep ([`Stage::cache`]).
+    /// The default ignores `cache`.
     #[inline]
     fn state_eq_cached(
         &self,
@@ -84,21 +104,6 @@ pub trait OcpProblem<const NX: usize, const NU: usize> {
     ) {
         let _ = cache;
         self.state_eq(t, x, u, out);
-    }
-
-    /// [`OcpProblem::hx_hu`] with the `cache` that [`OcpProblem::state_eq_cached`]
-    /// filled at the same `(t, x, u)`. Must give exactly what `hx_hu` gives. The
-    /// default ignores `cache`.
-    #[inline]
-    fn hx_hu_cached(
-        &self,
-        s: &Stage<NX, NU>,
-        hx: &mut SVector<f64, NX>,
-        hu: &mut SVector<f64, NU>,
-        cache: &StageCache,
-    ) {
-        let _ = cache;
-        self.hx_hu(s, hx, hu);
     }
 }
 

@@ -334,18 +334,6 @@ impl OcpProblem<12, 12> for BoundedRhcProblem {
     ) {
         self.inner.state_eq_cached(t, z, u, out, cache);
     }
-
-    #[inline]
-    fn hx_hu_cached(
-        &self,
-        s: &Stage<12, 12>,
-        hx: &mut Vector12,
-        hu: &mut Vector12,
-        cache: &StageCache,
-    ) {
-        self.inner.hx_hu_cached(s, hx, hu, cache);
-        self.add_bound_terms(s.t, s.u, hu);
-    }
 }
 
 /// `SVector` of 12 from a camera half and an observer half (tests and bindings).

@@ -174,13 +174,9 @@ fn cached_path_is_the_plain_path() {
             Vector12::zeros(),
             Vector12::zeros(),
         );
-        p.hx_hu_cached(
-            &Stage::new(0.0, &z, &u, &lambda),
-            &mut hx1,
-            &mut hu1,
-            &cache,
-        );
-        p.hx_hu(&Stage::new(0.0, &z, &u, &lambda), &mut hx2, &mut hu2);
+        let s = Stage::new(0.0, &z, &u, &lambda);
+        p.hx_hu(&s.with_cache(&cache), &mut hx1, &mut hu1);
+        p.hx_hu(&s, &mut hx2, &mut hu2);
         assert_eq!((hx1, hu1), (hx2, hu2));
     }
 }

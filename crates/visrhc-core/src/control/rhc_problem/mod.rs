@@ -364,9 +364,14 @@ impl OcpProblem<12, 12> for RhcProblem {
         *out = error_vector_of(z) * self.weights.rho;
     }
 
+    /// Takes `[θ², β, γ, sin θ/θ]` from the stage's cache when the forward pass left
+    /// them there ([`OcpProblem::state_eq_cached`]), else computes them.
     #[inline]
     fn hx_hu(&self, s: &Stage<12, 12>, hx: &mut Vector12, hu: &mut Vector12) {
-        let a = lanes::angle_terms(&lanes::V3::load(s.x, 3));
+        let a = match s.cache {
+            Some(c) => lanes::Angle::from_cache(c),
+            None => lanes::angle_terms(&lanes::V3::load(s.x, 3)),
+        };
         match &self.target {
             None => lanes::hx_hu(&self.lanes, s, a, hx, hu),
             Some(m) => lanes::hx_hu_moving(&self.lanes, m, s, a, hx, hu),
@@ -386,21 +391,6 @@ impl OcpProblem<12, 12> for RhcProblem {
         match &self.target {
             None => lanes::state_eq(z, u, out, cache),
             Some(m) => lanes::state_eq_moving(m, z, u, out, cache),
-        }
-    }
-
-    #[inline]
-    fn hx_hu_cached(
-        &self,
-        s: &Stage<12, 12>,
-        hx: &mut Vector12,
-        hu: &mut Vector12,
-        cache: &StageCache,
-    ) {
-        let a = lanes::Angle::from_cache(cache);
-        match &self.target {
-            None => lanes::hx_hu(&self.lanes, s, a, hx, hu),
-            Some(m) => lanes::hx_hu_moving(&self.lanes, m, s, a, hx, hu),
         }
     }
 }

@@ -84,7 +84,42 @@ fn beta_and_its_derivative_match_high_precision_values() {
     assert!((sinc(0.2499) - 0.2499f64.sqrt().sin() / 0.2499f64.sqrt()).abs() < 1e-16);
 }
 
-/// The model against the exact flow `g ← exp(−u^ dt) g` read back through `so3_log`.
+/// The model `ż = f(z, u)` against the exact flow of eq. 13 read back through `so3_log`
+/// (central differences of step 1e-5): `g ← exp(−(u + a)^ dt) g exp(b^ dt)` with the
+/// held target's feed-forward `a` and twist `b` (left and right factors commute), or
+/// `g ← exp(−u^ dt) g` without a held target.
+fn assert_model_matches_the_exact_flow(
+    p: &RhcProblem,
+    z: &Vector12,
+    u: &Vector12,
+    (tc, te): (f64, f64),
+) {
+    let (a, b) = p.target().map_or((Vector12::zeros(), Twist::zeros()), |h| {
+        (h.feedforward, h.v_wo)
+    });
+    let mut f = Vector12::zeros();
+    p.state_eq(0.0, z, u, &mut f);
+    let dt = 1e-5;
+    for o in [0, 6] {
+        let g = Pose::new(so3_exp(&v3(z, o + 3)), v3(z, o));
+        let ui = Twist::from_column_slice(&(u + a).as_slice()[o..o + 6]);
+        let flow = |s: f64| {
+            Pose::exp(&(ui * -s))
+                .compose(&g)
+                .compose(&Pose::exp(&(b * s)))
+        };
+        let (ahead, back) = (flow(dt), flow(-dt));
+        let dp = (ahead.translation() - back.translation()) / (2.0 * dt);
+        let dr = (so3_log(ahead.rotation()) - so3_log(back.rotation())) / (2.0 * dt);
+        assert!((dp - v3(&f, o)).norm() < 1e-8, "ṗ at θ = {tc}, {te}");
+        assert!(
+            (dr - v3(&f, o + 3)).norm() < 1e-7,
+            "ṙ at θ = {tc}, {te}: {dr} vs {}",
+            v3(&f, o + 3)
+        );
+    }
+}
+
 #[test]
 fn model_matches_the_exact_error_flow() {
     let p = RhcProblem::new(weights());
@@ -93,23 +128,7 @@ fn model_matches_the_exact_error_flow() {
         let (tc, te) = (tc.min(2.6), te.min(2.6));
         let z = state(&mut rng, tc, te);
         let u = vec12(&mut rng, 1.0);
-        let mut f = Vector12::zeros();
-        p.state_eq(0.0, &z, &u, &mut f);
-        let dt = 1e-5;
-        for o in [0, 6] {
-            let g = Pose::new(so3_exp(&v3(&z, o + 3)), v3(&z, o));
-            let ui = Twist::from_column_slice(&u.as_slice()[o..o + 6]);
-            let ahead = Pose::exp(&(ui * -dt)).compose(&g);
-            let back = Pose::exp(&(ui * dt)).compose(&g);
-            let dp = (ahead.translation() - back.translation()) / (2.0 * dt);
-            let dr = (so3_log(ahead.rotation()) - so3_log(back.rotation())) / (2.0 * dt);
-            assert!((dp - v3(&f, o)).norm() < 1e-8, "ṗ at θ = {tc}, {te}");
-            assert!(
-                (dr - v3(&f, o + 3)).norm() < 1e-7,
-                "ṙ at θ = {tc}, {te}: {dr} vs {}",
-                v3(&f, o + 3)
-            );
-        }
+        assert_model_matches_the_exact_flow(&p, &z, &u, (tc, te));
     }
 }
 
@@ -139,7 +158,7 @@ fn assert_central_differences(
 }
 
 /// `(H_x, H_u)` at `(z, u, λ)` from `hx_hu`, checked bit for bit against `hu` alone and
-/// against the cached path (`state_eq_cached`, then `hx_hu_cached`), whose `ż` is
+/// against the cached path (`state_eq_cached`, then `hx_hu` with the cache), whose `ż` is
 /// checked against `state_eq`'s.
 fn hx_hu_every_path(
     p: &RhcProblem,
@@ -157,7 +176,7 @@ fn hx_hu_every_path(
     p.state_eq(0.0, z, u, &mut f);
     p.state_eq_cached(0.0, z, u, &mut f2, &mut cache);
     assert_eq!(f, f2);
-    p.hx_hu_cached(&s, &mut hx2, &mut hu2, &cache);
+    p.hx_hu(&s.with_cache(&cache), &mut hx2, &mut hu2);
     assert_eq!((hx, hu), (hx2, hu2));
     (hx, hu)
 }
@@ -321,33 +340,17 @@ fn exp_coefficients_match_their_closed_forms() {
 }
 
 /// Eq. 13 with `V_wo ≠ 0`: the model with a held target against the exact flow
-/// `g ← exp(−(u + a)^ dt) g exp(b^ dt)` (left and right factors commute).
+/// `g ← exp(−(u + a)^ dt) g exp(b^ dt)`.
 #[test]
 fn moving_target_model_matches_the_exact_error_flow() {
     let mut rng = ChaCha8Rng::seed_from_u64(31);
     for (tc, te) in angles(&mut rng) {
         let p = moving(&mut rng);
-        let held = *p.target().unwrap();
+        assert!(p.target().is_some());
         let (tc, te) = (tc.min(2.6), te.min(2.6));
         let z = state(&mut rng, tc, te);
         let u = vec12(&mut rng, 1.0);
-        let mut f = Vector12::zeros();
-        p.state_eq(0.0, &z, &u, &mut f);
-        let dt = 1e-5;
-        for o in [0, 6] {
-            let g = Pose::new(so3_exp(&v3(&z, o + 3)), v3(&z, o));
-            let ui = Twist::from_column_slice(&(u + held.feedforward).as_slice()[o..o + 6]);
-            let flow = |s: f64| {
-                Pose::exp(&(ui * -s))
-                    .compose(&g)
-                    .compose(&Pose::exp(&(held.v_wo * s)))
-            };
-            let (ahead, back) = (flow(dt), flow(-dt));
-            let dp = (ahead.translation() - back.translation()) / (2.0 * dt);
-            let dr = (so3_log(ahead.rotation()) - so3_log(back.rotation())) / (2.0 * dt);
-            assert!((dp - v3(&f, o)).norm() < 1e-8, "ṗ at θ = {tc}, {te}");
-            assert!((dr - v3(&f, o + 3)).norm() < 1e-7, "ṙ at θ = {tc}, {te}");
-        }
+        assert_model_matches_the_exact_flow(&p, &z, &u, (tc, te));
     }
 }
 

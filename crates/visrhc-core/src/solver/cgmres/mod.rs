@@ -252,8 +252,8 @@ fn residual<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize>(
         .rev()
     {
         let uv = SVector::<f64, NU>::from_column_slice(ui);
-        let s = Stage::new(t + i as f64 * dtau, xi, &uv, &lambda);
-        p.hx_hu_cached(&s, &mut hx, &mut hu, ci);
+        let s = Stage::new(t + i as f64 * dtau, xi, &uv, &lambda).with_cache(ci);
+        p.hx_hu(&s, &mut hx, &mut hu);
         oi.copy_from_slice(hu.as_slice());
         lambda += hx * dtau;
     }
