@@ -438,6 +438,21 @@ def reproduce_seed(
     return comparison
 
 
+def _run_entry(r: Outcome, **extra: Any) -> dict[str, Any]:
+    """One run of ``comparison.json``: what ran, its compute time, metrics and the solver's
+    wall-clock update times (µs, apart from the deterministic metrics), then ``extra``
+    (the seed rows' figures and settings), then its directory."""
+    return {
+        "controller": r.cell.controller,
+        "desired_motion": r.cell.desired,
+        "compute_time_s": r.compute_time_s,
+        "metrics": r.metrics,
+        "timings": r.timings,
+        **extra,
+        "dir": run_dir(r),
+    }
+
+
 def _write_comparison(
     out: Path, sc: Scenario, controllers: Sequence[str], runs: dict[str, Outcome], command: str,
     tags_left_out: str | None = None,
@@ -470,33 +485,17 @@ def _write_comparison(
         "period_s": sc.period,
         "controllers": list(controllers),
         "runs": {
-            key: {
-                "controller": r.cell.controller,
-                "desired_motion": r.cell.desired,
-                "compute_time_s": r.compute_time_s,
-                "metrics": r.metrics,
-                # The solver's wall-clock update times (µs), apart from the deterministic metrics.
-                "timings": r.timings,
-                "derived": derived_figures(r.result),
-                "scenario": r.cell.scenario.name,
-                "visibility": value_in_effect(r.cell.scenario, "simulation.visibility"),
-                "measurement": measurement_of(r.cell.scenario),
-                "dir": run_dir(r),
-            }
+            key: _run_entry(
+                r,
+                derived=derived_figures(r.result),
+                scenario=r.cell.scenario.name,
+                visibility=value_in_effect(r.cell.scenario, "simulation.visibility"),
+                measurement=measurement_of(r.cell.scenario),
+            )
             for key, r in runs.items()
         },
         "arm_scenario": next((r.cell.tag[1] for r in arm_runs.values()), None),
-        "arm_runs": {
-            key: {
-                "controller": r.cell.controller,
-                "desired_motion": r.cell.desired,
-                "compute_time_s": r.compute_time_s,
-                "metrics": r.metrics,
-                "timings": r.timings,
-                "dir": run_dir(r),
-            }
-            for key, r in arm_runs.items()
-        },
+        "arm_runs": {key: _run_entry(r) for key, r in arm_runs.items()},
         "total_compute_time_s": sum(r.compute_time_s for r in runs.values()),
         "figures": figures,
         "methods_figure": methods.name,
