@@ -166,6 +166,26 @@ def test_the_arm_view_draws_the_chain_to_the_camera_and_the_target_where_the_sce
         np.testing.assert_allclose(geo["points"], scenario.points @ g_bo[:3, :3].T + g_bo[:3, 3], atol=1e-12)
 
 
+def test_the_3d_views_box_is_one_cube_around_every_point_labelled_in_metres():
+    # The arm's 3-D view and the video's 3-D panel share this box: the same scale on x, y, z.
+    import matplotlib.pyplot as plt
+
+    from visrhc.plots_arm import cube_axes
+
+    ax = plt.figure().add_subplot(projection="3d")
+    r = cube_axes(ax, [np.array([[0.0, 0.0, 0.0], [1.0, 0.5, 0.2]]), np.array([[0.2, 2.0, 3.0]]), np.zeros((0, 3))])
+    assert r == 1.5  # half the largest extent, z: 0 .. 3
+    np.testing.assert_allclose([ax.get_xlim(), ax.get_ylim(), ax.get_zlim()], [[-1.0, 2.0], [-0.5, 2.5], [0.0, 3.0]])
+    assert (ax.get_xlabel(), ax.get_ylabel(), ax.get_zlabel()) == ("x (m)", "y (m)", "z (m)")
+    one = plt.figure().add_subplot(projection="3d")
+    assert cube_axes(one, [np.array([0.3, -0.2, 1.0])]) == 1e-3  # one point: a 2 mm cube around it
+    np.testing.assert_allclose(one.get_zlim(), [0.999, 1.001])
+    none = plt.figure().add_subplot(projection="3d")
+    default = none.get_xlim()
+    assert cube_axes(none, []) == 1e-3 and none.get_xlim() == default and none.get_zlabel() == "z (m)"
+    plt.close("all")
+
+
 PANDA_SEED = UR5E_SEED.with_name("panda_seed.toml")
 
 

@@ -25,6 +25,25 @@ COLORS = [f"C{i}" for i in range(10)]
 Run = Any
 
 
+def cube_axes(ax: Any, points: Sequence[np.ndarray]) -> float:
+    """Sets the 3-D axes ``ax`` to one cube around all of ``points`` (arrays of rows x, y, z),
+    so that x, y and z have the same scale and angles look right, and labels them in metres.
+    Returns the cube's half-width (at least 1 mm); with no points, only the labels are set.
+    The video's 3-D panel (:mod:`visrhc.video`) draws its box the same way."""
+    rows = [np.asarray(p, dtype=float).reshape(-1, 3) for p in points]
+    allp = np.vstack([np.zeros((0, 3)), *rows])
+    r = 1e-3
+    if len(allp):
+        centre = (allp.max(axis=0) + allp.min(axis=0)) / 2
+        r = max(float(np.max(allp.max(axis=0) - allp.min(axis=0))) / 2, r)
+        for set_lim, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre, strict=True):
+            set_lim(c - r, c + r)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    return r
+
+
 def has_arm(result: Run) -> bool:
     """Whether the run rode on an arm (``robot.model`` other than ``"free"``) and logged joints."""
     setup = result.setup
@@ -115,16 +134,7 @@ def arm_view(result: Run, ax: Any = None, rows: Sequence[int] | None = None, axi
         drawn.append(chain)
         drawn.append(pts)
     ax.scatter([0.0], [0.0], [0.0], color="k", marker="s", s=20)
-    if drawn:
-        allp = np.vstack([p for p in drawn if len(p)])
-        centre = (allp.max(axis=0) + allp.min(axis=0)) / 2
-        r = max(float(np.max(allp.max(axis=0) - allp.min(axis=0))) / 2, 1e-3)
-        ax.set_xlim(centre[0] - r, centre[0] + r)
-        ax.set_ylim(centre[1] - r, centre[1] + r)
-        ax.set_zlim(centre[2] - r, centre[2] + r)
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_zlabel("z (m)")
+    cube_axes(ax, drawn)
     ax.set_title(f"{arm.name}: links, camera axis (thick) and target points (×), base frame", fontsize=9)
     ax.legend(fontsize=7, loc="upper left")
     return ax

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from visrhc.plots import COLORS, MM, Run, _units
+from visrhc.plots_arm import cube_axes
 
 FORMATS = (".gif", ".mp4")
 
@@ -256,14 +257,7 @@ def write_video(result: Run, path: str | Path, fps: float = 20.0, max_frames: in
     done3 = ax3.plot([], [], [], color="tab:blue", lw=1.5, label="camera path")[0]
     axis3 = ax3.plot([], [], [], color="tab:red", lw=2.0, label="optical axis")[0]
     cam3 = ax3.plot([], [], [], "o", color="tab:blue", ms=4)[0]
-    box = np.vstack([path3, pts])
-    c, r = (box.max(axis=0) + box.min(axis=0)) / 2, max(float(np.ptp(box, axis=0).max()) / 2, 1e-3)
-    ax3.set_xlim(c[0] - r, c[0] + r)
-    ax3.set_ylim(c[1] - r, c[1] + r)
-    ax3.set_zlim(c[2] - r, c[2] + r)
-    ax3.set_xlabel("x (m)")
-    ax3.set_ylabel("y (m)")
-    ax3.set_zlabel("z (m)")
+    r = cube_axes(ax3, [path3, pts])
     ax3.legend(loc="upper left", fontsize=7)
     name = (result.setup.name if result.setup is not None else None) or "run"
     title = fig.suptitle("")
