@@ -1,18 +1,12 @@
 """The command line: outputs, help, and one-line errors with exit code 2."""
 
 import json
-import subprocess
-import sys
 
 import pytest
 
 from visrhc.cli import main
 
-from .conftest import SEED
-
-
-def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "visrhc.cli", *args], capture_output=True, text=True)
+from .conftest import CLI_SCENARIO_ERRORS, SEED, one_error_line, run_cli, variant
 
 
 def test_run_writes_the_four_files(tmp_path):
@@ -30,26 +24,37 @@ def test_help_explains_each_command():
     assert "metrics.json" in out and "--controller" in out
 
 
-@pytest.mark.parametrize(
-    ("old", "new", "field"),
-    [
-        ("focal_length = 0.008", "focal_length = 0.008 0.1", "toml"),
-        ("focal_length = 0.008", "focal_length = [1, 2]", "camera.focal_length"),
-        ("rho = 6.5", "rho = nan", "cost.rho"),
-        ("[-0.1, 0.1, 0.0]", "[-0.1, 0.1]", "target.points[1]"),
-        ("points = [[0.1, 0.1, -0.1], [-0.1, 0.1, 0.0], [-0.1, -0.1, 0.0], [0.1, -0.1, 0.0]]", "points = []",
-         "target.points"),
-    ],
-)
+def test_a_command_takes_its_help_from_its_functions_docstring():
+    import argparse
+
+    from visrhc.cli.common import DESCRIPTION_WIDTH, add_command
+
+    def cmd_x(args):
+        """Write the thing.
+
+        Write the   thing of FILE
+        into DIR, all at once.
+        """
+
+    sub = argparse.ArgumentParser(prog="t").add_subparsers()
+    plain = add_command(sub, "x", cmd_x)
+    assert sub._choices_actions[-1].help == "write the thing"
+    assert plain.description == "Write the thing of FILE into DIR, all at once."
+    assert plain.formatter_class is argparse.HelpFormatter and plain.get_default("func") is cmd_x
+    long = "word " * 40
+    kept = add_command(sub, "y", cmd_x, description=long, epilog="example:\n  t y FILE\n")
+    assert kept.formatter_class is argparse.RawDescriptionHelpFormatter and kept.epilog == "example:\n  t y FILE\n"
+    lines = kept.description.splitlines()
+    assert len(lines) == 3 and max(map(len, lines)) <= DESCRIPTION_WIDTH and " ".join(lines) == long.strip()
+    assert "example:\n  t y FILE\n" in kept.format_help()
+
+
+@pytest.mark.parametrize(("old", "new", "field"), CLI_SCENARIO_ERRORS)
 def test_user_errors_are_one_line_with_exit_code_2(tmp_path, old, new, field):
     p = tmp_path / "bad.toml"
-    p.write_text(SEED.read_text().replace(old, new, 1))
-    r = run_cli("run", str(p), "--out", str(tmp_path / "out"))
-    assert r.returncode == 2, r.stderr
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1, r.stderr
-    assert lines[0].startswith(f"visrhc: error: {field}"), lines[0]
-    assert "Traceback" not in r.stderr
+    p.write_text(variant(SEED.read_text(), old, new))
+    line = one_error_line(run_cli("run", str(p), "--out", str(tmp_path / "out")))
+    assert line.startswith(f"visrhc: error: {field}"), line
 
 
 def test_missing_file_exit_code_2(tmp_path):
@@ -67,6 +72,5 @@ def test_unwritable_output_is_one_line_with_exit_code_2(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")
     r = run_cli("run", str(SEED), "--out", str(blocker / "out"), "--controller", "passivity", "--quiet")
-    assert r.returncode == 2, r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
-    assert r.stderr.startswith("visrhc: error: ")
+    line = one_error_line(r)
+    assert line.startswith("visrhc: error: ")

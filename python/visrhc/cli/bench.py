@@ -14,6 +14,13 @@ MAX_PROCESSES = 100
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    """Time the controller update, the planner and whole runs (distributions).
+
+    Time the C/GMRES update over thousands of states of a real closed loop (the seed's RHC run
+    with constant desired motion), the planner step, and whole seed runs, and print p50/p99/max
+    against the control period. With casadi installed, IPOPT warm-started on the same
+    discretized problem is timed too, as a ratio.
+    """
     if args.engine is not None:
         return _engine(args)
     if args.campaign is not None:
@@ -49,16 +56,7 @@ def _engine(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Adds ``visrhc bench [--scenario PATH] [--json] ...``."""
-    b = add_command(
-        sub, "bench", cmd_bench,
-        help="time the controller update, the planner and whole runs (distributions)",
-        description=(
-            "Time the C/GMRES update over thousands of states of a real closed loop (the seed's RHC run "
-            "with constant desired motion), the planner step, and whole seed runs, and print p50/p99/max "
-            "against the control period. With casadi installed, IPOPT warm-started on the same "
-            "discretized problem is timed too, as a ratio."
-        ),
-    )
+    b = add_command(sub, "bench", cmd_bench)
     b.add_argument("--scenario", help="scenario TOML or a shipped scenario's name (default: seed)")
     b.add_argument("--json", action="store_true", help="print the results as JSON")
     b.add_argument("--passes", type=bounded_int(1, MAX_PASSES), default=5, metavar="N",

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import textwrap
 
 from visrhc.cli.common import EXIT_CHUNK_FAILED, EXIT_INTERRUPTED, UserError, add_command, add_out
 from visrhc.report import command_line, text_table
@@ -34,6 +33,17 @@ def _table(summary: dict) -> str:
 
 
 def cmd_campaign(args: argparse.Namespace) -> int:
+    """Run a random-start campaign on Dask and summarize how often each method works.
+
+    Sample the initial poses of CAMPAIGN (a campaign TOML file, or the name of a shipped one such
+    as random_starts), run each with every controller x desired motion on Dask (a LocalCluster of
+    one worker process per core unless --scheduler or DASK_SCHEDULER_ADDRESS names a cluster),
+    write each finished chunk as DIR/chunks/chunk-NNNNNN.parquet, then DIR/summary.json,
+    DIR/summary.md and the figures. Rerunning the same command resumes: finished chunks are
+    skipped. Exit code 0 when the summary is written; 2 on a user error (bad campaign file, a DIR
+    holding another study, no scheduler at ADDR); 1 when a chunk raised; 130 on Ctrl-C (finished
+    chunks kept).
+    """
     from visrhc.campaign import CampaignError, run_campaign
     from visrhc.engine import ChunkFailed, EngineError, StudyInterrupted
     from visrhc.store import StoreError
@@ -65,25 +75,16 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     return 0
 
 
+EXAMPLES = """\
+example:
+  visrhc campaign random_starts --out results/campaign
+  visrhc campaign random_starts --out results/campaign --scheduler tcp://10.0.0.5:8786
+"""
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Adds ``visrhc campaign CAMPAIGN --out DIR [--scheduler ADDR] [--workers N] ...``."""
-    p = add_command(
-        sub, "campaign", cmd_campaign,
-        help="run a random-start campaign on Dask and summarize how often each method works",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        description=textwrap.fill(
-            "Sample the initial poses of CAMPAIGN (a campaign TOML file, or the name of a shipped one such as "
-            "random_starts), run each with every controller x desired motion on Dask (a LocalCluster of one "
-            "worker process per core unless --scheduler or DASK_SCHEDULER_ADDRESS names a cluster), write each "
-            "finished chunk as DIR/chunks/chunk-NNNNNN.parquet, then DIR/summary.json, DIR/summary.md and the "
-            "figures. Rerunning the same command resumes: finished chunks are skipped. Exit code 0 when the "
-            "summary is written; 2 on a user error (bad campaign file, a DIR holding another study, no "
-            "scheduler at ADDR); 1 when a chunk raised; 130 on Ctrl-C (finished chunks kept).",
-            width=94,
-        ),
-        epilog="example:\n  visrhc campaign random_starts --out results/campaign\n"
-               "  visrhc campaign random_starts --out results/campaign --scheduler tcp://10.0.0.5:8786\n",
-    )
+    p = add_command(sub, "campaign", cmd_campaign, epilog=EXAMPLES)
     p.add_argument("campaign", help="campaign TOML file or shipped campaign name (random_starts)")
     add_out(p)
     p.add_argument("--scheduler", metavar="ADDR",

@@ -1,20 +1,25 @@
 """What every command shares: the user-error type (one line, exit code 2), the parser
-whose errors are one line too, the bounded numeric options, the ``--out``/``--force``
-pair (checked before any simulation) and the terminal progress displays."""
+whose errors are one line too, a command's registration with its help taken from its
+function's docstring, the bounded numeric options, the ``--out``/``--force`` pair (checked
+before any simulation) and the terminal progress displays."""
 
 from __future__ import annotations
 
 import argparse
+import inspect
 import sys
+import textwrap
 import time
 from collections.abc import Callable
-from typing import NoReturn
+from typing import Any, NoReturn
 
 EXIT_USAGE = 2
 #: The exit code of a command stopped by Ctrl-C (128 + SIGINT), as shells report it.
 EXIT_INTERRUPTED = 130
 #: Exit code of a study stopped by a run that raised on a worker (finished work kept where it is kept).
 EXIT_CHUNK_FAILED = 1
+#: The width a command's description is filled to when its help keeps an epilog's layout.
+DESCRIPTION_WIDTH = 94
 
 
 class UserError(Exception):
@@ -49,12 +54,25 @@ def add_command(
     sub: argparse._SubParsersAction,
     name: str,
     func: Callable[[argparse.Namespace], int],
-    help: str,
-    description: str,
-    **kw: object,
+    description: str | None = None,
+    epilog: str | None = None,
 ) -> argparse.ArgumentParser:
-    """Adds the subcommand ``name`` that runs ``func(args)``; returns its parser for the options."""
-    p = sub.add_parser(name, help=help, description=description, **kw)
+    """Adds the subcommand ``name`` that runs ``func(args)``; returns its parser for the options.
+
+    The command's texts are ``func``'s docstring, as click takes them: its first line is the
+    command's line in ``visrhc --help`` (with a small first letter and no final period), the
+    paragraph after it the description of ``visrhc NAME --help`` (``description`` replaces
+    that paragraph where the text is computed, from the registry say). With an ``epilog``
+    (examples, a syntax), the raw formatter keeps the epilog's lines as written and the
+    description is filled at :data:`DESCRIPTION_WIDTH` columns here; without one, argparse
+    wraps the description to the terminal."""
+    summary, _, body = inspect.cleandoc(func.__doc__ or "").partition("\n")
+    text = " ".join((body if description is None else description).split())
+    kw: dict[str, Any] = {}
+    if epilog is not None:
+        kw = {"formatter_class": argparse.RawDescriptionHelpFormatter, "epilog": epilog}
+        text = textwrap.fill(text, width=DESCRIPTION_WIDTH)
+    p = sub.add_parser(name, help=summary[:1].lower() + summary[1:].removesuffix("."), description=text, **kw)
     p.set_defaults(func=func)
     return p
 

@@ -21,6 +21,11 @@ def cmd_moving(out: Path) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    """Rerun the paper's comparison (Figs. 4-5) and write figures and a report.
+
+    (The description of ``visrhc reproduce --help`` names the registry's controllers: see
+    :func:`register`.)
+    """
     from visrhc.reproduce import ReproductionInterrupted, reproduce_seed, summary_table
 
     out = Path(args.out)
@@ -49,7 +54,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Adds ``visrhc reproduce seed --out DIR [--scenario PATH]``."""
     p = add_command(
         sub, "reproduce", cmd_reproduce,
-        help="rerun the paper's comparison (Figs. 4-5) and write figures and a report",
         description=(
             f"Run the seed scenario with {{{', '.join(CONTROLLERS)}}} x {{{DESIRED[0]} planner, "
             f"{DESIRED[1]} desired motion}} and write DIR/fig4.png, DIR/fig5.png, DIR/methods.png "

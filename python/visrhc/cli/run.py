@@ -13,6 +13,14 @@ from visrhc.report import num
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    """Simulate one scenario and write its metrics, trajectory and figures.
+
+    Simulate SCENARIO in closed loop and write DIR/metrics.json, DIR/trajectory.npz,
+    DIR/image_plane.png and DIR/errors.png, all at once at the end (earlier results in DIR are
+    refused without --force). SCENARIO is a file or the name of a shipped scenario (seed). Exit
+    code 0 when the run completed, 1 when it stopped at a fault (the files still hold the run up
+    to the fault), 2 on a user error, 130 on Ctrl-C (the run so far is written).
+    """
     from visrhc.scenario import Scenario
     from visrhc.simulate import simulate
     from visrhc.study import interrupt_options
@@ -114,17 +122,7 @@ def summary(result: Any) -> str:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Adds ``visrhc run SCENARIO --out DIR [--controller C] [--desired D] ...``."""
-    r = add_command(
-        sub, "run", cmd_run,
-        help="simulate one scenario and write its metrics, trajectory and figures",
-        description=(
-            "Simulate SCENARIO in closed loop and write DIR/metrics.json, DIR/trajectory.npz, "
-            "DIR/image_plane.png and DIR/errors.png, all at once at the end (earlier results in DIR are "
-            "refused without --force). SCENARIO is a file or the name of a shipped scenario (seed). "
-            "Exit code 0 when the run completed, 1 when it stopped at a fault (the files still hold the "
-            "run up to the fault), 2 on a user error, 130 on Ctrl-C (the run so far is written)."
-        ),
-    )
+    r = add_command(sub, "run", cmd_run)
     r.add_argument("scenario", help="scenario TOML file, or the name of a shipped one (seed)")
     add_out(r)
     r.add_argument("--controller", choices=list(CONTROLLERS),

@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import textwrap
 from pathlib import Path
 
 from visrhc.cli.common import (
@@ -44,6 +43,15 @@ def _command(args: argparse.Namespace) -> str:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    """Run many randomly varied copies of a scenario and summarize them.
+
+    Draw N variants of SCENARIO (--vary), run each with every --controller x --desired, and write
+    DIR/runs.csv (one row per run, deterministic), DIR/timing.csv (wall-clock figures),
+    DIR/summary.json, DIR/summary.md and DIR/sweep.png, all at once at the end (earlier results in
+    DIR are refused without --force). Exit code 0 when the files are written, whatever the runs'
+    statuses; 2 on a user error (bad scenario, bad --vary spec); 130 on Ctrl-C, after writing the
+    runs that finished (summary.json says interrupted; queued runs are not run).
+    """
     from visrhc.engine import ChunkFailed, EngineError
     from visrhc.scenario import Scenario
     from visrhc.sweep import summary_table, sweep
@@ -120,21 +128,7 @@ example:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Adds ``visrhc sweep SCENARIO --out DIR --runs N [--vary SPEC ...] ...``."""
-    p = add_command(
-        sub, "sweep", cmd_sweep,
-        help="run many randomly varied copies of a scenario and summarize them",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        description=textwrap.fill(
-            "Draw N variants of SCENARIO (--vary), run each with every --controller x --desired, and write "
-            "DIR/runs.csv (one row per run, deterministic), DIR/timing.csv (wall-clock figures), "
-            "DIR/summary.json, DIR/summary.md and DIR/sweep.png, all at once at the end (earlier results in DIR "
-            "are refused without --force). Exit code 0 when the files are written, whatever the runs' "
-            "statuses; 2 on a user error (bad scenario, bad --vary spec); 130 on Ctrl-C, after writing the "
-            "runs that finished (summary.json says interrupted; queued runs are not run).",
-            width=94,
-        ),
-        epilog=SPEC_HELP,
-    )
+    p = add_command(sub, "sweep", cmd_sweep, epilog=SPEC_HELP)
     p.add_argument("scenario", help="scenario TOML file, or the name of a shipped one (seed)")
     add_out(p)
     p.add_argument("--runs", required=True, type=bounded_int(1, MAX_RUNS), metavar="N",

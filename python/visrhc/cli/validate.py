@@ -9,6 +9,12 @@ from visrhc.cli.common import EXIT_USAGE, add_command
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
+    """Check scenario files without running them.
+
+    Parse and check each scenario (a path, or the name of a shipped one). Every file is checked;
+    each failing one is named with its first problem and its field. Exit code 0 when all pass, 2
+    when any failed.
+    """
     from visrhc._core import ScenarioError
     from visrhc.scenario import Scenario
 
@@ -32,8 +38,5 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Adds ``visrhc validate SCENARIO...``."""
-    v = add_command(sub, "validate", cmd_validate, help="check scenario files without running them",
-                    description=("Parse and check each scenario (a path, or the name of a shipped one). Every file "
-                                 "is checked; each failing one is named with its first problem and "
-                                 "its field. Exit code 0 when all pass, 2 when any failed."))
+    v = add_command(sub, "validate", cmd_validate)
     v.add_argument("scenarios", nargs="+", metavar="SCENARIO")
