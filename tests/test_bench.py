@@ -2,13 +2,13 @@
 
 import json
 import math
-import subprocess
-import sys
 
 import pytest
 
 from visrhc import bench, cli, reference
 from visrhc.registry import CONTROLLERS, DESIRED
+
+from .conftest import one_error_line, run_cli
 
 
 def _well_formed(d):
@@ -57,16 +57,13 @@ def test_ipopt_timing_runs_on_the_same_problem(seed):
 
 def test_bench_engine_times_the_same_runs_three_ways_and_finds_them_identical() -> None:
     pytest.importorskip("distributed")
-    r = subprocess.run([sys.executable, "-m", "visrhc.cli", "bench", "--engine", "3", "--workers", "1",
-                        "--chunk-size", "2", "--json"], capture_output=True, text=True, timeout=600)
+    r = run_cli("bench", "--engine", "3", "--workers", "1", "--chunk-size", "2", "--json", timeout=600)
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["identical_records"] is True and (out["runs"], out["workers"], out["chunk_size"]) == (3, 1, 2)
     for k in ("sequential_runs_per_s", "threads_runs_per_s", "engine_runs_per_s", "engine_steady_runs_per_s"):
         assert math.isfinite(out[k]) and out[k] > 0.0
-    bad = subprocess.run([sys.executable, "-m", "visrhc.cli", "bench", "--engine", "0"], capture_output=True,
-                         text=True, timeout=120)
-    assert bad.returncode == 2 and bad.stderr.strip() == "visrhc: error: --engine: must be ≥ 1, got 0"
+    assert one_error_line(run_cli("bench", "--engine", "0")) == "visrhc: error: --engine: must be ≥ 1, got 0"
 
 
 def test_bench_engine_campaign_option_errors_are_one_line() -> None:
@@ -76,6 +73,4 @@ def test_bench_engine_campaign_option_errors_are_one_line() -> None:
          "visrhc: error: --campaign: nope: no such campaign file, nor a shipped campaign (shipped: "
          "random_starts, random_starts_rendered)"),
     ]:
-        bad = subprocess.run([sys.executable, "-m", "visrhc.cli", "bench", *argv], capture_output=True, text=True,
-                             timeout=120)
-        assert bad.returncode == 2 and bad.stderr.strip() == line, bad.stderr
+        assert one_error_line(run_cli("bench", *argv)) == line

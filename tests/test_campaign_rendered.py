@@ -16,6 +16,7 @@ from visrhc import campaign as cp
 from visrhc import engine
 from visrhc.cli import main
 
+from .conftest import canonical
 from .interrupt import interrupt_study
 
 pytest.importorskip("cv2")
@@ -33,11 +34,6 @@ def rendered(runs: int = 3, duration: float = 0.2, noise: float = 3.0, **kw) -> 
          "overrides": {"simulation": {"duration": duration}, "render": {"noise_sigma": noise}}}
     d.update(kw)
     return cp.CampaignSpec.from_dict(d)
-
-
-def canonical(records) -> list[str]:
-    return [json.dumps({k: v for k, v in r.items() if not k.startswith("timing.") and v is not None},
-                       sort_keys=True) for r in records]
 
 
 @pytest.fixture(scope="module")

@@ -16,6 +16,8 @@ from visrhc import campaign as cp  # noqa: E402
 from visrhc import engine  # noqa: E402
 from visrhc.cli import main  # noqa: E402
 
+from .conftest import one_error_line, run_cli, variant  # noqa: E402
+
 SMALL = textwrap.dedent("""\
     scenario = "seed"
     runs = 4
@@ -31,10 +33,6 @@ SMALL = textwrap.dedent("""\
     [overrides.simulation]
     duration = 0.3
     """)
-
-
-def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "visrhc.cli", *args], capture_output=True, text=True, timeout=300)
 
 
 def _free_port() -> int:
@@ -74,35 +72,30 @@ def test_a_campaign_runs_writes_its_summary_and_a_rerun_resumes(tmp_path) -> Non
 )
 def test_a_bad_campaign_file_is_one_line_naming_the_field_with_exit_code_2(tmp_path, old, new, message) -> None:
     spec = tmp_path / "bad.toml"
-    spec.write_text(SMALL.replace(old, new))
-    r = run_cli("campaign", str(spec), "--out", str(tmp_path / "out"))
-    assert r.returncode == 2
-    assert r.stderr.count("\n") == 1 and r.stderr.startswith("visrhc: error: ")
-    assert message in r.stderr
+    spec.write_text(variant(SMALL, old, new))
+    line = one_error_line(run_cli("campaign", str(spec), "--out", str(tmp_path / "out")))
+    assert line.startswith("visrhc: error: ") and message in line
     assert not (tmp_path / "out").exists()
 
 
 def test_a_missing_campaign_and_a_directory_of_another_study_are_exit_code_2(tmp_path) -> None:
-    r = run_cli("campaign", "no_such_campaign", "--out", str(tmp_path / "o"))
-    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "no such campaign file" in r.stderr
+    line = one_error_line(run_cli("campaign", "no_such_campaign", "--out", str(tmp_path / "o")))
+    assert "no such campaign file" in line
     other = tmp_path / "other"
     other.mkdir()
     (other / "manifest.json").write_text(json.dumps({"kind": "test", "runs": 1, "chunk_size": 1, "seed": 0,
                                                      "spec": {}}))
     spec = tmp_path / "small.toml"
     spec.write_text(SMALL)
-    r = run_cli("campaign", str(spec), "--out", str(other), "--workers", "1")
-    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
-    assert str(other) in r.stderr
+    assert str(other) in one_error_line(run_cli("campaign", str(spec), "--out", str(other), "--workers", "1"))
 
 
 def test_an_unreachable_scheduler_is_one_line_with_exit_code_2(tmp_path) -> None:
     spec = tmp_path / "small.toml"
     spec.write_text(SMALL)
     addr = f"tcp://127.0.0.1:{_free_port()}"
-    r = run_cli("campaign", str(spec), "--out", str(tmp_path / "o"), "--scheduler", addr, "--quiet")
-    assert r.returncode == 2
-    assert r.stderr.count("\n") == 1 and f"scheduler {addr}: cannot connect" in r.stderr
+    line = one_error_line(run_cli("campaign", str(spec), "--out", str(tmp_path / "o"), "--scheduler", addr, "--quiet"))
+    assert f"scheduler {addr}: cannot connect" in line
 
 
 def test_bad_engine_options_are_exit_code_2(tmp_path, capsys) -> None:

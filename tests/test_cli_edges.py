@@ -21,19 +21,7 @@ from visrhc.outdir import OutputError, check_output_dir
 from visrhc.reproduce import SENSOR_RUNS
 from visrhc.scenario import MAX_FILE_BYTES, read_bounded_text, shipped_scenarios
 
-from .conftest import SEED, SEED_BOUNDED
-
-
-def cli(*args: str, cwd: Path | None = None, timeout: float = 120) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "visrhc.cli", *args], capture_output=True, text=True,
-                          cwd=cwd, timeout=timeout)
-
-
-def one_error_line(r: subprocess.CompletedProcess[str], code: int = 2) -> str:
-    assert r.returncode == code, (r.returncode, r.stderr)
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
-    return lines[0]
+from .conftest import SEED, SEED_BOUNDED, one_error_line, run_cli
 
 
 def short(tmp_path: Path, duration: float = 0.2, **extra: str) -> Path:
@@ -52,7 +40,7 @@ def short(tmp_path: Path, duration: float = 0.2, **extra: str) -> Path:
 def test_shipped_scenarios_load_by_name_from_anywhere(tmp_path):
     assert {"seed", "estimation_error", "moving_target"} <= set(shipped_scenarios())
     assert visrhc.Scenario.load("seed").to_dict() == visrhc.Scenario.load(SEED).to_dict()
-    r = cli("validate", "seed", "estimation_error", "moving_target", cwd=tmp_path)
+    r = run_cli("validate", "seed", "estimation_error", "moving_target", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert r.stdout.count(": ok (") == 3
 
@@ -63,7 +51,7 @@ def test_the_checkout_path_is_the_shipped_file():
 
 
 def test_an_unknown_name_lists_the_shipped_ones(tmp_path):
-    line = one_error_line(cli("validate", "sed", cwd=tmp_path))
+    line = one_error_line(run_cli("validate", "sed", cwd=tmp_path))
     assert "sed: no such scenario file" in line and "seed" in line
     with pytest.raises(ScenarioError, match="shipped scenarios"):
         visrhc.Scenario.load("sed")
@@ -88,7 +76,7 @@ def test_scenario_files_must_be_small_regular_text(tmp_path, kind):
         path, why = tmp_path / "bin.toml", "not UTF-8"
         path.write_bytes(b"\xff\xfe\x00name")
     t0 = time.monotonic()
-    line = one_error_line(cli("validate", str(path), timeout=30))
+    line = one_error_line(run_cli("validate", str(path), timeout=30))
     assert time.monotonic() - t0 < 30
     assert line.startswith(f"visrhc: error: {path}: ") and why in line, line
     with pytest.raises(ScenarioError, match=why):
@@ -99,7 +87,7 @@ def test_scenario_files_must_be_small_regular_text(tmp_path, kind):
 
 def test_validate_checks_every_file_and_names_each_failing_one(tmp_path):
     bad = short(tmp_path, **{"rho = 6.5": "rho = -1"})
-    r = cli("validate", str(SEED), str(bad), "/dev/zero", str(tmp_path / "missing.toml"))
+    r = run_cli("validate", str(SEED), str(bad), "/dev/zero", str(tmp_path / "missing.toml"))
     assert r.returncode == 2
     errors = [ln for ln in r.stderr.splitlines() if ln.startswith("visrhc: error:")]
     assert len(errors) == 3, r.stderr
@@ -115,7 +103,7 @@ def test_a_bad_planner_share_is_a_one_line_error_naming_the_field(tmp_path, shar
     p.write_text(SEED_BOUNDED.read_text().replace("planner_share = 0.5", f"planner_share = {share}", 1))
     assert f"planner_share = {share}" in p.read_text()
     for cmd in (("validate", str(p)), ("run", str(p), "--desired", "navigation", "--out", "o")):
-        line = one_error_line(cli(*cmd, cwd=tmp_path))
+        line = one_error_line(run_cli(*cmd, cwd=tmp_path))
         assert "limits.planner_share: must be in (0, 1], got" in line, line
     assert not (tmp_path / "o").exists()
 
@@ -124,7 +112,7 @@ def test_a_bad_planner_share_is_a_one_line_error_naming_the_field(tmp_path, shar
 
 
 def test_empty_out_is_refused_before_anything_runs(tmp_path):
-    line = one_error_line(cli("run", "seed", "--out", "", cwd=tmp_path))
+    line = one_error_line(run_cli("run", "seed", "--out", "", cwd=tmp_path))
     assert "--out: empty path" in line
     assert list(tmp_path.iterdir()) == []
     with pytest.raises(OutputError, match="out: empty path"):
@@ -135,7 +123,7 @@ def test_out_that_is_a_file_is_refused_before_simulating(tmp_path):
     f = tmp_path / "file"
     f.write_text("x")
     t0 = time.monotonic()
-    line = one_error_line(cli("reproduce", "seed", "--out", str(f)))
+    line = one_error_line(run_cli("reproduce", "seed", "--out", str(f)))
     assert "exists and is not a directory" in line
     assert time.monotonic() - t0 < 20  # refused at once, not after four runs
     assert f.read_text() == "x"
@@ -148,29 +136,29 @@ def test_out_in_an_unwritable_place_is_refused(tmp_path):
         locked = tmp_path / "locked"
         locked.mkdir(mode=0o500)
         target = locked / "out"
-    line = one_error_line(cli("run", "seed", "--out", str(target)))
+    line = one_error_line(run_cli("run", "seed", "--out", str(target)))
     assert "--out" in line and str(target) in line
 
 
 def test_a_foreign_non_empty_directory_is_never_replaced(tmp_path):
     (tmp_path / "notes.txt").write_text("mine")
     for force in ([], ["--force"]):
-        line = one_error_line(cli("run", str(short(tmp_path)), "--out", str(tmp_path), "--quiet", *force))
+        line = one_error_line(run_cli("run", str(short(tmp_path)), "--out", str(tmp_path), "--quiet", *force))
         assert "holds no visrhc results" in line
     assert (tmp_path / "notes.txt").read_text() == "mine"
-    line = one_error_line(cli("run", "seed", "--out", ".", "--force", cwd=tmp_path))
+    line = one_error_line(run_cli("run", "seed", "--out", ".", "--force", cwd=tmp_path))
     assert "current directory" in line
 
 
 def test_rerun_refuses_then_force_replaces_the_whole_set(tmp_path):
     scenario = short(tmp_path)
     out = tmp_path / "out"
-    r = cli("run", str(scenario), "--out", str(out), "--quiet")
+    r = run_cli("run", str(scenario), "--out", str(out), "--quiet")
     assert r.returncode == 0, r.stderr
     assert (out / "errors.png").is_file()
-    line = one_error_line(cli("run", str(scenario), "--out", str(out), "--quiet"))
+    line = one_error_line(run_cli("run", str(scenario), "--out", str(out), "--quiet"))
     assert "holds earlier results" in line and "--force" in line
-    r = cli("run", str(scenario), "--out", str(out), "--quiet", "--no-plots", "--force",
+    r = run_cli("run", str(scenario), "--out", str(out), "--quiet", "--no-plots", "--force",
             "--controller", "passivity")
     assert r.returncode == 0, r.stderr
     # One run's complete set: the old figures went with the old metrics.
@@ -211,7 +199,7 @@ def test_api_save_is_whole_and_refuses_earlier_results(tmp_path):
 )
 def test_numeric_and_choice_options_are_bounded_one_line_errors(tmp_path, args):
     t0 = time.monotonic()
-    line = one_error_line(cli(*args, cwd=tmp_path, timeout=30))
+    line = one_error_line(run_cli(*args, cwd=tmp_path, timeout=30))
     assert time.monotonic() - t0 < 30
     assert "error:" in line and "--help" in line
     assert args[-2] in line, line  # the option given the bad value
@@ -243,10 +231,10 @@ def test_a_faulted_run_exits_1_writes_its_files_and_leaks_no_warning(tmp_path, c
     try:
         visrhc.Scenario.load(p)
     except ScenarioError as e:  # rejected at load instead: one line, exit 2
-        line = one_error_line(cli("run", str(p), "--out", str(tmp_path / "o")))
+        line = one_error_line(run_cli("run", str(p), "--out", str(tmp_path / "o")))
         assert str(e).splitlines()[0] in line
         return
-    r = cli("run", str(p), "--out", str(tmp_path / "o"))
+    r = run_cli("run", str(p), "--out", str(tmp_path / "o"))
     assert r.returncode == 1, r.stderr
     assert "Traceback" not in r.stderr and "Warning" not in r.stderr, r.stderr
     m = json.loads((tmp_path / "o" / "metrics.json").read_text())
@@ -278,7 +266,7 @@ def test_figures_of_empty_and_one_sample_logs(tmp_path, seed):
 
 
 def test_version():
-    r = cli("--version")
+    r = run_cli("--version")
     assert r.returncode == 0
     assert r.stdout.strip() == f"visrhc {__import__('importlib.metadata').metadata.version('visrhc')}"
 
@@ -402,11 +390,11 @@ def test_ctrl_c_stops_reproduce(tmp_path):
 def test_files_are_byte_identical_whatever_jobs(tmp_path):
     sc = str(short(tmp_path, duration=0.3))
     for jobs in ("1", "2"):
-        r = cli("sweep", sc, "--out", f"s{jobs}", "--runs", "3", "--vary", "initial.position=normal:0.01",
+        r = run_cli("sweep", sc, "--out", f"s{jobs}", "--runs", "3", "--vary", "initial.position=normal:0.01",
                 "--controller", "rhc", "--controller", "passivity", "--jobs", jobs, "--no-plots", "--quiet",
                 cwd=tmp_path)
         assert r.returncode == 0, r.stderr
-        r = cli("reproduce", "seed", "--scenario", sc, "--out", f"p{jobs}", "--jobs", jobs, cwd=tmp_path)
+        r = run_cli("reproduce", "seed", "--scenario", sc, "--out", f"p{jobs}", "--jobs", jobs, cwd=tmp_path)
         assert r.returncode == 0, r.stderr
     assert (tmp_path / "s1" / "runs.csv").read_bytes() == (tmp_path / "s2" / "runs.csv").read_bytes()
     run_dirs = sorted(p.name for p in (tmp_path / "p1").iterdir() if p.is_dir())

@@ -6,7 +6,6 @@ Every result is checked against the same campaign computed directly in this proc
 ends every process it started.
 """
 
-import json
 import logging
 import math
 import os
@@ -27,6 +26,7 @@ from visrhc import campaign as cp  # noqa: E402
 from visrhc import engine  # noqa: E402
 from visrhc.store import StoreError  # noqa: E402
 
+from .conftest import canonical  # noqa: E402
 from .interrupt import interrupt_study  # noqa: E402
 
 START = {"position_min": [-0.3, -0.35, -1.6], "position_max": [0.3, 0.35, -1.1], "tilt_max": 0.2,
@@ -38,12 +38,6 @@ def small(runs: int = 10, duration: float = 0.4, **kw) -> cp.CampaignSpec:
          "desired": ["navigation", "constant"], "start": START, "overrides": {"simulation": {"duration": duration}}}
     d.update(kw)
     return cp.CampaignSpec.from_dict(d)
-
-
-def canonical(records) -> list[str]:
-    """Records without wall-clock columns or empty cells, as exact text (NaN equal to NaN)."""
-    return [json.dumps({k: v for k, v in r.items() if not k.startswith("timing.") and v is not None},
-                       sort_keys=True) for r in records]
 
 
 def direct(spec: cp.CampaignSpec) -> list[str]:

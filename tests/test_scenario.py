@@ -8,10 +8,7 @@ import pytest
 import visrhc
 from visrhc import Scenario, ScenarioError
 
-
-def variant(seed_text: str, old: str, new: str) -> str:
-    assert old in seed_text, old
-    return seed_text.replace(old, new, 1)
+from .conftest import SCENARIO_ERRORS, variant
 
 
 def test_seed_loads_with_the_spec_numbers(seed):
@@ -26,43 +23,8 @@ def test_seed_loads_with_the_spec_numbers(seed):
     assert seed.points.shape == (4, 3)
 
 
-CASES = [
-    # (old, new, field path at the start of the message)
-    ("focal_length = 0.008", "focal_length = \"x\"", "camera.focal_length"),
-    ("focal_length = 0.008", "focal_length = nan", "camera.focal_length"),
-    ("focal_length = 0.008", "focal_length = -0.008", "camera.focal_length"),
-    ("fov_x = [-0.0023, 0.0023]", "fov_x = [0.0023, -0.0023]", "camera.fov_x"),
-    ("fov_y = [-0.0026, 0.0026]", "fov_y = [-0.0026]", "camera.fov_y"),
-    ("[-0.1, 0.1, 0.0]", "[-0.1, 0.1]", "target.points[1]"),
-    ("[-0.1, -0.1, 0.0]", "[-0.1, inf, 0.0]", "target.points[2][1]"),
-    ("points = [[0.1, 0.1, -0.1], ", "points = [", "target.points"),
-    ("position = [0.2, 0.2, -1.35]", "position = [0.2, 0.2, 0.05]", "initial"),
-    ("position = [0.2, 0.2, -1.35]", "position = [0.7, 0.2, -1.35]", "initial"),
-    ("position = [-0.23, -0.3, -1.35]", "position = [-0.9, -0.3, -1.35]", "goal"),
-    ("period = 0.002", "period = 0", "simulation.period"),
-    ("duration = 6.0", "duration = -1.0", "simulation.duration"),
-    ("log_every = 1", "log_every = 0", "simulation.log_every"),
-    ("image_noise_std = 0.0", "image_noise_std = -1.0", "simulation.image_noise_std"),
-    ("seed = 0", "seed = -1", "simulation.seed"),
-    ("q_pc = 10.0", "q_pc = -10.0", "cost.q_pc"),
-    ("r = 1.0", "r = [1.0, 2.0]", "cost.r"),
-    ("rho = 6.5", "rho = 6.0", "cost.rho"),
-    ("rho = 6.5", "rho = 0.0", "cost.rho"),
-    ("steps = 10", "steps = 0", "rhc.steps"),
-    ("kmax = 5", "kmax = 500", "rhc.kmax"),
-    ("zeta = 500.0", "zeta = -1.0", "rhc.zeta"),
-    ("fd_step = 1e-6", "fd_step = 0.0", "rhc.fd_step"),
-    ("horizon = 0.02", "horizon = -0.02", "rhc.horizon"),
-    ("kappa = 1.0", "kappa = 0.0", "planner.kappa"),
-    ("k_cd = 2e-5", "k_cd = -2e-5", "planner.k_cd"),
-    ("kind = \"navigation\"", "kind = \"potential\"", "planner.kind"),
-    ("controller = \"rhc\"", "controller = \"lqr\"", "controller"),
-    ("[camera]", "[camera]\nzoom = 2.0", "camera.zoom"),
-    ("[camera]", "[camra]\nfocal_length = 1.0\n[camera]", "camra"),
-]
 
-
-@pytest.mark.parametrize(("old", "new", "field"), CASES, ids=[c[2] + ":" + c[1][:20] for c in CASES])
+@pytest.mark.parametrize(("old", "new", "field"), SCENARIO_ERRORS, ids=[f"{c[2]}:{c[1][:20]}" for c in SCENARIO_ERRORS])
 def test_every_validation_error_names_its_field(seed_text, old, new, field):
     with pytest.raises(ScenarioError) as e:
         Scenario.from_toml(variant(seed_text, old, new))

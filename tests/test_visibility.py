@@ -5,8 +5,6 @@ or behind the camera is not measured, the observer uses the rows of J_L it has, 
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +12,8 @@ import pytest
 
 import visrhc
 from visrhc._core import ScenarioError
+
+from .conftest import run_cli
 
 ROOT = Path(__file__).resolve().parents[1]
 SENSOR = {"simulation.visibility": "sensor"}
@@ -68,11 +68,7 @@ def test_target_lost_with_files_written(tmp_path: Path) -> None:
     path = tmp_path / "flee.toml"
     s.save(path)
     out = tmp_path / "run"
-    p = subprocess.run(
-        [sys.executable, "-m", "visrhc.cli", "run", str(path), "--out", str(out), "--quiet", "--no-plots"],
-        capture_output=True,
-        text=True,
-    )
+    p = run_cli("run", str(path), "--out", str(out), "--quiet", "--no-plots")
     assert p.returncode == 1, p.stderr
     m = json.loads((out / "metrics.json").read_text())
     assert m["status"] == "target_lost"
