@@ -317,7 +317,9 @@ impl OcpProblem<12, 12> for BoundedRhcProblem {
         self.inner.terminal_grad(t, z, out);
     }
 
-    #[inline]
+    /// Always inlined, as [`RhcProblem`]'s: in the solver's backward sweep the known
+    /// cache folds the recomputation of the angle terms away.
+    #[inline(always)]
     fn hx_hu(&self, s: &Stage<12, 12>, hx: &mut Vector12, hu: &mut Vector12) {
         self.inner.hx_hu(s, hx, hu);
         self.add_bound_terms(s.t, s.u, hu);

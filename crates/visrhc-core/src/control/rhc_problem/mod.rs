@@ -365,8 +365,11 @@ impl OcpProblem<12, 12> for RhcProblem {
     }
 
     /// Takes `[θ², β, γ, sin θ/θ]` from the stage's cache when the forward pass left
-    /// them there ([`OcpProblem::state_eq_cached`]), else computes them.
-    #[inline]
+    /// them there ([`OcpProblem::state_eq_cached`]), else computes them. Always
+    /// inlined: in the solver's backward sweep the cache is known to be there, and the
+    /// recomputation folds away (with a plain `#[inline]` it was not inlined, and the
+    /// seed update took ~15 % longer).
+    #[inline(always)]
     fn hx_hu(&self, s: &Stage<12, 12>, hx: &mut Vector12, hu: &mut Vector12) {
         let a = match s.cache {
             Some(c) => lanes::Angle::from_cache(c),
