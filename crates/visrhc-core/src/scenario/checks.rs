@@ -200,35 +200,18 @@ pub(super) fn check_camera(c: &CameraSpec) -> Result<CheckedCamera, FieldError> 
              resolves it relative to the scenario file; the core takes its numbers",
         ));
     }
-    let metric = [
-        c.focal_length.is_some(),
-        c.fov_x.is_some(),
-        c.fov_y.is_some(),
-    ];
-    let pixel = [
-        c.fx.is_some(),
-        c.fy.is_some(),
-        c.cx.is_some(),
-        c.cy.is_some(),
-        c.width.is_some(),
-        c.height.is_some(),
-        c.k1.is_some(),
-        c.k2.is_some(),
-        c.p1.is_some(),
-        c.p2.is_some(),
-        c.k3.is_some(),
-        c.margin_px.is_some(),
-    ];
-    let given = |keys: &[&'static str], set: &[bool]| -> Vec<&'static str> {
+    // The keys the table gives: the spec written back leaves out every absent one
+    // (`skip_serializing_none`), so its keys are the ones the file set.
+    let written = serde_json::to_value(c).unwrap_or_default();
+    let given = |keys: &[&'static str]| -> Vec<&'static str> {
         keys.iter()
-            .zip(set)
-            .filter(|(_, &s)| s)
-            .map(|(k, _)| *k)
+            .copied()
+            .filter(|k| written.get(k).is_some())
             .collect()
     };
     let (metric_given, pixel_given) = (
-        given(&CameraSpec::METRIC_KEYS, &metric),
-        given(&CameraSpec::PIXEL_KEYS, &pixel),
+        given(&CameraSpec::METRIC_KEYS),
+        given(&CameraSpec::PIXEL_KEYS),
     );
     if !metric_given.is_empty() && !pixel_given.is_empty() {
         return Err(FieldError::new(

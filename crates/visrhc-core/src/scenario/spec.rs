@@ -1,7 +1,14 @@
 //! The serde types of a scenario file, exactly as written (`scenarios/seed.toml`):
 //! no checks here beyond the shape serde enforces (unknown keys are rejected).
+//!
+//! An absent `Option` key reads as `None` (serde's rule for a missing `Option`), and
+//! `#[skip_serializing_none]` leaves every `None` out when a spec is written back, so
+//! a scenario round-trips through TOML unchanged. A table whose keys are all optional
+//! carries `#[serde(default)]` on the container; the others name their defaults per
+//! field (and a field read through `deserialize_with` needs one to be optional).
 
 use serde::{Deserialize, Serialize};
+use serde_with::skip_serializing_none;
 
 use super::{exact, ControllerKind, DesiredKind, FeedforwardKind};
 use crate::control::ibvs::Interaction;
@@ -14,58 +21,37 @@ use crate::control::pbvs::PoseSource;
 /// in undistorted normalized coordinates (`λ = 1`) and `D` is the sensor rectangle
 /// less the margin (see `intrinsics`). A `calibration_file` is read by the Python
 /// loader, which writes its numbers here before the core sees the table.
+#[skip_serializing_none]
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct CameraSpec {
     /// λ in metres.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub focal_length: Option<f64>,
     /// `[f_xm, f_xM]` in metres on the image plane.
-    #[serde(
-        default,
-        deserialize_with = "exact::opt_array",
-        skip_serializing_if = "Option::is_none"
-    )]
+    #[serde(deserialize_with = "exact::opt_array")]
     pub fov_x: Option<[f64; 2]>,
     /// `[f_ym, f_yM]`.
-    #[serde(
-        default,
-        deserialize_with = "exact::opt_array",
-        skip_serializing_if = "Option::is_none"
-    )]
+    #[serde(deserialize_with = "exact::opt_array")]
     pub fov_y: Option<[f64; 2]>,
     /// Focal lengths in pixels.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fx: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fy: Option<f64>,
     /// Principal point in pixels (pixel centres at integers, as OpenCV).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cx: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cy: Option<f64>,
     /// Sensor size in pixels.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub width: Option<u32>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub height: Option<u32>,
     /// plumb_bob distortion (0 when absent).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k1: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k2: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub p1: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub p2: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k3: Option<f64>,
     /// Pixels taken off every side of the sensor for `D` (0 when absent).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub margin_px: Option<f64>,
     /// A ROS `camera_info` YAML or OpenCV calibration YAML/XML; resolved by the Python
     /// loader (relative to the scenario file), never read by the core.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub calibration_file: Option<String>,
 }
 
@@ -119,38 +105,32 @@ pub enum MotionSpec {
     },
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[skip_serializing_none]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct TargetSpec {
     /// Feature points `p_oi` in the object frame (m ≥ 4). Left out (empty) when
     /// `tags` gives the target: the points are then the tags' corners.
     #[serde(
-        default,
         skip_serializing_if = "Vec::is_empty",
         deserialize_with = "exact::vec_of_arrays"
     )]
     pub points: Vec<[f64; 3]>,
     /// AprilTags (tag36h11) on the target, in place of `points`: the features are each
     /// tag's 4 black-square corners in pupil-apriltags' order, tag after tag.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tags: Option<Vec<TagSpec>>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub motion: Option<MotionSpec>,
     /// What the loop feeds forward of the target's motion: `none` (the paper's
     /// `V_wo = 0`; default), `estimated` (the target-twist estimator) or `known` (the
     /// true twist, as a conveyor's user passes it).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub feedforward: Option<FeedforwardKind>,
     /// The noise settings of the target-twist estimator.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estimator: Option<EstimatorSpec>,
     /// What a rendered camera draws (`simulation.measurement = "rendered"`): `dots`
     /// (default; one dot per point) or `apriltag` (a tag36h11 tag whose black square's
     /// corners are the 4 points, in the detector's order).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub texture: Option<String>,
     /// With `texture = "apriltag"`: the tag36h11 id (0–586, default 0).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tag_id: Option<u32>,
 }
 
@@ -171,23 +151,21 @@ pub struct TagSpec {
 
 /// The target-twist estimator's Kalman filter (`crate::target_estimator`); every key
 /// optional, defaults from `TargetEstimatorSettings::default`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[skip_serializing_none]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct EstimatorSpec {
     /// Jerk of the translational velocity (m/s³/√Hz).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub jerk_std_v: Option<f64>,
     /// Jerk of the angular velocity (rad/s³/√Hz).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub jerk_std_w: Option<f64>,
     /// Standard deviation of one translational twist measurement (m/s).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub measurement_std_v: Option<f64>,
     /// Standard deviation of one angular twist measurement (rad/s).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub measurement_std_w: Option<f64>,
 }
 
+#[skip_serializing_none]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InitialSpec {
@@ -198,17 +176,9 @@ pub struct InitialSpec {
     #[serde(deserialize_with = "exact::array")]
     pub rotation_vector: [f64; 3],
     /// `ḡ_co(0)` position; the true pose when absent.
-    #[serde(
-        default,
-        skip_serializing_if = "Option::is_none",
-        deserialize_with = "exact::opt_array"
-    )]
+    #[serde(default, deserialize_with = "exact::opt_array")]
     pub estimate_position: Option<[f64; 3]>,
-    #[serde(
-        default,
-        skip_serializing_if = "Option::is_none",
-        deserialize_with = "exact::opt_array"
-    )]
+    #[serde(default, deserialize_with = "exact::opt_array")]
     pub estimate_rotation_vector: Option<[f64; 3]>,
     /// Require every initial feature inside `D` (default true).
     #[serde(default = "default_true")]
@@ -226,6 +196,7 @@ pub struct GoalSpec {
     pub rotation_vector: [f64; 3],
 }
 
+#[skip_serializing_none]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SimulationSpec {
@@ -246,54 +217,42 @@ pub struct SimulationSpec {
     /// `ideal` (every feature measured wherever it is, the default) or `sensor` (a
     /// feature outside `D` — the sensor less its margin for a pixel camera — or behind
     /// the camera is not measured; issue 9, item 2).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub visibility: Option<String>,
     /// With `sensor`: fewer visible features than this (default 4, at least 3) and the
     /// observer coasts on the commanded motion.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_visible: Option<usize>,
     /// With `sensor`: coasting this long (s, default 0.5) ends the run as `target_lost`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lost_timeout: Option<f64>,
     /// The camera's transport delay (s, default 0): a measurement reaches the loop this
     /// much after its capture (issue 9, item 3; [`crate::sim::latency`]).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub latency: Option<f64>,
     /// With a latency: run the observer at the capture time and predict over the delay
     /// by replaying the stored commands (default false).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub latency_compensation: Option<bool>,
     /// `exact` (the features projected by eq. 3, the default) or `rendered` (drawn into
     /// a sensor image and found by a detector; issue 9, item 4; [`RenderSpec`]).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub measurement: Option<String>,
 }
 
 /// `[render]`: the sensor image of a rendered camera (`crate::sim::measure`); every key
 /// optional, defaults from `RenderSettings::default`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[skip_serializing_none]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct RenderSpec {
     /// Radius of each dot (pixels, ≥ 0.5).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dot_radius_px: Option<f64>,
     /// Grey level of the scene around the target (and of a tag's black), 0–255.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub background: Option<f64>,
     /// Grey levels of a dot (or a tag's white) above the background.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub contrast: Option<f64>,
     /// Gain before the sensor saturates (> 0).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub exposure: Option<f64>,
     /// Gaussian blur of the optics (pixels, ≥ 0).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub blur_sigma_px: Option<f64>,
     /// Gaussian sensor noise (grey levels, ≥ 0), seeded from `simulation.seed`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise_sigma: Option<f64>,
     /// Dots: the largest distance (pixels) from its prediction a detection is matched at.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gate_px: Option<f64>,
 }
 
@@ -321,15 +280,16 @@ pub struct CostSpec {
     pub allow_lemma1_violation: bool,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[skip_serializing_none]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct PassivitySpec {
     /// The twelve diagonal gains of `K` (eq. 15); `(ρ/2) R⁻¹` when absent.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gains: Option<Vec<f64>>,
 }
 
 /// The receding horizon controller and its C/GMRES solver (Sec. IV).
+#[skip_serializing_none]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RhcSpec {
@@ -346,7 +306,6 @@ pub struct RhcSpec {
     /// GMRES iterations per update.
     pub kmax: usize,
     /// Above this optimality residual ‖F‖ a step applies the CLF law instead.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_residual: Option<f64>,
     /// Start from a Newton–GMRES solve of the full horizon instead of the zero horizon.
     #[serde(default)]
@@ -363,82 +322,64 @@ pub struct AdaptiveGainSpec {
 }
 
 /// Classical IBVS (issue 10): `V_wc = −λ L̂⁺(s − s*)`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[skip_serializing_none]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct IbvsSpec {
     /// λ (1/s); 2 when absent.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gain: Option<f64>,
     /// `current`, `desired` or `mean`; `current` when absent.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub interaction: Option<Interaction>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub adaptive: Option<AdaptiveGainSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_linear_speed: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_angular_speed: Option<f64>,
 }
 
 /// Classical PBVS (issue 10): `v = −λ Rᵀ t`, `ω = −λ θu`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[skip_serializing_none]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct PbvsSpec {
     /// λ (1/s); 2 when absent.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gain: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_linear_speed: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_angular_speed: Option<f64>,
     /// Where the law's pose comes from: `observer` (eq. 10, the default) or `pnp` (one
     /// image alone, [`crate::pnp`]).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pose: Option<PoseSource>,
 }
 
 /// Visual predictive control with the field of view as a constraint (issue 10;
 /// `control::vpc`). Every key optional; defaults from `VpcSettings::default`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[skip_serializing_none]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct VpcSpec {
     /// `T_f` (s).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub horizon: Option<f64>,
     /// `N`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub steps: Option<usize>,
     /// `α` of the horizon ramp (1/s); ≤ 0 keeps `T = T_f`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub alpha: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub zeta: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fd_step: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kmax: Option<usize>,
     /// `Q = q I` on the normalised image error.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub q: Option<f64>,
     /// The six diagonal entries of `R` on the camera twist `[v; ω]`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub r: Option<Vec<f64>>,
     /// `w_T` (s), the weight of the terminal image cost.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub terminal_weight: Option<f64>,
     /// `μ`, the weight of the field-of-view barrier.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub barrier_weight: Option<f64>,
     /// `δ`, the margin of `D` below which the barrier is relaxed to a quadratic.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub relaxation: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_residual: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub newton_init: Option<bool>,
 }
 
 /// The desired motion (Sec. V).
+#[skip_serializing_none]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlannerSpec {
@@ -446,27 +387,20 @@ pub struct PlannerSpec {
     /// kind takes the navigation keys (checked, and used by `navigation` only), so the
     /// table is one struct with a typed `kind`, not a tagged enum.
     pub kind: DesiredKind,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub kappa: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub k_cd: Option<f64>,
     /// `K_s` (2m × 2m, symmetric positive definite); the identity when absent.
-    #[serde(default, rename = "K_s", skip_serializing_if = "Option::is_none")]
+    #[serde(rename = "K_s")]
     pub k_s: Option<Vec<Vec<f64>>>,
     /// Stall detector: `‖V_cd‖` below this share of its initial value counts as vanished.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stall_gradient_tol: Option<f64>,
     /// Stall detector: ϕ at or below this is the goal, not a stall.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stall_phi_goal: Option<f64>,
     /// Largest per-step rise of ϕ still counted as non-increasing (rounding).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub monotone_tol: Option<f64>,
     /// Stall detector: the window of the no-progress test (s); 0 turns it off.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stall_window_s: Option<f64>,
     /// Stall detector: the share of itself ϕ must fall by every window.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stall_min_decrease: Option<f64>,
 }
 
@@ -480,16 +414,13 @@ pub struct FrameSpec {
 
 /// The damped least-squares settings of `[robot.dls]` (defaults of
 /// `robot::DlsSettings` where absent).
+#[skip_serializing_none]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct DlsSpec {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub damping_max: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub damping_threshold: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub singular_threshold: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub null_space_gain: Option<f64>,
 }
 
@@ -498,21 +429,17 @@ pub struct DlsSpec {
 /// the hand-eye transform `g_fc`, the target's pose in the base frame `g_bo` and either
 /// the initial joints (which must put the camera at `[initial]`'s pose) or a seed for
 /// the inverse kinematics of `g_bc(0) = g_bo g_co(0)⁻¹`.
+#[skip_serializing_none]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RobotSpec {
     pub model: String,
     /// `g_fc`: the camera in the flange frame.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hand_eye: Option<FrameSpec>,
     /// `g_bo`: the target (object frame) in the robot's base frame at `t = 0`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub target_in_base: Option<FrameSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initial_joints: Option<Vec<f64>>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ik_seed: Option<Vec<f64>>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dls: Option<DlsSpec>,
 }
 
@@ -526,44 +453,36 @@ pub enum AxisBound {
 
 /// `[limits]`: box bounds on the camera command `V_wc` (issue 13, item 1;
 /// `control::limits`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[skip_serializing_none]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct LimitsSpec {
     /// `|v_j| ≤ v_max` (m/s): a number (each axis) or `[x, y, z]`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub v_max: Option<AxisBound>,
     /// `|ω_j| ≤ w_max` (rad/s): a number (each axis) or `[x, y, z]`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub w_max: Option<AxisBound>,
     /// `‖v‖ ≤ v_norm_max` (m/s).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub v_norm_max: Option<f64>,
     /// `‖ω‖ ≤ w_norm_max` (rad/s).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub w_norm_max: Option<f64>,
     /// `bounded` (inside the RHC problem, the default) or `saturate` (every law's
     /// command saturated after the fact).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mode: Option<String>,
     /// `r_d`, the dummy input's weight (default 0.01).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dummy_weight: Option<f64>,
     /// The share of each bound the navigation planner's `V_cd` may use, in `(0, 1]`
     /// (default 0.5; `TwistLimits::planner_share`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub planner_share: Option<f64>,
 }
 
 /// A whole scenario file, as written.
+#[skip_serializing_none]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioSpec {
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub name: Option<String>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub description: Option<String>,
     /// `rhc`, `passivity`, `ibvs`, `pbvs` or `vpc`; `rhc` when an `[rhc]` table is present, else `passivity`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub controller: Option<ControllerKind>,
     pub camera: CameraSpec,
     pub target: TargetSpec,
@@ -571,23 +490,14 @@ pub struct ScenarioSpec {
     pub goal: GoalSpec,
     pub simulation: SimulationSpec,
     pub cost: CostSpec,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub passivity: Option<PassivitySpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rhc: Option<RhcSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub planner: Option<PlannerSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robot: Option<RobotSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ibvs: Option<IbvsSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pbvs: Option<PbvsSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub vpc: Option<VpcSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub limits: Option<LimitsSpec>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub render: Option<RenderSpec>,
 }
 

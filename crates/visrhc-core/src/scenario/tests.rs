@@ -12,6 +12,27 @@ fn err_path(replace: &str, by: &str) -> String {
     with(replace, by).expect_err("expected an error").path
 }
 
+/// Each `(replace, by, path)`: the seed with `replace` swapped for `by` fails at `path`.
+fn assert_paths(cases: &[(&str, &str, &str)]) {
+    for (replace, by, path) in cases {
+        assert_eq!(err_path(replace, by), *path, "{replace:?} -> {by:?}");
+    }
+}
+
+/// `got` fails at `path` with a one-line reason that starts with `reason`; `case` names
+/// the input in a failure.
+pub(crate) fn assert_field_error(
+    got: Result<Scenario, FieldError>,
+    path: &str,
+    reason: &str,
+    case: &str,
+) {
+    let e = got.expect_err(case);
+    assert_eq!(e.path, path, "{case}: {e}");
+    assert!(e.reason.starts_with(reason), "{case}: {e}");
+    assert!(!e.to_string().contains('\n'), "one line: {e}");
+}
+
 #[test]
 fn seed_scenario_loads() {
     let s = Scenario::from_toml_str(SEED).unwrap();
@@ -44,90 +65,78 @@ fn unknown_keys_are_rejected_with_their_table() {
 
 #[test]
 fn wrong_types_and_ragged_arrays_name_the_field() {
-    assert_eq!(
-        err_path("focal_length = 0.008", "focal_length = \"big\""),
-        "camera.focal_length"
-    );
-    assert_eq!(
-        err_path("fov_x = [-0.0023, 0.0023]", "fov_x = [-0.0023]"),
-        "camera.fov_x"
-    );
-    assert_eq!(
-        err_path("[-0.1, 0.1, 0.0]", "[-0.1, 0.1]"),
-        "target.points[1]"
-    );
-    assert_eq!(err_path("points = [", "points = [[],"), "target.points[0]");
+    assert_paths(&[
+        (
+            "focal_length = 0.008",
+            "focal_length = \"big\"",
+            "camera.focal_length",
+        ),
+        (
+            "fov_x = [-0.0023, 0.0023]",
+            "fov_x = [-0.0023]",
+            "camera.fov_x",
+        ),
+        ("[-0.1, 0.1, 0.0]", "[-0.1, 0.1]", "target.points[1]"),
+        ("points = [", "points = [[],", "target.points[0]"),
+    ]);
 }
 
 #[test]
 fn non_finite_values_are_rejected() {
-    assert_eq!(
-        err_path("focal_length = 0.008", "focal_length = nan"),
-        "camera.focal_length"
-    );
-    assert_eq!(err_path("rho = 6.5", "rho = inf"), "cost.rho");
-    assert_eq!(
-        err_path(
-            "position = [0.2, 0.2, -1.35]",
-            "position = [0.2, nan, -1.35]"
+    assert_paths(&[
+        (
+            "focal_length = 0.008",
+            "focal_length = nan",
+            "camera.focal_length",
         ),
-        "initial.position[1]"
-    );
-    assert_eq!(
-        err_path("duration = 6.0", "duration = -inf"),
-        "simulation.duration"
-    );
+        ("rho = 6.5", "rho = inf", "cost.rho"),
+        (
+            "position = [0.2, 0.2, -1.35]",
+            "position = [0.2, nan, -1.35]",
+            "initial.position[1]",
+        ),
+        ("duration = 6.0", "duration = -inf", "simulation.duration"),
+    ]);
 }
 
 #[test]
 fn every_value_is_range_checked() {
-    assert_eq!(
-        err_path("focal_length = 0.008", "focal_length = 0.0"),
-        "camera.focal_length"
-    );
-    assert_eq!(
-        err_path("fov_x = [-0.0023, 0.0023]", "fov_x = [0.0023, -0.0023]"),
-        "camera.fov_x"
-    );
-    assert_eq!(
-        err_path("fov_y = [-0.0026, 0.0026]", "fov_y = [0.0026, 0.0026]"),
-        "camera.fov_y"
-    );
-    assert_eq!(
-        err_path("period = 0.002", "period = 0.0"),
-        "simulation.period"
-    );
-    assert_eq!(
-        err_path("duration = 6.0", "duration = 0.001"),
-        "simulation.duration"
-    );
-    assert_eq!(
-        err_path("log_every = 1", "log_every = 0"),
-        "simulation.log_every"
-    );
-    assert_eq!(
-        err_path("image_noise_std = 0.0", "image_noise_std = -1e-6"),
-        "simulation.image_noise_std"
-    );
-    assert_eq!(err_path("q_pc = 10.0", "q_pc = -1.0"), "cost.q_pc");
-    assert_eq!(err_path("r = 1.0", "r = 0.0"), "cost.r");
-    assert_eq!(err_path("r = 1.0", "r = [1.0, 1.0]"), "cost.r");
-    assert_eq!(err_path("rho = 6.5", "rho = -6.5"), "cost.rho");
-    assert_eq!(
-        err_path(
-            "[passivity]",
-            "[passivity]\ngains = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0]"
+    assert_paths(&[
+        (
+            "focal_length = 0.008",
+            "focal_length = 0.0",
+            "camera.focal_length",
         ),
-        "passivity.gains[11]"
-    );
-    assert_eq!(
-        err_path("controller = \"rhc\"", "controller = \"pid\""),
-        "controller"
-    );
-    assert_eq!(
-        err_path("kind = \"navigation\"", "kind = \"astar\""),
-        "planner.kind"
-    );
+        (
+            "fov_x = [-0.0023, 0.0023]",
+            "fov_x = [0.0023, -0.0023]",
+            "camera.fov_x",
+        ),
+        (
+            "fov_y = [-0.0026, 0.0026]",
+            "fov_y = [0.0026, 0.0026]",
+            "camera.fov_y",
+        ),
+        ("period = 0.002", "period = 0.0", "simulation.period"),
+        ("duration = 6.0", "duration = 0.001", "simulation.duration"),
+        ("log_every = 1", "log_every = 0", "simulation.log_every"),
+        (
+            "image_noise_std = 0.0",
+            "image_noise_std = -1e-6",
+            "simulation.image_noise_std",
+        ),
+        ("q_pc = 10.0", "q_pc = -1.0", "cost.q_pc"),
+        ("r = 1.0", "r = 0.0", "cost.r"),
+        ("r = 1.0", "r = [1.0, 1.0]", "cost.r"),
+        ("rho = 6.5", "rho = -6.5", "cost.rho"),
+        (
+            "[passivity]",
+            "[passivity]\ngains = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0]",
+            "passivity.gains[11]",
+        ),
+        ("controller = \"rhc\"", "controller = \"pid\"", "controller"),
+        ("kind = \"navigation\"", "kind = \"astar\"", "planner.kind"),
+    ]);
 }
 
 #[test]
@@ -205,26 +214,31 @@ fn lemma_1_violation_names_the_pair_and_the_smallest_rho() {
 
 #[test]
 fn rhc_parameters_are_range_checked() {
-    assert_eq!(err_path("steps = 10", "steps = 0"), "rhc.steps");
-    assert_eq!(err_path("kmax = 5", "kmax = 0"), "rhc.kmax");
-    assert_eq!(err_path("kmax = 5", "kmax = 121"), "rhc.kmax");
-    assert_eq!(err_path("zeta = 500.0", "zeta = 0.0"), "rhc.zeta");
-    assert_eq!(err_path("fd_step = 1e-6", "fd_step = -1e-6"), "rhc.fd_step");
-    assert_eq!(err_path("horizon = 0.02", "horizon = 0.0"), "rhc.horizon");
-    assert_eq!(err_path("alpha = 100.0", "alpha = nan"), "rhc.alpha");
-    assert_eq!(err_path("steps = 10", "steps = -3"), "rhc.steps");
+    assert_paths(&[
+        ("steps = 10", "steps = 0", "rhc.steps"),
+        ("kmax = 5", "kmax = 0", "rhc.kmax"),
+        ("kmax = 5", "kmax = 121", "rhc.kmax"),
+        ("zeta = 500.0", "zeta = 0.0", "rhc.zeta"),
+        ("fd_step = 1e-6", "fd_step = -1e-6", "rhc.fd_step"),
+        ("horizon = 0.02", "horizon = 0.0", "rhc.horizon"),
+        ("alpha = 100.0", "alpha = nan", "rhc.alpha"),
+        ("steps = 10", "steps = -3", "rhc.steps"),
+    ]);
 }
 
 #[test]
 fn planner_parameters_are_range_checked() {
-    assert_eq!(err_path("kappa = 1.0", "kappa = 0.0"), "planner.kappa");
-    assert_eq!(err_path("kappa = 1.0", "kappa = -1.0"), "planner.kappa");
-    assert_eq!(err_path("k_cd = 2e-5", "k_cd = 0.0"), "planner.k_cd");
-    assert_eq!(err_path("k_cd = 2e-5", "k_cd = nan"), "planner.k_cd");
-    assert_eq!(
-        err_path("k_cd = 2e-5", "k_cd = 2e-5\nK_s = [[1.0, 0.0], [0.0, 1.0]]"),
-        "planner.K_s"
-    );
+    assert_paths(&[
+        ("kappa = 1.0", "kappa = 0.0", "planner.kappa"),
+        ("kappa = 1.0", "kappa = -1.0", "planner.kappa"),
+        ("k_cd = 2e-5", "k_cd = 0.0", "planner.k_cd"),
+        ("k_cd = 2e-5", "k_cd = nan", "planner.k_cd"),
+        (
+            "k_cd = 2e-5",
+            "k_cd = 2e-5\nK_s = [[1.0, 0.0], [0.0, 1.0]]",
+            "planner.K_s",
+        ),
+    ]);
     let eye = |n: usize, bad: Option<(usize, usize, f64)>| {
         let rows: Vec<String> = (0..n)
             .map(|i| {
@@ -242,19 +256,15 @@ fn planner_parameters_are_range_checked() {
             .collect();
         format!("k_cd = 2e-5\nK_s = [{}]", rows.join(", "))
     };
-    // Not symmetric.
-    assert_eq!(
-        err_path("k_cd = 2e-5", &eye(8, Some((0, 1, 0.5)))),
-        "planner.K_s"
-    );
-    // Not positive definite.
-    assert_eq!(
-        err_path("k_cd = 2e-5", &eye(8, Some((3, 3, -1.0)))),
-        "planner.K_s"
-    );
-    // A ragged row.
     let ragged = eye(8, None).replacen("[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]", "[1.0, 0.0]", 1);
-    assert_eq!(err_path("k_cd = 2e-5", &ragged), "planner.K_s[0]");
+    assert_paths(&[
+        // Not symmetric.
+        ("k_cd = 2e-5", &eye(8, Some((0, 1, 0.5))), "planner.K_s"),
+        // Not positive definite.
+        ("k_cd = 2e-5", &eye(8, Some((3, 3, -1.0))), "planner.K_s"),
+        // A ragged row.
+        ("k_cd = 2e-5", &ragged, "planner.K_s[0]"),
+    ]);
     assert!(with("k_cd = 2e-5", &eye(8, None)).is_ok());
     // Non-integer κ is fine.
     assert!(with("kappa = 1.0", "kappa = 1.5").is_ok());
@@ -264,32 +274,25 @@ fn planner_parameters_are_range_checked() {
 fn target_motion_kinds_are_checked() {
     let base = "[simulation]";
     let m = |body: &str| format!("[target.motion]\n{body}\n\n{base}");
-    assert_eq!(
-        err_path(base, &m("kind = \"wobbly\"")),
-        "target.motion.kind"
-    );
-    assert_eq!(
-        err_path(base, &m("kind = \"constant\"")),
-        "target.motion.twist"
-    );
-    assert_eq!(
-        err_path(base, &m("kind = \"static\"\ntwist = [0,0,0,0,0,0]")),
-        "target.motion.twist"
-    );
-    assert_eq!(
-        err_path(
+    assert_paths(&[
+        (base, &m("kind = \"wobbly\""), "target.motion.kind"),
+        (base, &m("kind = \"constant\""), "target.motion.twist"),
+        (
             base,
-            &m("kind = \"piecewise\"\ntimes = [0.0, 1.0]\ntwists = [[0,0,0,0,0,0]]")
+            &m("kind = \"static\"\ntwist = [0,0,0,0,0,0]"),
+            "target.motion.twist",
         ),
-        "target.motion.twists"
-    );
-    assert_eq!(
-        err_path(
+        (
             base,
-            &m("kind = \"piecewise\"\ntimes = [0.0, 0.0]\ntwists = [[0,0,0,0,0,0],[0,0,0,0,0,0]]")
+            &m("kind = \"piecewise\"\ntimes = [0.0, 1.0]\ntwists = [[0,0,0,0,0,0]]"),
+            "target.motion.twists",
         ),
-        "target.motion.times[1]"
-    );
+        (
+            base,
+            &m("kind = \"piecewise\"\ntimes = [0.0, 0.0]\ntwists = [[0,0,0,0,0,0],[0,0,0,0,0,0]]"),
+            "target.motion.times[1]",
+        ),
+    ]);
     let s = with(
         base,
         &m("kind = \"piecewise\"\ntimes = [0.0, 1.0]\ntwists = [[0,0,0,0,0,0],[0.01,0,0,0,0,0]]"),
@@ -310,6 +313,36 @@ fn a_scenario_survives_a_round_trip_through_toml() {
     let s = Scenario::from_toml_str(SEED).unwrap();
     let back = Scenario::from_toml_str(&s.to_toml_string()).unwrap();
     assert_eq!(back.spec, s.spec);
+    // Every shipped scenario: the written spec reads back the same and is written the
+    // same again, with no key the file left out (an absent key is `None`, not written).
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios");
+    let mut n = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let s = Scenario::from_toml_str(&text).unwrap_or_else(|e| panic!("{path:?}: {e}"));
+        let written = s.to_toml_string();
+        let back = Scenario::from_toml_str(&written).unwrap();
+        assert_eq!(back.spec, s.spec, "{path:?}");
+        assert_eq!(back.to_toml_string(), written, "{path:?}");
+        n += 1;
+    }
+    assert!(n >= 10, "{n} scenarios in {dir}");
+    // The seed names no pixel key, no estimator and no limits: none is written back.
+    let written = Scenario::from_toml_str(SEED).unwrap().to_toml_string();
+    for absent in [
+        "fx",
+        "margin_px",
+        "calibration_file",
+        "estimator",
+        "limits",
+        "latency",
+    ] {
+        assert!(!written.contains(absent), "{absent} in {written}");
+    }
+    // A required key left out is still serde's error at that key.
+    let e = with("horizon = 0.02\n", "").unwrap_err();
+    assert_eq!(e.to_string(), "rhc.horizon: is required");
 }
 
 #[test]
@@ -452,14 +485,14 @@ fn pixel_camera_errors_name_the_field() {
 fn target_feedforward_and_estimator_settings_are_checked() {
     let base = "[simulation]";
     let t = |body: &str| format!("[target.estimator]\n{body}\n\n{base}");
-    assert_eq!(
-        err_path(base, &t("measurement_std_v = -0.1")),
-        "target.estimator.measurement_std_v"
-    );
-    assert_eq!(
-        err_path(base, &t("jerk_std_w = 0.0")),
-        "target.estimator.jerk_std_w"
-    );
+    assert_paths(&[
+        (
+            base,
+            &t("measurement_std_v = -0.1"),
+            "target.estimator.measurement_std_v",
+        ),
+        (base, &t("jerk_std_w = 0.0"), "target.estimator.jerk_std_w"),
+    ]);
     assert!(err_path(base, &t("jerk_stdv = 1.0")).starts_with("target.estimator"));
     let pts = "[target]\n";
     let e = with(pts, "[target]\nfeedforward = \"guessed\"\n").unwrap_err();
@@ -549,11 +582,33 @@ fn limits_are_read_and_checked() {
             "limits.planner_share",
             "must be in (0, 1], got 1.5",
         ),
+        (
+            "v_norm_max = -0.4",
+            "limits.v_norm_max",
+            "must be finite and positive, got -0.4",
+        ),
+        (
+            "v_max = 0.3\nw_norm_max = nan",
+            "limits.w_norm_max",
+            "must be finite and positive, got NaN",
+        ),
+        (
+            "w_norm_max = inf",
+            "limits.w_norm_max",
+            "must be finite and positive, got inf",
+        ),
+        (
+            "v_max = [0.3, inf, 0.3]",
+            "limits.v_max[1]",
+            "must be finite and positive, got inf",
+        ),
+        (
+            "mode = \"saturate\"",
+            "limits",
+            "needs at least one bound: v_max, w_max, v_norm_max or w_norm_max",
+        ),
     ] {
-        let e = lim(body).unwrap_err();
-        assert_eq!(e.path, path, "{body}: {e}");
-        assert!(e.reason.contains(reason), "{body}: {e}");
-        assert!(!e.to_string().contains('\n'), "one line: {e}");
+        assert_field_error(lim(body), path, reason, body);
     }
     // Either kind alone, or both: an absent bound is infinite.
     let l = lim("w_max = 1.0").unwrap().limits.unwrap();
@@ -570,26 +625,6 @@ fn limits_are_read_and_checked() {
         (l.max[2], l.max[3], l.norm_max),
         (0.3, f64::INFINITY, [0.4, 1.5])
     );
-    for (body, path, reason) in [
-        (
-            "v_norm_max = -0.4",
-            "limits.v_norm_max",
-            "must be finite and positive, got -0.4",
-        ),
-        (
-            "v_max = 0.3\nw_norm_max = nan",
-            "limits.w_norm_max",
-            "got NaN",
-        ),
-        ("w_norm_max = inf", "limits.w_norm_max", "got inf"),
-        ("v_max = [0.3, inf, 0.3]", "limits.v_max[1]", "got inf"),
-        ("mode = \"saturate\"", "limits", "needs at least one bound"),
-    ] {
-        let e = lim(body).unwrap_err();
-        assert_eq!(e.path, path, "{body}: {e}");
-        assert!(e.reason.contains(reason), "{body}: {e}");
-        assert!(!e.to_string().contains('\n'), "one line: {e}");
-    }
     let e = lim("v_max = 1.0\nw_max = 1.0\nv_norm = 2.0").unwrap_err();
     assert!(e.to_string().contains("v_norm"), "{e}");
 }
