@@ -3,6 +3,8 @@
 //! command, on `scenarios/seed_bounded.toml` (the seed's previous method, and the
 //! navigation planner time-scaled to the bounds).
 
+mod fixtures;
+
 use visrhc_core::diagram::{simulate, Choices};
 use visrhc_core::scenario::{ControllerKind, DesiredKind, Scenario};
 use visrhc_core::sim::metrics::LimitsMetrics;
@@ -10,14 +12,29 @@ use visrhc_core::sim::{Metrics, RunStatus};
 
 const BOUNDED: &str = include_str!("../../../scenarios/seed_bounded.toml");
 
-fn run(mode: &str, controller: ControllerKind) -> Metrics {
-    let text = BOUNDED.replacen("\nmode = \"bounded\"", &format!("\nmode = \"{mode}\""), 1);
+/// `seed_bounded.toml` with `limits.mode = mode` and the `edits`, run under
+/// `controller` with the `desired` motion: the checked scenario and the run's metrics.
+fn run_bounded(
+    mode: &str,
+    edits: &[(&str, &str)],
+    controller: ControllerKind,
+    desired: DesiredKind,
+) -> (Scenario, Metrics) {
+    let mode = format!("\nmode = \"{mode}\"");
+    let mut all = vec![("\nmode = \"bounded\"", mode.as_str())];
+    all.extend_from_slice(edits);
+    let text = fixtures::edited(BOUNDED, "seed_bounded.toml", &all);
     let s = Scenario::from_toml_str(&text).unwrap();
     let choices = Choices {
         controller: Some(controller),
-        desired: Some(DesiredKind::Constant),
+        desired: Some(desired),
     };
-    simulate(&s, choices).unwrap().metrics
+    let metrics = simulate(&s, choices).unwrap().metrics;
+    (s, metrics)
+}
+
+fn run(mode: &str, controller: ControllerKind) -> Metrics {
+    run_bounded(mode, &[], controller, DesiredKind::Constant).1
 }
 
 /// The bounded run `lb` keeps its command inside the bounds, which are active (its
@@ -96,18 +113,10 @@ fn run_norm(mode: &str, axes_too: bool) -> Metrics {
     } else {
         "v_norm_max = 0.4\nw_norm_max = 1.2"
     };
-    let text = BOUNDED
-        .replacen("v_max = 0.3\nw_max = 1.0", bounds, 1)
-        .replacen("\nmode = \"bounded\"", &format!("\nmode = \"{mode}\""), 1);
-    assert!(text.contains(bounds));
-    let s = Scenario::from_toml_str(&text).unwrap();
-    let l = s.limits.unwrap();
-    assert_eq!(l.norm_max, [0.4, 1.2]);
-    let choices = Choices {
-        controller: Some(ControllerKind::Rhc),
-        desired: Some(DesiredKind::Constant),
-    };
-    simulate(&s, choices).unwrap().metrics
+    let edits = [("v_max = 0.3\nw_max = 1.0", bounds)];
+    let (s, metrics) = run_bounded(mode, &edits, ControllerKind::Rhc, DesiredKind::Constant);
+    assert_eq!(s.limits.unwrap().norm_max, [0.4, 1.2]);
+    metrics
 }
 
 /// Norm bounds in the problem: the closed loop's command never leaves the balls (its
@@ -159,24 +168,17 @@ fn bounded_rhc_keeps_norm_bounds() {
 /// initial estimate of `scenarios/estimation_error.toml` (off by 3 cm and 0.1 rad), so
 /// that the controller has an error to correct.
 fn run_navigation(mode: &str, estimated: bool) -> Metrics {
-    let mut text = BOUNDED
-        .replacen("\nmode = \"bounded\"", &format!("\nmode = \"{mode}\""), 1)
-        .replacen("duration = 6.0", "duration = 30.0", 1);
+    let mut edits = vec![("duration = 6.0", "duration = 30.0")];
     if estimated {
-        text = text.replacen(
+        edits.push((
             "require_in_view = true",
             "require_in_view = true\nestimate_position = [0.22, 0.18, -1.34]\n\
              estimate_rotation_vector = [0.0, 0.06, 0.08]",
-            1,
-        );
+        ));
     }
-    let s = Scenario::from_toml_str(&text).unwrap();
+    let (s, metrics) = run_bounded(mode, &edits, ControllerKind::Rhc, DesiredKind::Navigation);
     assert_eq!(s.limits.unwrap().planner_share, 0.5);
-    let choices = Choices {
-        controller: Some(ControllerKind::Rhc),
-        desired: Some(DesiredKind::Navigation),
-    };
-    simulate(&s, choices).unwrap().metrics
+    metrics
 }
 
 /// The bounded RHC with the navigation planner time-scaled to half of each bound

@@ -5,7 +5,7 @@ mod fixtures;
 use visrhc_core::diagram::{simulate, Choices};
 use visrhc_core::scenario::DesiredKind;
 use visrhc_core::scenario::{ControllerKind, Scenario};
-use visrhc_core::sim::RunStatus;
+use visrhc_core::sim::{RunStatus, SimResult};
 
 const SEED: &str = include_str!("../../../scenarios/seed.toml");
 
@@ -18,9 +18,39 @@ const PASSIVITY: Choices = Choices {
     desired: Some(DesiredKind::Constant),
 };
 
+/// The seed under the passivity law with `replacements`.
+fn passivity_run(replacements: &[(&str, &str)]) -> SimResult {
+    simulate(&seed_with(replacements), PASSIVITY).unwrap()
+}
+
+/// The seed under the passivity law from the initial estimate `ḡ_co(0)` given by
+/// `position` and `rotation_vector` (the true pose stays the seed's).
+fn run_from_estimate(position: &str, rotation_vector: &str) -> SimResult {
+    let estimate = format!(
+        "require_in_view = true\nestimate_position = {position}\nestimate_rotation_vector = {rotation_vector}"
+    );
+    passivity_run(&[("require_in_view = true", &estimate)])
+}
+
+/// The seed under the passivity law with the target moving at the constant body
+/// velocity `twist` (eq. 2).
+fn run_with_target_twist(twist: &str) -> SimResult {
+    let motion = format!("[target.motion]\nkind = \"constant\"\ntwist = {twist}\n\n[simulation]");
+    passivity_run(&[("[simulation]", &motion)])
+}
+
+/// The seed under the passivity law with image noise of 1e-6 m seeded by `seed`.
+fn noisy_run(seed: u64) -> SimResult {
+    let seed = format!("seed = {seed}");
+    passivity_run(&[
+        ("image_noise_std = 0.0", "image_noise_std = 1e-6"),
+        ("seed = 0", &seed),
+    ])
+}
+
 #[test]
 fn passivity_run_of_the_seed_scenario_converges() {
-    let r = simulate(&seed_with(&[]), PASSIVITY).unwrap();
+    let r = passivity_run(&[]);
     let m = &r.metrics;
     assert_eq!(m.status, RunStatus::Ok, "{}", m.status_detail);
     assert!(
@@ -55,7 +85,7 @@ fn never_rises(v: &[f64], rel: f64) {
 /// only rise by the discretization error, O(δ²) per step relative to V.
 #[test]
 fn energy_never_rises_under_the_passivity_law() {
-    let r = simulate(&seed_with(&[]), PASSIVITY).unwrap();
+    let r = passivity_run(&[]);
     let v = &r.log.column("V").unwrap();
     never_rises(v, 1e-9);
     assert!(v[v.len() - 1] < 1e-12 * v[0]);
@@ -63,11 +93,7 @@ fn energy_never_rises_under_the_passivity_law() {
 
 #[test]
 fn energy_never_rises_with_an_initial_estimation_error() {
-    let s = seed_with(&[(
-        "require_in_view = true",
-        "require_in_view = true\nestimate_position = [0.15, 0.25, -1.25]\nestimate_rotation_vector = [0.05, -0.05, 0.2]",
-    )]);
-    let r = simulate(&s, PASSIVITY).unwrap();
+    let r = run_from_estimate("[0.15, 0.25, -1.25]", "[0.05, -0.05, 0.2]");
     let v = &r.log.column("V").unwrap();
     assert!(v[0] > 0.01);
     never_rises(v, 1e-6);
@@ -77,11 +103,7 @@ fn energy_never_rises_with_an_initial_estimation_error() {
 /// camera moves under the controller.
 #[test]
 fn observer_converges_with_the_camera_moving() {
-    let s = seed_with(&[(
-        "require_in_view = true",
-        "require_in_view = true\nestimate_position = [0.25, 0.15, -1.2]\nestimate_rotation_vector = [0.1, 0.0, -0.1]",
-    )]);
-    let r = simulate(&s, PASSIVITY).unwrap();
+    let r = run_from_estimate("[0.25, 0.15, -1.2]", "[0.1, 0.0, -0.1]");
     assert!(r.metrics.final_estimation_position_error_m < 1e-8);
     assert!(r.metrics.final_estimation_rotation_error_rad < 1e-8);
     // The camera did move a lot meanwhile.
@@ -97,11 +119,7 @@ fn observer_converges_with_the_camera_moving() {
 /// the estimation error settles to a small bias, never diverging.
 #[test]
 fn moving_target_is_tracked_with_bounded_error() {
-    let s = seed_with(&[(
-        "[simulation]",
-        "[target.motion]\nkind = \"constant\"\ntwist = [0.002, 0.0, 0.0, 0.0, 0.0, 0.0]\n\n[simulation]",
-    )]);
-    let r = simulate(&s, PASSIVITY).unwrap();
+    let r = run_with_target_twist("[0.002, 0.0, 0.0, 0.0, 0.0, 0.0]");
     assert_eq!(r.metrics.status, RunStatus::Ok);
     // Steady-state lag of a type-0 loop: |V_wo| / gain, about 0.002 / 3.25.
     assert!(r.metrics.final_position_error_m < 0.002);
@@ -112,13 +130,7 @@ fn moving_target_is_tracked_with_bounded_error() {
 fn a_point_driven_through_the_image_plane_stops_the_run_with_metrics_so_far() {
     // The target is thrown at the camera at 100 m/s, far faster than the loop can back
     // away: a feature crosses the image plane within 0.1 s.
-    let s = seed_with(&[
-        (
-            "[simulation]",
-            "[target.motion]\nkind = \"constant\"\ntwist = [0.0, 0.0, 100.0, 0.0, 0.0, 0.0]\n\n[simulation]",
-        ),
-    ]);
-    let r = simulate(&s, PASSIVITY).unwrap();
+    let r = run_with_target_twist("[0.0, 0.0, 100.0, 0.0, 0.0, 0.0]");
     let m = &r.metrics;
     assert_eq!(
         m.status,
@@ -147,28 +159,18 @@ fn a_point_driven_through_the_image_plane_stops_the_run_with_metrics_so_far() {
 
 #[test]
 fn same_scenario_and_seed_give_identical_results() {
-    let s = seed_with(&[
-        ("image_noise_std = 0.0", "image_noise_std = 1e-6"),
-        ("seed = 0", "seed = 42"),
-    ]);
-    let a = simulate(&s, PASSIVITY).unwrap();
-    let b = simulate(&s, PASSIVITY).unwrap();
+    let (a, b) = (noisy_run(42), noisy_run(42));
     assert_eq!(a.log.column("f").unwrap(), b.log.column("f").unwrap());
     assert_eq!(a.log.column("g_co").unwrap(), b.log.column("g_co").unwrap());
     assert_eq!(a.log.column("u").unwrap(), b.log.column("u").unwrap());
     assert_eq!(a.metrics.integrated_cost, b.metrics.integrated_cost);
-    let other = seed_with(&[
-        ("image_noise_std = 0.0", "image_noise_std = 1e-6"),
-        ("seed = 0", "seed = 43"),
-    ]);
-    let c = simulate(&other, PASSIVITY).unwrap();
+    let c = noisy_run(43);
     assert_ne!(a.log.column("f").unwrap(), c.log.column("f").unwrap());
 }
 
 #[test]
 fn log_every_keeps_every_kth_sample_and_the_last() {
-    let s = seed_with(&[("log_every = 1", "log_every = 7")]);
-    let r = simulate(&s, PASSIVITY).unwrap();
+    let r = passivity_run(&[("log_every = 1", "log_every = 7")]);
     assert_eq!(r.log.len(), 3000 / 7 + 2);
     assert!((r.log.column("t").unwrap()[1] - 0.014).abs() < 1e-12);
     assert!((r.log.column("t").unwrap().last().unwrap() - 6.0).abs() < 1e-12);

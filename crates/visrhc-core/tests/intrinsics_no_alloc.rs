@@ -4,9 +4,7 @@
 //! Construction (`Intrinsics::new`) may allocate its error message; it runs once.
 
 use nalgebra::{Vector2, Vector3};
-use visrhc_core::intrinsics::{
-    model_normalized, opencv_point, Distortion, Intrinsics, IntrinsicsSpec,
-};
+use visrhc_core::intrinsics::{model_normalized, opencv_point, Intrinsics, IntrinsicsSpec};
 
 mod common;
 use common::allocations;
@@ -14,20 +12,8 @@ use common::allocations;
 #[test]
 fn per_sample_calls_allocate_nothing() {
     let cam = Intrinsics::new(IntrinsicsSpec {
-        fx: 612.3,
-        fy: 608.9,
-        cx: 318.2,
-        cy: 243.7,
-        width: 640,
-        height: 480,
-        distortion: Distortion {
-            k1: -0.28,
-            k2: 0.09,
-            p1: 1.2e-3,
-            p2: -8e-4,
-            k3: -0.012,
-        },
         margin_px: 5.0,
+        ..IntrinsicsSpec::EXAMPLE
     })
     .unwrap();
     let before = allocations();

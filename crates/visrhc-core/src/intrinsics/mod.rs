@@ -130,6 +130,28 @@ pub struct IntrinsicsSpec {
     pub margin_px: f64,
 }
 
+impl IntrinsicsSpec {
+    /// A 640 × 480 camera with a webcam's strong barrel distortion (`k1 = −0.28`) and
+    /// some tangential distortion, no margin: the lens the Rust tests check the model
+    /// of eq. 3 on (`tests/test_intrinsics.py` uses the same numbers).
+    pub const EXAMPLE: Self = Self {
+        fx: 612.3,
+        fy: 608.9,
+        cx: 318.2,
+        cy: 243.7,
+        width: 640,
+        height: 480,
+        distortion: Distortion {
+            k1: -0.28,
+            k2: 0.09,
+            p1: 1.2e-3,
+            p2: -8e-4,
+            k3: -0.012,
+        },
+        margin_px: 0.0,
+    };
+}
+
 /// Why a pixel could not be undistorted.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum UndistortFault {

@@ -5,30 +5,11 @@ use crate::lie::Pose;
 use crate::test_fixtures::{seed_camera, seed_points};
 use proptest::prelude::*;
 
-fn lens() -> IntrinsicsSpec {
-    IntrinsicsSpec {
-        fx: 612.3,
-        fy: 608.9,
-        cx: 318.2,
-        cy: 243.7,
-        width: 640,
-        height: 480,
-        distortion: Distortion {
-            k1: -0.28,
-            k2: 0.09,
-            p1: 1.2e-3,
-            p2: -8e-4,
-            k3: -0.012,
-        },
-        margin_px: 0.0,
-    }
-}
-
 proptest! {
     /// Undistortion inverts the projection to rounding over the whole sensor.
     #[test]
     fn undistort_inverts_distortion(u in -0.5..639.5f64, v in -0.5..479.5f64) {
-        let cam = Intrinsics::new(lens()).unwrap();
+        let cam = Intrinsics::new(IntrinsicsSpec::EXAMPLE).unwrap();
         let m = cam.undistort(&Vector2::new(u, v)).unwrap();
         let back = cam.pixel_of_normalized(&m);
         prop_assert!((back - Vector2::new(u, v)).norm() < 1e-9, "{back} vs ({u}, {v})");
@@ -39,7 +20,7 @@ proptest! {
     fn pixel_jacobian_matches_finite_differences(
         x in -0.4..0.4f64, y in -0.3..0.3f64, z in 0.5..3.0f64,
     ) {
-        let cam = Intrinsics::new(lens()).unwrap();
+        let cam = Intrinsics::new(IntrinsicsSpec::EXAMPLE).unwrap();
         let p = Vector3::new(x * z, y * z, z);
         let j = cam.pixel_jacobian(&p);
         let h = 1e-6;
@@ -54,7 +35,7 @@ proptest! {
 
 #[test]
 fn distortion_jacobian_matches_finite_differences() {
-    let d = lens().distortion;
+    let d = IntrinsicsSpec::EXAMPLE.distortion;
     let m = Vector2::new(0.31, -0.22);
     let j = d.jacobian(&m);
     let h = 1e-7;
@@ -137,7 +118,7 @@ fn pixel_equivalent_sensor_edges_are_the_seed_bounds() {
 fn distorted_fov_is_inscribed_in_the_sensor() {
     let cam = Intrinsics::new(IntrinsicsSpec {
         margin_px: 10.0,
-        ..lens()
+        ..IntrinsicsSpec::EXAMPLE
     })
     .unwrap();
     let ((xm, xmax), (ym, ymax)) = cam.normalized_fov();
@@ -186,7 +167,7 @@ fn strong_barrel_distortion_that_folds_back_is_rejected() {
             k1: -1.5,
             ..Distortion::default()
         },
-        ..lens()
+        ..IntrinsicsSpec::EXAMPLE
     };
     let e = Intrinsics::new(spec).unwrap_err();
     assert_eq!(e.path, "distortion", "{e}");
@@ -195,7 +176,7 @@ fn strong_barrel_distortion_that_folds_back_is_rejected() {
 #[test]
 fn folded_back_points_are_not_seen() {
     // Barrel distortion: far off-axis points map back into the image by the polynomial.
-    let cam = Intrinsics::new(lens()).unwrap();
+    let cam = Intrinsics::new(IntrinsicsSpec::EXAMPLE).unwrap();
     // radial(r²) = 1 − 0.28 r² + 0.09 r⁴ − 0.012 r⁶ vanishes near r = 2.435.
     let far = Vector3::new(2.435, 0.0, 1.0);
     let uv = cam.pixel_of_normalized(&Vector2::new(2.435, 0.0));
@@ -210,33 +191,45 @@ fn folded_back_points_are_not_seen() {
 #[test]
 fn bad_fields_name_the_field() {
     let cases: [(IntrinsicsSpec, &str); 7] = [
-        (IntrinsicsSpec { fx: 0.0, ..lens() }, "fx"),
+        (
+            IntrinsicsSpec {
+                fx: 0.0,
+                ..IntrinsicsSpec::EXAMPLE
+            },
+            "fx",
+        ),
         (
             IntrinsicsSpec {
                 fy: f64::NAN,
-                ..lens()
+                ..IntrinsicsSpec::EXAMPLE
             },
             "fy",
         ),
         (
             IntrinsicsSpec {
                 cx: f64::INFINITY,
-                ..lens()
+                ..IntrinsicsSpec::EXAMPLE
             },
             "cx",
         ),
-        (IntrinsicsSpec { width: 0, ..lens() }, "width"),
+        (
+            IntrinsicsSpec {
+                width: 0,
+                ..IntrinsicsSpec::EXAMPLE
+            },
+            "width",
+        ),
         (
             IntrinsicsSpec {
                 height: 0,
-                ..lens()
+                ..IntrinsicsSpec::EXAMPLE
             },
             "height",
         ),
         (
             IntrinsicsSpec {
                 margin_px: 240.0,
-                ..lens()
+                ..IntrinsicsSpec::EXAMPLE
             },
             "margin_px",
         ),
@@ -244,9 +237,9 @@ fn bad_fields_name_the_field() {
             IntrinsicsSpec {
                 distortion: Distortion {
                     p2: f64::NAN,
-                    ..lens().distortion
+                    ..IntrinsicsSpec::EXAMPLE.distortion
                 },
-                ..lens()
+                ..IntrinsicsSpec::EXAMPLE
             },
             "p2",
         ),
@@ -260,7 +253,7 @@ fn bad_fields_name_the_field() {
 
 #[test]
 fn undistort_reports_non_finite_pixels() {
-    let cam = Intrinsics::new(lens()).unwrap();
+    let cam = Intrinsics::new(IntrinsicsSpec::EXAMPLE).unwrap();
     assert_eq!(
         cam.undistort(&Vector2::new(f64::NAN, 1.0)),
         Err(UndistortFault::NonFinite)

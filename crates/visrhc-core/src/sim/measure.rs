@@ -232,18 +232,23 @@ mod tests {
     use crate::intrinsics::{Distortion, IntrinsicsSpec};
     use crate::lie::Twist;
 
-    /// A perfect detector: returns the true pixels, drops point `drop`.
-    struct Perfect {
+    /// A scripted detector: fails with `fails` if given, else returns the true pixels
+    /// and drops point `drop`.
+    struct Scripted {
         drop: Option<usize>,
+        fails: Option<&'static str>,
     }
 
-    impl Measure for Perfect {
+    impl Measure for Scripted {
         fn measure(
             &mut self,
             frame: &Frame<'_>,
             pixels: &mut [Vector2<f64>],
             found: &mut [bool],
         ) -> Result<(), MeasureFault> {
+            if let Some(why) = self.fails {
+                return Err(MeasureFault::Failed(why.into()));
+            }
             for (i, ((px, f), t)) in pixels
                 .iter_mut()
                 .zip(found.iter_mut())
@@ -293,7 +298,10 @@ mod tests {
     fn true_pixels_give_back_the_exact_features_through_the_distortion() {
         let (model, i) = camera();
         let g = Pose::exp(&Twist::from([0.05, -0.02, -1.2, 0.1, -0.05, 0.3]));
-        let mut det = Perfect { drop: Some(2) };
+        let mut det = Scripted {
+            drop: Some(2),
+            fails: None,
+        };
         let mut cam = RenderedCamera::new(model.clone(), i, &mut det);
         cam.measure(0.0, &g, &g).unwrap();
         let mut exact = vec![Vector2::zeros(); 4];
@@ -308,20 +316,12 @@ mod tests {
 
     #[test]
     fn a_failed_detector_is_a_fault_not_a_panic() {
-        struct Broken;
-        impl Measure for Broken {
-            fn measure(
-                &mut self,
-                _: &Frame<'_>,
-                _: &mut [Vector2<f64>],
-                _: &mut [bool],
-            ) -> Result<(), MeasureFault> {
-                Err(MeasureFault::Failed("no image".into()))
-            }
-        }
         let (model, i) = camera();
         let g = Pose::exp(&Twist::from([0.0, 0.0, -1.2, 0.0, 0.0, 0.0]));
-        let mut det = Broken;
+        let mut det = Scripted {
+            drop: None,
+            fails: Some("no image"),
+        };
         let mut cam = RenderedCamera::new(model, i, &mut det);
         assert_eq!(
             cam.measure(0.0, &g, &g),
