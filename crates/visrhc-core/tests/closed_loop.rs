@@ -5,7 +5,7 @@ mod fixtures;
 use visrhc_core::diagram::{simulate, Choices};
 use visrhc_core::scenario::DesiredKind;
 use visrhc_core::scenario::{ControllerKind, Scenario};
-use visrhc_core::sim::{RunStatus, SimResult};
+use visrhc_core::sim::{Metrics, RunStatus, SimResult};
 
 const SEED: &str = include_str!("../../../scenarios/seed.toml");
 
@@ -48,24 +48,25 @@ fn noisy_run(seed: u64) -> SimResult {
     ])
 }
 
+/// The run ended `ok` at the goal (to 1e-6 m and rad) with every rotation orthonormal
+/// to 1e-12.
+fn assert_converged_cleanly(m: &Metrics) {
+    assert_eq!(m.status, RunStatus::Ok, "{}", m.status_detail);
+    let (p, r) = (m.final_position_error_m, m.final_rotation_error_rad);
+    assert!(p < 1e-6 && r < 1e-6, "final errors {p} m, {r} rad");
+    assert!(
+        m.max_orthonormality_error < 1e-12,
+        "{}",
+        m.max_orthonormality_error
+    );
+}
+
 #[test]
 fn passivity_run_of_the_seed_scenario_converges() {
     let r = passivity_run(&[]);
-    let m = &r.metrics;
-    assert_eq!(m.status, RunStatus::Ok, "{}", m.status_detail);
-    assert!(
-        m.final_position_error_m < 1e-6,
-        "{}",
-        m.final_position_error_m
-    );
-    assert!(
-        m.final_rotation_error_rad < 1e-6,
-        "{}",
-        m.final_rotation_error_rad
-    );
-    assert!(m.convergence_time_s.is_some());
+    assert_converged_cleanly(&r.metrics);
+    assert!(r.metrics.convergence_time_s.is_some());
     assert_eq!(r.log.len(), 3001);
-    assert!(m.max_orthonormality_error < 1e-12);
 }
 
 /// `V` (logged) never rises by more than the share `rel` of itself (plus 1e-15) from one
@@ -188,18 +189,11 @@ fn soak_one_simulated_hour() {
     s.spec.simulation.log_every = 100;
     let s = Scenario::from_spec(s.spec).unwrap();
     let r = simulate(&s, PASSIVITY).unwrap();
-    let m = &r.metrics;
-    assert_eq!(m.status, RunStatus::Ok, "{}", m.status_detail);
-    assert!(
-        m.max_orthonormality_error < 1e-12,
-        "{}",
-        m.max_orthonormality_error
-    );
+    assert_converged_cleanly(&r.metrics);
     assert_eq!(r.log.len(), 3600 * 500 / 100 + 1);
     let bytes = r.log.len() * visrhc_core::sim::log::row_bytes(s.num_points(), 0);
     assert!(bytes < 20 * 1024 * 1024, "log of {bytes} bytes");
     for (_, col) in r.log.into_columns() {
         assert!(col.iter().all(|v| !v.is_nan()));
     }
-    assert!(m.final_position_error_m < 1e-6 && m.final_rotation_error_rad < 1e-6);
 }
