@@ -91,6 +91,8 @@ CHOICE_CASES = {
                     'ibvs.interaction: must be one of "current", "desired" or "mean", got "median"'),
     "pbvs_pose": (("[rhc]", '[pbvs]\npose = "gps"\n\n[rhc]'),
                   'pbvs.pose: must be "observer" or "pnp", got "gps"'),
+    "limits_mode": (("[rhc]", '[limits]\nv_max = 0.3\nmode = "clip"\n\n[rhc]'),
+                    'limits.mode: must be "bounded" or "saturate", got "clip"'),
 }
 
 

@@ -46,6 +46,7 @@
 
 use nalgebra::{Matrix3, Matrix6, Vector3};
 
+use crate::choices::choices;
 use crate::control::ibvs::SpeedCap;
 use crate::error::{num, require_positive, FieldError};
 use crate::lie::Twist;
@@ -60,31 +61,13 @@ pub const DEFAULT_DUMMY_WEIGHT: f64 = 0.01;
 /// ([`TwistLimits::planner_share`]).
 pub const DEFAULT_PLANNER_SHARE: f64 = 0.5;
 
-/// Where the bounds are imposed (module doc).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum LimitMode {
-    /// In the receding horizon problem (dummy inputs); the other laws saturate.
-    Bounded,
-    /// Every law's command is saturated after the fact (the naive alternative).
-    Saturate,
-}
-
-impl LimitMode {
-    pub const NAMES: [&'static str; 2] = ["bounded", "saturate"];
-
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "bounded" => Some(Self::Bounded),
-            "saturate" => Some(Self::Saturate),
-            _ => None,
-        }
-    }
-
-    pub fn name(&self) -> &'static str {
-        match self {
-            Self::Bounded => "bounded",
-            Self::Saturate => "saturate",
-        }
+choices! {
+    /// Where the bounds are imposed (`limits.mode`; module doc).
+    LimitMode {
+        /// In the receding horizon problem (dummy inputs); the other laws saturate.
+        Bounded = "bounded",
+        /// Every law's command is saturated after the fact (the naive alternative).
+        Saturate = "saturate",
     }
 }
 
@@ -378,15 +361,24 @@ impl TwistLimits {
 
 #[cfg(test)]
 mod tests {
+    use std::ops::Range;
+
     use super::*;
 
+    /// Per-axis bounds only: `|v_j| ≤ 0.1, 0.2, 0.3`, `|ω_j| ≤ 0.5, 0.6, 0.7`.
     fn limits() -> TwistLimits {
+        TwistLimits::per_axis(
+            Twist::new(0.1, 0.2, 0.3, 0.5, 0.6, 0.7),
+            LimitMode::Bounded,
+            0.01,
+        )
+    }
+
+    /// Norm bounds only: `‖v‖ ≤ 0.2`, `‖ω‖ ≤ 0.8`.
+    fn norm_limits() -> TwistLimits {
         TwistLimits {
-            max: Twist::new(0.1, 0.2, 0.3, 0.5, 0.6, 0.7),
-            norm_max: [f64::INFINITY; 2],
-            mode: LimitMode::Bounded,
-            dummy_weight: 0.01,
-            planner_share: DEFAULT_PLANNER_SHARE,
+            norm_max: [0.2, 0.8],
+            ..TwistLimits::per_axis(Twist::repeat(f64::INFINITY), LimitMode::Bounded, 0.01)
         }
     }
 
@@ -395,19 +387,42 @@ mod tests {
         assert!(((1.0 - S0 * S0).sqrt() - 1e-3).abs() < 1e-12);
     }
 
-    /// The eliminated dummy and multiplier satisfy the two equations they were
-    /// eliminated with: `y² + d² − m² = 0` and `2μd − r_d = 0`; and `2μy` is the
-    /// barrier's gradient.
+    /// The dummy `d` and multiplier `μ` that the condensation eliminated for the bound
+    /// `m` on the components `w = y[range]` satisfy the two equations they were
+    /// eliminated with, `‖w‖² + d² − m² = 0` and `2μd − r_d = 0`, and `2μw` is the
+    /// barrier's gradient there (module doc).
+    fn check_condensation(
+        l: &TwistLimits,
+        y: &Twist,
+        range: Range<usize>,
+        m: f64,
+        d: f64,
+        mu: f64,
+    ) {
+        let (g, _) = l.barrier_derivatives(y);
+        let w = y.rows(range.start, range.len());
+        assert!((w.norm_squared() + d * d - m * m).abs() < 1e-15);
+        assert!((2.0 * mu * d - l.dummy_weight).abs() < 1e-15);
+        for i in range {
+            assert!((2.0 * mu * y[i] - g[i]).abs() < 1e-13 * (1.0 + g[i].abs()));
+        }
+    }
+
+    /// Per axis one dummy a component ([`TwistLimits::dummies`]), by norm one a block
+    /// ([`TwistLimits::norm_dummies`]).
     #[test]
     fn condensation_solves_the_dummy_equations() {
         let l = limits();
         let y = Twist::new(0.05, -0.19, 0.0, 0.49, -0.1, 0.3);
         let (d, mu) = l.dummies(&y);
-        let (g, _) = l.barrier_derivatives(&y);
         for j in 0..6 {
-            assert!((y[j] * y[j] + d[j] * d[j] - l.max[j] * l.max[j]).abs() < 1e-15);
-            assert!((2.0 * mu[j] * d[j] - l.dummy_weight).abs() < 1e-15);
-            assert!((2.0 * mu[j] * y[j] - g[j]).abs() < 1e-13 * (1.0 + g[j].abs()));
+            check_condensation(&l, &y, j..j + 1, l.max[j], d[j], mu[j]);
+        }
+        let l = norm_limits();
+        let y = Twist::new(0.1, -0.15, 0.05, 0.3, -0.6, 0.2);
+        let (d, mu) = l.norm_dummies(&y);
+        for b in 0..2 {
+            check_condensation(&l, &y, 3 * b..3 * b + 3, l.norm_max[b], d[b], mu[b]);
         }
     }
 
@@ -533,36 +548,6 @@ mod tests {
         );
         assert_eq!(l.time_scale(&Twist::zeros()), 1.0);
         assert_eq!(l.time_scale(&Twist::repeat(f64::NAN)), 1.0);
-    }
-
-    /// Norm bounds only: `‖v‖ ≤ 0.2`, `‖ω‖ ≤ 0.8`.
-    fn norm_limits() -> TwistLimits {
-        TwistLimits {
-            max: Twist::repeat(f64::INFINITY),
-            norm_max: [0.2, 0.8],
-            mode: LimitMode::Bounded,
-            dummy_weight: 0.01,
-            planner_share: DEFAULT_PLANNER_SHARE,
-        }
-    }
-
-    /// The norm dummies solve `‖w‖² + d² − n² = 0` and `2μd − r_d = 0`, and `2μw` is the
-    /// barrier's gradient (module doc).
-    #[test]
-    fn norm_condensation_solves_the_dummy_equations() {
-        let l = norm_limits();
-        let y = Twist::new(0.1, -0.15, 0.05, 0.3, -0.6, 0.2);
-        let (d, mu) = l.norm_dummies(&y);
-        let (g, _) = l.barrier_derivatives(&y);
-        for b in 0..2 {
-            let w = block(&y, b);
-            assert!((w.norm_squared() + d[b] * d[b] - l.norm_max[b].powi(2)).abs() < 1e-15);
-            assert!((2.0 * mu[b] * d[b] - l.dummy_weight).abs() < 1e-15);
-            for i in 0..3 {
-                let gi = g[3 * b + i];
-                assert!((2.0 * mu[b] * w[i] - gi).abs() < 1e-13 * (1.0 + gi.abs()));
-            }
-        }
     }
 
     /// The gradient and the full Hessian of the barrier with norm and per-axis bounds

@@ -340,18 +340,7 @@ pub(super) fn check_limits(spec: Option<&LimitsSpec>) -> Result<Option<TwistLimi
             "needs at least one bound: v_max, w_max, v_norm_max or w_norm_max",
         ));
     }
-    let mode = match &t.mode {
-        None => LimitMode::Bounded,
-        Some(m) => LimitMode::parse(m).ok_or_else(|| {
-            FieldError::new(
-                "limits.mode",
-                format!(
-                    "must be one of {}, got {m:?}",
-                    quoted(LimitMode::NAMES.into_iter())
-                ),
-            )
-        })?,
-    };
+    let mode = t.mode.unwrap_or(LimitMode::Bounded);
     let limits = TwistLimits {
         max,
         norm_max,

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{exact, ControllerKind, DesiredKind, FeedforwardKind};
 use crate::control::ibvs::Interaction;
+use crate::control::limits::LimitMode;
 use crate::control::pbvs::PoseSource;
 
 /// The pinhole camera (paper eq. 3) and the field of view `D`, in one of two forms:
@@ -544,7 +545,7 @@ pub struct LimitsSpec {
     /// `bounded` (inside the RHC problem, the default) or `saturate` (every law's
     /// command saturated after the fact).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub mode: Option<String>,
+    pub mode: Option<LimitMode>,
     /// `r_d`, the dummy input's weight (default 0.01).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dummy_weight: Option<f64>,

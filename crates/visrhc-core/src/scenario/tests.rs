@@ -531,7 +531,7 @@ fn limits_are_read_and_checked() {
         (
             "v_max = 0.3\nw_max = 1.0\nmode = \"clip\"",
             "limits.mode",
-            "must be one of \"bounded\" or \"saturate\", got \"clip\"",
+            "must be \"bounded\" or \"saturate\", got \"clip\"",
         ),
         (
             "v_max = 0.3\nw_max = 1.0\ndummy_weight = 0.0",
