@@ -31,7 +31,7 @@
 use nalgebra::{Cholesky, SMatrix, SVector};
 
 use super::kinematics::{manipulability, Arm, ArmJacobian, JointVector};
-use super::RobotFault;
+use super::{require_finite, RobotFault};
 use crate::error::FieldError;
 use crate::lie::Twist;
 
@@ -195,12 +195,8 @@ pub fn resolve<const N: usize>(
     q: &JointVector<N>,
     v_wc: &Twist,
 ) -> Result<JointCommand<N>, RobotFault> {
-    if !q.iter().all(|x| x.is_finite()) {
-        return Err(RobotFault::NonFinite("joint positions q"));
-    }
-    if !v_wc.iter().all(|x| x.is_finite()) {
-        return Err(RobotFault::NonFinite("camera twist V_wc"));
-    }
+    require_finite(q, "joint positions q", RobotFault::NonFinite)?;
+    require_finite(v_wc, "camera twist V_wc", RobotFault::NonFinite)?;
     arm.limits().check(q)?;
     let j: ArmJacobian<N> = arm.camera_jacobian(q);
     let w = manipulability(&j);
@@ -235,9 +231,7 @@ pub fn resolve<const N: usize>(
     if scaled {
         qdot *= scale;
     }
-    if !qdot.iter().all(|x| x.is_finite()) {
-        return Err(RobotFault::NonFinite("joint velocities q̇"));
-    }
+    require_finite(&qdot, "joint velocities q̇", RobotFault::NonFinite)?;
     let applied_twist = j * qdot;
     let twist_error = (applied_twist - v_wc * scale).norm();
     let (min_limit_margin, min_margin_joint) = lim.min_margin(q);

@@ -23,7 +23,7 @@
 use nalgebra::Cholesky;
 
 use super::kinematics::{Arm, Frame, JointVector};
-use super::se3_log;
+use super::{require_finite, se3_log};
 
 /// Settings of [`solve`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -89,13 +89,8 @@ pub fn solve<const N: usize>(
     seed: &JointVector<N>,
     settings: &IkSettings,
 ) -> Result<JointVector<N>, IkError> {
-    if !seed.iter().all(|x| x.is_finite()) {
-        return Err(IkError::NonFinite("seed"));
-    }
-    let t = target.to_homogeneous();
-    if !t.iter().all(|x| x.is_finite()) {
-        return Err(IkError::NonFinite("target pose"));
-    }
+    require_finite(seed, "seed", IkError::NonFinite)?;
+    require_finite(&target.to_homogeneous(), "target pose", IkError::NonFinite)?;
     let lim = arm.limits();
     for i in 0..N {
         if !(seed[i] >= lim.lower[i] && seed[i] <= lim.upper[i]) {

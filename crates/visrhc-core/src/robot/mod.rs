@@ -119,27 +119,51 @@ pub enum AnyArm {
     Seven(Arm<7>),
 }
 
+/// `Err(fault(what))` unless every one of `values` is finite (the input checks of
+/// [`dls::resolve`] and [`ik::solve`]).
+pub(crate) fn require_finite<'a, E>(
+    values: impl IntoIterator<Item = &'a f64>,
+    what: &'static str,
+    fault: fn(&'static str) -> E,
+) -> Result<(), E> {
+    if values.into_iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(fault(what))
+    }
+}
+
+/// `expected` values where `got` were given, as a fault.
+fn count(expected: usize, got: usize) -> Result<(), RobotFault> {
+    if got == expected {
+        Ok(())
+    } else {
+        Err(RobotFault::JointCount { expected, got })
+    }
+}
+
 /// Reads a joint slice into a fixed-size vector.
 fn joints<const N: usize>(q: &[f64]) -> Result<JointVector<N>, RobotFault> {
-    if q.len() != N {
-        return Err(RobotFault::JointCount {
-            expected: N,
-            got: q.len(),
-        });
-    }
+    count(N, q.len())?;
     Ok(JointVector::from_column_slice(q))
 }
 
 /// Writes a fixed-size vector into a slice of the same length.
 fn write<const N: usize>(v: &JointVector<N>, out: &mut [f64]) -> Result<(), RobotFault> {
-    if out.len() != N {
-        return Err(RobotFault::JointCount {
-            expected: N,
-            got: out.len(),
-        });
-    }
+    count(N, out.len())?;
     out.copy_from_slice(v.as_slice());
     Ok(())
+}
+
+/// `body` with `$a` bound to the arm of either preset size (`Arm<6>` or `Arm<7>`): the
+/// one dispatch of [`AnyArm`], since every method reads the same for both.
+macro_rules! on_arm {
+    ($arm:expr, $a:ident => $body:expr) => {
+        match $arm {
+            AnyArm::Six($a) => $body,
+            AnyArm::Seven($a) => $body,
+        }
+    };
 }
 
 impl AnyArm {
@@ -168,87 +192,50 @@ impl AnyArm {
     }
 
     pub fn name(&self) -> &'static str {
-        match self {
-            Self::Six(a) => a.name(),
-            Self::Seven(a) => a.name(),
-        }
+        on_arm!(self, a => a.name())
     }
 
     pub fn hand_eye(&self) -> &Frame {
-        match self {
-            Self::Six(a) => a.hand_eye(),
-            Self::Seven(a) => a.hand_eye(),
-        }
+        on_arm!(self, a => a.hand_eye())
     }
 
     /// `(lower, upper, velocity)` limits, each of length [`Self::dof`].
     pub fn limits(&self) -> (&[f64], &[f64], &[f64]) {
-        match self {
-            Self::Six(a) => {
-                let l = a.limits();
-                (
-                    l.lower.as_slice(),
-                    l.upper.as_slice(),
-                    l.velocity.as_slice(),
-                )
-            }
-            Self::Seven(a) => {
-                let l = a.limits();
-                (
-                    l.lower.as_slice(),
-                    l.upper.as_slice(),
-                    l.velocity.as_slice(),
-                )
-            }
-        }
+        on_arm!(self, a => {
+            let l = a.limits();
+            (
+                l.lower.as_slice(),
+                l.upper.as_slice(),
+                l.velocity.as_slice(),
+            )
+        })
     }
 
     /// The first joint outside its open position range, as a fault.
     pub fn check_limits(&self, q: &[f64]) -> Result<(), RobotFault> {
-        match self {
-            Self::Six(a) => a.limits().check(&joints(q)?),
-            Self::Seven(a) => a.limits().check(&joints(q)?),
-        }
+        on_arm!(self, a => a.limits().check(&joints(q)?))
     }
 
     /// `g_bf(q)`.
     pub fn flange_pose(&self, q: &[f64]) -> Result<Frame, RobotFault> {
-        match self {
-            Self::Six(a) => Ok(a.flange_pose(&joints(q)?)),
-            Self::Seven(a) => Ok(a.flange_pose(&joints(q)?)),
-        }
+        on_arm!(self, a => Ok(a.flange_pose(&joints(q)?)))
     }
 
     /// `g_bc(q)`.
     pub fn camera_pose(&self, q: &[f64]) -> Result<Frame, RobotFault> {
-        match self {
-            Self::Six(a) => Ok(a.camera_pose(&joints(q)?)),
-            Self::Seven(a) => Ok(a.camera_pose(&joints(q)?)),
-        }
+        on_arm!(self, a => Ok(a.camera_pose(&joints(q)?)))
     }
 
     /// `J_c(q)` column by column into `out` (6 · dof values, column-major).
     pub fn camera_jacobian(&self, q: &[f64], out: &mut [f64]) -> Result<(), RobotFault> {
-        let n = self.dof();
-        if out.len() != 6 * n {
-            return Err(RobotFault::JointCount {
-                expected: 6 * n,
-                got: out.len(),
-            });
-        }
-        match self {
-            Self::Six(a) => out.copy_from_slice(a.camera_jacobian(&joints(q)?).as_slice()),
-            Self::Seven(a) => out.copy_from_slice(a.camera_jacobian(&joints(q)?).as_slice()),
-        }
+        count(6 * self.dof(), out.len())?;
+        on_arm!(self, a => out.copy_from_slice(a.camera_jacobian(&joints(q)?).as_slice()));
         Ok(())
     }
 
     /// The manipulability `√det(J_c J_cᵀ)` at `q`.
     pub fn manipulability(&self, q: &[f64]) -> Result<f64, RobotFault> {
-        match self {
-            Self::Six(a) => Ok(manipulability(&a.camera_jacobian(&joints(q)?))),
-            Self::Seven(a) => Ok(manipulability(&a.camera_jacobian(&joints(q)?))),
-        }
+        on_arm!(self, a => Ok(manipulability(&a.camera_jacobian(&joints(q)?))))
     }
 
     /// [`dls::resolve`]: joint velocities into `qdot` for the camera twist `v_wc`.
@@ -260,18 +247,11 @@ impl AnyArm {
         v_wc: &Twist,
         qdot: &mut [f64],
     ) -> Result<StepMeasures, RobotFault> {
-        match self {
-            Self::Six(a) => {
-                let c = dls::resolve(a, settings, &joints(q)?, v_wc)?;
-                write(&c.qdot, qdot)?;
-                Ok(c.measures)
-            }
-            Self::Seven(a) => {
-                let c = dls::resolve(a, settings, &joints(q)?, v_wc)?;
-                write(&c.qdot, qdot)?;
-                Ok(c.measures)
-            }
-        }
+        on_arm!(self, a => {
+            let c = dls::resolve(a, settings, &joints(q)?, v_wc)?;
+            write(&c.qdot, qdot)?;
+            Ok(c.measures)
+        })
     }
 
     /// [`ik::solve`]: the configuration (into `out`) putting the camera at `target`.
@@ -282,41 +262,25 @@ impl AnyArm {
         settings: &IkSettings,
         out: &mut [f64],
     ) -> Result<(), IkError> {
-        let count = |e: RobotFault| match e {
+        let as_ik = |e: RobotFault| match e {
             RobotFault::JointCount { expected, got } => IkError::JointCount { expected, got },
             _ => IkError::NonFinite("seed"),
         };
-        match self {
-            Self::Six(a) => {
-                let q = ik::solve(a, target, &joints(seed).map_err(count)?, settings)?;
-                write(&q, out).map_err(count)
-            }
-            Self::Seven(a) => {
-                let q = ik::solve(a, target, &joints(seed).map_err(count)?, settings)?;
-                write(&q, out).map_err(count)
-            }
-        }
+        on_arm!(self, a => {
+            let q = ik::solve(a, target, &joints(seed).map_err(as_ik)?, settings)?;
+            write(&q, out).map_err(as_ik)
+        })
     }
 
     /// The origin of each joint's axis frame in the base frame (for drawing the arm),
     /// into `out` (3 · dof values, point by point).
     pub fn joint_origins(&self, q: &[f64], out: &mut [f64]) -> Result<(), RobotFault> {
-        let n = self.dof();
-        if out.len() != 3 * n {
-            return Err(RobotFault::JointCount {
-                expected: 3 * n,
-                got: out.len(),
-            });
-        }
-        let mut fill = |pts: &[nalgebra::Vector3<f64>]| {
-            for (o, p) in out.chunks_exact_mut(3).zip(pts) {
+        count(3 * self.dof(), out.len())?;
+        on_arm!(self, a => {
+            for (o, p) in out.chunks_exact_mut(3).zip(&a.joint_origins(&joints(q)?)) {
                 o.copy_from_slice(p.as_slice());
             }
-        };
-        match self {
-            Self::Six(a) => fill(&a.joint_origins(&joints(q)?)),
-            Self::Seven(a) => fill(&a.joint_origins(&joints(q)?)),
-        }
+        });
         Ok(())
     }
 }
