@@ -27,6 +27,7 @@ pub mod pnp;
 pub mod robot;
 pub mod scenario;
 pub mod servo;
+mod settings;
 pub mod sim;
 pub mod solver;
 pub mod target_estimator;

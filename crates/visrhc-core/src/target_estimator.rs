@@ -36,6 +36,7 @@ use nalgebra::{Matrix2, Vector2};
 use crate::choices::choices;
 use crate::error::{require_positive, FieldError};
 use crate::lie::{Pose, Twist};
+use crate::settings::settings;
 
 choices! {
     /// What the loop feeds forward of the target's motion `V_wo` (eq. 13).
@@ -49,28 +50,19 @@ choices! {
     }
 }
 
-/// The noise settings of the filter (`[target.estimator]`). Defaults: tuned on the
-/// moving-target scenarios (README); every field must be finite and positive.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TargetEstimatorSettings {
-    /// `√q_v`: the jerk of the translational velocity, in m/s³ per √Hz.
-    pub jerk_std_v: f64,
-    /// `√q_ω`: the jerk of the angular velocity, in rad/s³ per √Hz.
-    pub jerk_std_w: f64,
-    /// `r_v`: the standard deviation of one translational measurement `y`, in m/s.
-    pub measurement_std_v: f64,
-    /// `r_ω`: the standard deviation of one angular measurement `y`, in rad/s.
-    pub measurement_std_w: f64,
-}
-
-impl Default for TargetEstimatorSettings {
-    fn default() -> Self {
-        Self {
-            jerk_std_v: 1.0,
-            jerk_std_w: 1.0,
-            measurement_std_v: 0.01,
-            measurement_std_w: 0.01,
-        }
+settings! {
+    /// The noise settings of the filter (`[target.estimator]`). Defaults: tuned on the
+    /// moving-target scenarios (README); every field must be finite and positive.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct TargetEstimatorSettings {
+        /// `√q_v`: the jerk of the translational velocity, in m/s³ per √Hz.
+        pub jerk_std_v: f64 = 1.0,
+        /// `√q_ω`: the jerk of the angular velocity, in rad/s³ per √Hz.
+        pub jerk_std_w: f64 = 1.0,
+        /// `r_v`: the standard deviation of one translational measurement `y`, in m/s.
+        pub measurement_std_v: f64 = 0.01,
+        /// `r_ω`: the standard deviation of one angular measurement `y`, in rad/s.
+        pub measurement_std_w: f64 = 0.01,
     }
 }
 

@@ -19,6 +19,7 @@ use crate::choices::choices;
 use crate::error::{require_positive, FieldError};
 use crate::lie::{Pose, Twist};
 use crate::linalg::pinv_sym6_apply;
+use crate::settings::settings;
 
 choices! {
     /// Which interaction matrix `L̂` the law inverts (Chaumette & Hutchinson 2006, Sec. 3.3).
@@ -102,24 +103,15 @@ impl SpeedCap {
     }
 }
 
-/// The settings of the `[ibvs]` table.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct IbvsSettings {
-    /// λ (1/s), used unless `adaptive` is given.
-    pub gain: f64,
-    pub interaction: Interaction,
-    pub adaptive: Option<AdaptiveGain>,
-    pub cap: SpeedCap,
-}
-
-impl Default for IbvsSettings {
-    fn default() -> Self {
-        Self {
-            gain: 2.0,
-            interaction: Interaction::Current,
-            adaptive: None,
-            cap: SpeedCap::default(),
-        }
+settings! {
+    /// The settings of the `[ibvs]` table.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct IbvsSettings {
+        /// λ (1/s), used unless `adaptive` is given.
+        pub gain: f64 = 2.0,
+        pub interaction: Interaction = Interaction::Current,
+        pub adaptive: Option<AdaptiveGain> = None,
+        pub cap: SpeedCap = SpeedCap::default(),
     }
 }
 

@@ -20,6 +20,7 @@ use crate::control::ibvs::SpeedCap;
 use crate::error::{require_positive, FieldError};
 use crate::lie::{Pose, Twist};
 use crate::pnp::PnpSolver;
+use crate::settings::settings;
 
 choices! {
     /// Where PBVS's pose comes from (`pbvs.pose`; `observer` when absent).
@@ -34,22 +35,14 @@ choices! {
     }
 }
 
-/// The settings of the `[pbvs]` table.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PbvsSettings {
-    /// λ (1/s).
-    pub gain: f64,
-    pub cap: SpeedCap,
-    pub pose: PoseSource,
-}
-
-impl Default for PbvsSettings {
-    fn default() -> Self {
-        Self {
-            gain: 2.0,
-            cap: SpeedCap::default(),
-            pose: PoseSource::Observer,
-        }
+settings! {
+    /// The settings of the `[pbvs]` table.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct PbvsSettings {
+        /// λ (1/s).
+        pub gain: f64 = 2.0,
+        pub cap: SpeedCap = SpeedCap::default(),
+        pub pose: PoseSource = PoseSource::Observer,
     }
 }
 

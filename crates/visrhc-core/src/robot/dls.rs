@@ -34,40 +34,33 @@ use super::kinematics::{manipulability, Arm, ArmJacobian, JointVector};
 use super::{require_finite, RobotFault};
 use crate::error::FieldError;
 use crate::lie::Twist;
+use crate::settings::settings;
 
-/// Settings of [`resolve`]. Units of `λ²` are those of `J Jᵀ` (m² in the translation
-/// block, 1 in the rotation block); of `w` those of `√det(J Jᵀ)` (m³ for a 6×N `J`
-/// with a 3×N translation block).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DlsSettings {
-    /// `λ²_max`: the damping at `w = 0`.
-    pub damping_max: f64,
-    /// `w₀`: below this manipulability the damping ramps up.
-    pub damping_threshold: f64,
-    /// `w_fault`: below this manipulability the configuration is a singular fault.
-    pub singular_threshold: f64,
-    /// `k₀` (rad²/s): gain of the joint-range gradient in the null space (used for
-    /// `N > 6` only; 0 switches it off).
-    pub null_space_gain: f64,
-}
-
-impl Default for DlsSettings {
-    /// `λ²_max = 1e-2` caps the joint speed at `‖V‖/(2λ) = 5 ‖V‖` (rad/s per m/s or
-    /// rad/s). `w₀ = 1e-2` m³ is about a tenth of the manipulability in the working
-    /// poses of the tests (UR5e 0.104, Panda 0.084 m³; over uniformly random
+settings! {
+    /// Settings of [`resolve`]. Units of `λ²` are those of `J Jᵀ` (m² in the translation
+    /// block, 1 in the rotation block); of `w` those of `√det(J Jᵀ)` (m³ for a 6×N `J`
+    /// with a 3×N translation block).
+    ///
+    /// The defaults: `λ²_max = 1e-2` caps the joint speed at `‖V‖/(2λ) = 5 ‖V‖` (rad/s
+    /// per m/s or rad/s). `w₀ = 1e-2` m³ is about a tenth of the manipulability in the
+    /// working poses of the tests (UR5e 0.104, Panda 0.084 m³; over uniformly random
     /// configurations within ±π the median is 0.014 for the UR5e and 0.036 for the
     /// Panda, and 43 % resp. 15 % lie below `w₀`), so the damping is off in working poses
     /// and on near the elbow, wrist and shoulder singularities. `w_fault = 1e-4` m³: there
     /// the smallest singular value of `J` is of the order of 1e-3 or below, singular for
     /// practical purposes (2.4 % of random UR5e, 0.01 % of random Panda configurations).
     /// `k₀ = 0.5` rad²/s moves a joint near its limit back at ≈ 0.1–0.3 rad/s.
-    fn default() -> Self {
-        Self {
-            damping_max: 1e-2,
-            damping_threshold: 1e-2,
-            singular_threshold: 1e-4,
-            null_space_gain: 0.5,
-        }
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct DlsSettings {
+        /// `λ²_max`: the damping at `w = 0`.
+        pub damping_max: f64 = 1e-2,
+        /// `w₀`: below this manipulability the damping ramps up.
+        pub damping_threshold: f64 = 1e-2,
+        /// `w_fault`: below this manipulability the configuration is a singular fault.
+        pub singular_threshold: f64 = 1e-4,
+        /// `k₀` (rad²/s): gain of the joint-range gradient in the null space (used for
+        /// `N > 6` only; 0 switches it off).
+        pub null_space_gain: f64 = 0.5,
     }
 }
 

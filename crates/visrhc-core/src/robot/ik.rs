@@ -24,31 +24,22 @@ use nalgebra::Cholesky;
 
 use super::kinematics::{Arm, Frame, JointVector};
 use super::{require_finite, se3_log};
+use crate::settings::settings;
 
-/// Settings of [`solve`].
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct IkSettings {
-    /// Largest number of iterations (accepted and rejected steps together).
-    pub max_iterations: usize,
-    /// Success: position error below this (m).
-    pub position_tol: f64,
-    /// Success: rotation error below this (rad).
-    pub rotation_tol: f64,
-    /// `μ̄`: the floor of the damping.
-    pub damping_floor: f64,
-    /// Distance kept from every joint limit (rad).
-    pub limit_margin: f64,
-}
-
-impl Default for IkSettings {
-    fn default() -> Self {
-        Self {
-            max_iterations: 500,
-            position_tol: 1e-11,
-            rotation_tol: 1e-11,
-            damping_floor: 1e-9,
-            limit_margin: 1e-3,
-        }
+settings! {
+    /// Settings of [`solve`].
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct IkSettings {
+        /// Largest number of iterations (accepted and rejected steps together).
+        pub max_iterations: usize = 500,
+        /// Success: position error below this (m).
+        pub position_tol: f64 = 1e-11,
+        /// Success: rotation error below this (rad).
+        pub rotation_tol: f64 = 1e-11,
+        /// `μ̄`: the floor of the damping.
+        pub damping_floor: f64 = 1e-9,
+        /// Distance kept from every joint limit (rad).
+        pub limit_margin: f64 = 1e-3,
     }
 }
 
