@@ -1,7 +1,8 @@
 //! The registry macro of the run's named choices (`ControllerKind`, `DesiredKind`,
-//! `FeedforwardKind`): the enum, its names as the files and the CLI spell them, and
-//! `parse` / `name` between the two; serde reads and writes each by its name, so a
-//! file's unknown name is serde's error, with the list of the names it knows.
+//! `FeedforwardKind`, `Interaction`, `PoseSource`, `LimitMode`): the enum, its names as
+//! the files and the CLI spell them, and `parse` / `name` between the two; serde reads
+//! and writes each by its name, so a file's unknown name is serde's error, with the list
+//! of the names it knows.
 
 /// A registry of choices: the enum, its names as the files and the CLI spell them, in
 /// the order the registry lists them (`ALL`), and `parse` / `name` between the two.
