@@ -12,6 +12,7 @@ use serde_with::skip_serializing_none;
 
 use super::{exact, ControllerKind, DesiredKind, FeedforwardKind};
 use crate::control::ibvs::Interaction;
+use crate::control::limits::LimitMode;
 use crate::control::pbvs::PoseSource;
 
 /// The pinhole camera (paper eq. 3) and the field of view `D`, in one of two forms:
@@ -467,7 +468,7 @@ pub struct LimitsSpec {
     pub w_norm_max: Option<f64>,
     /// `bounded` (inside the RHC problem, the default) or `saturate` (every law's
     /// command saturated after the fact).
-    pub mode: Option<String>,
+    pub mode: Option<LimitMode>,
     /// `r_d`, the dummy input's weight (default 0.01).
     pub dummy_weight: Option<f64>,
     /// The share of each bound the navigation planner's `V_cd` may use, in `(0, 1]`
