@@ -23,11 +23,37 @@ use crate::{guard, mat_out, points_arg, value_error, PyCamera};
 #[derive(Clone)]
 pub(crate) struct PyIntrinsics {
     inner: Intrinsics,
+    // The scalar fields of `inner.spec()`, Python's read-only attributes: copied once in
+    // `from`, the one constructor, and never written after (the class is frozen).
+    #[pyo3(get)]
+    fx: f64,
+    #[pyo3(get)]
+    fy: f64,
+    #[pyo3(get)]
+    cx: f64,
+    #[pyo3(get)]
+    cy: f64,
+    #[pyo3(get)]
+    width: u32,
+    #[pyo3(get)]
+    height: u32,
+    #[pyo3(get)]
+    margin_px: f64,
 }
 
 impl From<Intrinsics> for PyIntrinsics {
     fn from(inner: Intrinsics) -> Self {
-        Self { inner }
+        let s = inner.spec();
+        Self {
+            fx: s.fx,
+            fy: s.fy,
+            cx: s.cx,
+            cy: s.cy,
+            width: s.width,
+            height: s.height,
+            margin_px: s.margin_px,
+            inner,
+        }
     }
 }
 
@@ -42,8 +68,23 @@ fn depth_sign_arg(depth_sign: f64) -> PyResult<f64> {
     }
 }
 
-fn flat2(v: &[Vector2<f64>]) -> Vec<f64> {
-    v.iter().flat_map(|p| [p.x, p.y]).collect()
+/// Pixels or normalized coordinates as an `(m, 2)` array.
+fn rows2_out<'py>(py: Python<'py>, v: &[Vector2<f64>]) -> PyResult<Mat<'py>> {
+    let flat = v.iter().flat_map(|p| [p.x, p.y]).collect();
+    mat_out(py, flat, v.len(), 2)
+}
+
+/// `f` of each row of the argument `name`, in order; the first row `f` rejects is a
+/// `ValueError` naming `name[i]` with `f`'s reason.
+fn each_row<P, T, R: std::fmt::Display>(
+    name: &str,
+    rows: &[P],
+    f: impl Fn(&P) -> Result<T, R>,
+) -> PyResult<Vec<T>> {
+    rows.iter()
+        .enumerate()
+        .map(|(i, p)| f(p).map_err(|why| value_error(&format!("{name}[{i}]"), why)))
+        .collect()
 }
 
 #[pymethods]
@@ -76,7 +117,7 @@ impl PyIntrinsics {
                 distortion: Distortion { k1, k2, p1, p2, k3 },
                 margin_px,
             })
-            .map(|inner| Self { inner })
+            .map(Self::from)
             .map_err(|e| PyValueError::new_err(e.to_string()))
         })
     }
@@ -88,37 +129,8 @@ impl PyIntrinsics {
     fn from_metric(camera: &PyCamera, width: u32, height: u32, depth_sign: f64) -> PyResult<Self> {
         let s = depth_sign_arg(depth_sign)?;
         Intrinsics::from_metric(&camera.inner, width, height, s)
-            .map(|inner| Self { inner })
+            .map(Self::from)
             .map_err(|e| PyValueError::new_err(e.to_string()))
-    }
-
-    #[getter]
-    fn fx(&self) -> f64 {
-        self.inner.spec().fx
-    }
-    #[getter]
-    fn fy(&self) -> f64 {
-        self.inner.spec().fy
-    }
-    #[getter]
-    fn cx(&self) -> f64 {
-        self.inner.spec().cx
-    }
-    #[getter]
-    fn cy(&self) -> f64 {
-        self.inner.spec().cy
-    }
-    #[getter]
-    fn width(&self) -> u32 {
-        self.inner.spec().width
-    }
-    #[getter]
-    fn height(&self) -> u32 {
-        self.inner.spec().height
-    }
-    #[getter]
-    fn margin_px(&self) -> f64 {
-        self.inner.spec().margin_px
     }
 
     /// `K` (3×3), for OpenCV.
@@ -156,16 +168,12 @@ impl PyIntrinsics {
     /// A point not in front of the camera is an error naming its row.
     fn project<'py>(&self, py: Python<'py>, points: PyReadonlyArray2<f64>) -> PyResult<Mat<'py>> {
         let pts = points_arg("points", &points)?;
-        let mut out = Vec::with_capacity(pts.len());
-        for (i, p) in pts.iter().enumerate() {
-            out.push(self.inner.project(p).ok_or_else(|| {
-                value_error(
-                    &format!("points[{i}]"),
-                    format!("is not in front of the camera (z = {:.3e} m)", p.z),
-                )
-            })?);
-        }
-        mat_out(py, flat2(&out), pts.len(), 2)
+        let out = each_row("points", &pts, |p| {
+            self.inner
+                .project(p)
+                .ok_or_else(|| format!("is not in front of the camera (z = {:.3e} m)", p.z))
+        })?;
+        rows2_out(py, &out)
     }
 
     /// `(m,)` booleans: is each camera-frame point (OpenCV frame) seen — in front,
@@ -200,21 +208,15 @@ impl PyIntrinsics {
     /// iterations of `cv2.undistortPoints`).
     fn undistort<'py>(&self, py: Python<'py>, pixels: PyReadonlyArray2<f64>) -> PyResult<Mat<'py>> {
         let px = pixels_arg("pixels", &pixels)?;
-        let mut out = Vec::with_capacity(px.len());
-        for (i, p) in px.iter().enumerate() {
-            out.push(self.inner.undistort(p).map_err(|e| {
-                value_error(
-                    &format!("pixels[{i}]"),
-                    match e {
-                        UndistortFault::NonFinite => "is not finite",
-                        UndistortFault::NotConverged => {
-                            "cannot be undistorted (outside the distortion's one-to-one region)"
-                        }
-                    },
-                )
-            })?);
-        }
-        mat_out(py, flat2(&out), px.len(), 2)
+        let out = each_row("pixels", &px, |p| {
+            self.inner.undistort(p).map_err(|e| match e {
+                UndistortFault::NonFinite => "is not finite",
+                UndistortFault::NotConverged => {
+                    "cannot be undistorted (outside the distortion's one-to-one region)"
+                }
+            })
+        })?;
+        rows2_out(py, &out)
     }
 
     /// Undistorted normalized coordinates (OpenCV frame) → pixels.
@@ -228,7 +230,7 @@ impl PyIntrinsics {
             .iter()
             .map(|p| self.inner.pixel_of_normalized(p))
             .collect();
-        mat_out(py, flat2(&out), m.len(), 2)
+        rows2_out(py, &out)
     }
 
     /// The stacked `∂(u, v)/∂P` (2m × 3) of `project`, distortion included.
@@ -238,21 +240,14 @@ impl PyIntrinsics {
         points: PyReadonlyArray2<f64>,
     ) -> PyResult<Mat<'py>> {
         let pts = points_arg("points", &points)?;
-        let mut out = Vec::with_capacity(6 * pts.len());
-        for (i, p) in pts.iter().enumerate() {
-            if self.inner.project(p).is_none() {
-                return Err(value_error(
-                    &format!("points[{i}]"),
-                    "is not in front of the camera",
-                ));
-            }
-            let j = self.inner.pixel_jacobian(p);
-            for r in 0..2 {
-                for c in 0..3 {
-                    out.push(j[(r, c)]);
-                }
-            }
-        }
+        let jacobians = each_row("points", &pts, |p| match self.inner.project(p) {
+            Some(_) => Ok(self.inner.pixel_jacobian(p)),
+            None => Err("is not in front of the camera"),
+        })?;
+        let out = jacobians
+            .iter()
+            .flat_map(|j| (0..2).flat_map(move |r| (0..3).map(move |c| j[(r, c)])))
+            .collect();
         mat_out(py, out, 2 * pts.len(), 3)
     }
 
@@ -297,7 +292,7 @@ fn model_normalized_points<'py>(
     let s = depth_sign_arg(depth_sign)?;
     let m = pixels_arg("normalized", &normalized)?;
     let out: Vec<Vector2<f64>> = m.iter().map(|p| model_normalized(p, s)).collect();
-    mat_out(py, flat2(&out), m.len(), 2)
+    rows2_out(py, &out)
 }
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
