@@ -74,3 +74,19 @@ def test_bench_engine_campaign_option_errors_are_one_line() -> None:
          "random_starts, random_starts_rendered)"),
     ]:
         assert one_error_line(run_cli("bench", *argv)) == line
+
+
+def test_bench_times_the_bounded_rhc_only_with_limits():
+    """`[limits]` adds the bounded RHC's update distribution (one replay of the same loop)
+    and the bounded/saturate comparison; the binding alone, without `[limits]`, is a
+    ScenarioError naming the field."""
+    from visrhc import ScenarioError, _core
+    from visrhc.reproduce_limits import LIMITS_SCENARIO
+    from visrhc.scenario import Scenario
+
+    r = bench.run_bench(Scenario.load(LIMITS_SCENARIO), passes=1, repeats=1, with_ipopt=False)
+    assert r["rhc_bounded_update"]["n"] == r["rhc_update"]["n"] == 3001
+    _well_formed(r["rhc_bounded_update"])
+    assert set(r["limits_comparison"]) == {"bounded", "saturate"}
+    with pytest.raises(ScenarioError, match=r"^limits: the bounded RHC needs a \[limits\] table$"):
+        _core.bench_bounded_rhc_updates(Scenario.seed()._core, 1)

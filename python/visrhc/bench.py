@@ -13,6 +13,7 @@ import numpy as np
 
 from visrhc import _core, reference
 from visrhc.registry import CONTROLLERS, DESIRED, run_key
+from visrhc.reproduce_limits import has_limits
 from visrhc.scenario import Scenario
 
 
@@ -99,9 +100,8 @@ def run_bench(scenario: Scenario, passes: int = 5, repeats: int = 7, with_ipopt:
             every.append(t)
     # The reproduction's ideal-sensor runs: every controller × desired motion, summed per repeat.
     out["reproduction"] = _dist(np.sum(every, axis=0), "ms")
-    bounded = _core.bench_bounded_rhc_updates(core, passes)
-    if bounded is not None:
-        out["rhc_bounded_update"] = _dist(bounded, "us")
+    if has_limits(scenario):
+        out["rhc_bounded_update"] = _dist(_core.bench_bounded_rhc_updates(core, passes), "us")
         out["limits_comparison"] = limits_comparison(scenario)
     if with_ipopt:
         ip = ipopt_warm_started(scenario)

@@ -24,53 +24,37 @@ fn timed<'py>(
     Ok(v.into_pyarray(py))
 }
 
-/// Microseconds of each receding horizon update replayed `passes` times over the
-/// error states of the scenario's RHC loop with constant desired motion.
-#[pyfunction]
-#[pyo3(signature = (scenario, passes=5))]
-fn bench_rhc_updates<'py>(
-    py: Python<'py>,
-    scenario: &PyScenario,
-    passes: usize,
-) -> PyResult<Vector<'py>> {
-    let s = &scenario.inner;
-    timed(py, "bench_rhc_updates", || {
-        bench::time_rhc_updates(s, &bench::rhc_benchmark_states(s)?, passes)
-    })
+/// One `#[pyfunction] name(scenario, passes=5)` a row: microseconds of each update of
+/// a solver of the core (`bench::time_*`) replayed `passes` times over the closed-loop
+/// states `bench::*_benchmark_states` gives.
+macro_rules! update_timings {
+    ($($(#[doc = $doc:literal])* $name:ident => $time:ident over $states:ident;)*) => {$(
+        $(#[doc = $doc])*
+        #[pyfunction]
+        #[pyo3(signature = (scenario, passes=5))]
+        fn $name<'py>(
+            py: Python<'py>,
+            scenario: &PyScenario,
+            passes: usize,
+        ) -> PyResult<Vector<'py>> {
+            let s = &scenario.inner;
+            timed(py, stringify!($name), || {
+                bench::$time(s, &bench::$states(s)?, passes)
+            })
+        }
+    )*};
 }
 
-/// Microseconds of each VPC update replayed `passes` times over the samples of the
-/// scenario's VPC loop with constant desired motion.
-#[pyfunction]
-#[pyo3(signature = (scenario, passes=5))]
-fn bench_vpc_updates<'py>(
-    py: Python<'py>,
-    scenario: &PyScenario,
-    passes: usize,
-) -> PyResult<Vector<'py>> {
-    let s = &scenario.inner;
-    timed(py, "bench_vpc_updates", || {
-        bench::time_vpc_updates(s, &bench::vpc_benchmark_states(s)?, passes)
-    })
-}
-
-/// [`bench_rhc_updates`] for the bounded RHC (`[limits]`) on the states of the same
-/// loop; `None` when the scenario has no `[limits]` table.
-#[pyfunction]
-#[pyo3(signature = (scenario, passes=5))]
-fn bench_bounded_rhc_updates<'py>(
-    py: Python<'py>,
-    scenario: &PyScenario,
-    passes: usize,
-) -> PyResult<Option<Vector<'py>>> {
-    let s = &scenario.inner;
-    if s.limits.is_none() {
-        return Ok(None);
-    }
-    timed(py, "bench_bounded_rhc_updates", || {
-        bench::time_bounded_rhc_updates(s, &bench::rhc_benchmark_states(s)?, passes)
-    })
-    .map(Some)
+update_timings! {
+    /// Microseconds of each receding horizon update replayed `passes` times over the
+    /// error states of the scenario's RHC loop with constant desired motion.
+    bench_rhc_updates => time_rhc_updates over rhc_benchmark_states;
+    /// Microseconds of each VPC update replayed `passes` times over the samples of the
+    /// scenario's VPC loop with constant desired motion.
+    bench_vpc_updates => time_vpc_updates over vpc_benchmark_states;
+    /// [`bench_rhc_updates`] for the bounded RHC (`[limits]`) on the states of the same
+    /// loop; a `ScenarioError` naming `limits` when the scenario has no `[limits]` table.
+    bench_bounded_rhc_updates => time_bounded_rhc_updates over rhc_benchmark_states;
 }
 
 /// Seconds of each of `repeats` whole simulations.
