@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from spatialmath import SE3, SO3
 from spatialmath.base import trlog
@@ -21,10 +21,31 @@ def _not_tiny(v):
     return w == 0.0 or w > 1e-6
 
 
+def _reference_rounding(v):
+    """The rounding error of spatialmath's translation, which forms (1 − cos θ)/θ² as written:
+    1 − cos θ carries an absolute error of ε/2, so the coefficient one of ε/(2θ²), and the term
+    (1 − cos θ)/θ² ω^ v (‖ω^ v‖ ≤ θ‖v‖) one of ε‖v‖/(2θ). Below θ ≈ 1e-4 that exceeds 1e-12;
+    this bound, taken 8×, is added to the tolerance."""
+    w = np.linalg.norm(v[3:])
+    return 0.0 if w == 0.0 else 4.0 * np.finfo(float).eps * np.linalg.norm(v[:3]) / w
+
+
 @settings(max_examples=200, deadline=None)
 @given(twists.filter(_not_tiny))
+# Found by CI: θ = 9.4e-6, where spatialmath's translation is 5.3e-12 off (visrhc's agrees with
+# the series −θ/2 (1 − θ²/12) to the last digit).
+@example(np.array([0.0, 1.0, 0.0, 0.0, 0.0, 9.405601202012651e-06]))
 def test_exp_matches_spatialmath(v):
-    np.testing.assert_allclose(visrhc.se3_exp(v), SE3.Exp(v).A, atol=1e-12)
+    np.testing.assert_allclose(visrhc.se3_exp(v), SE3.Exp(v).A, atol=1e-12 + _reference_rounding(v))
+
+
+def test_exp_of_a_small_rotation_matches_its_series():
+    """The translation of exp([v, ω]) for v = e_y, ω = θ e_z is (−(1 − cos θ)/θ, sin θ/θ, 0): at
+    θ = 9.4e-6 its series −θ/2 (1 − θ²/12), 1 − θ²/6 is exact in double precision, where
+    spatialmath's closed form has cancelled (the CI case above)."""
+    th = 9.405601202012651e-06
+    g = visrhc.se3_exp(np.array([0.0, 1.0, 0.0, 0.0, 0.0, th]))
+    np.testing.assert_allclose(g[:3, 3], [-th / 2 * (1 - th**2 / 12), 1 - th**2 / 6, 0.0], rtol=1e-15, atol=1e-20)
 
 
 @settings(max_examples=200, deadline=None)
