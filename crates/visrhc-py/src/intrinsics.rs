@@ -23,37 +23,11 @@ use crate::{guard, mat_out, points_arg, value_error, PyCamera};
 #[derive(Clone)]
 pub(crate) struct PyIntrinsics {
     inner: Intrinsics,
-    // The scalar fields of `inner.spec()`, Python's read-only attributes: copied once in
-    // `from`, the one constructor, and never written after (the class is frozen).
-    #[pyo3(get)]
-    fx: f64,
-    #[pyo3(get)]
-    fy: f64,
-    #[pyo3(get)]
-    cx: f64,
-    #[pyo3(get)]
-    cy: f64,
-    #[pyo3(get)]
-    width: u32,
-    #[pyo3(get)]
-    height: u32,
-    #[pyo3(get)]
-    margin_px: f64,
 }
 
 impl From<Intrinsics> for PyIntrinsics {
     fn from(inner: Intrinsics) -> Self {
-        let s = inner.spec();
-        Self {
-            fx: s.fx,
-            fy: s.fy,
-            cx: s.cx,
-            cy: s.cy,
-            width: s.width,
-            height: s.height,
-            margin_px: s.margin_px,
-            inner,
-        }
+        Self { inner }
     }
 }
 
@@ -131,6 +105,35 @@ impl PyIntrinsics {
         Intrinsics::from_metric(&camera.inner, width, height, s)
             .map(Self::from)
             .map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+
+    #[getter]
+    fn fx(&self) -> f64 {
+        self.inner.spec().fx
+    }
+    #[getter]
+    fn fy(&self) -> f64 {
+        self.inner.spec().fy
+    }
+    #[getter]
+    fn cx(&self) -> f64 {
+        self.inner.spec().cx
+    }
+    #[getter]
+    fn cy(&self) -> f64 {
+        self.inner.spec().cy
+    }
+    #[getter]
+    fn width(&self) -> u32 {
+        self.inner.spec().width
+    }
+    #[getter]
+    fn height(&self) -> u32 {
+        self.inner.spec().height
+    }
+    #[getter]
+    fn margin_px(&self) -> f64 {
+        self.inner.spec().margin_px
     }
 
     /// `K` (3×3), for OpenCV.
