@@ -44,8 +44,8 @@ def has_tags(scenario: Scenario) -> bool:
 def missing_extra() -> str | None:
     """The one-line reason the rows cannot run here (the camera extra missing), else None."""
     try:
-        require("cv2", "the AprilTag rows of the reproduction")
-        require("pupil_apriltags", "the AprilTag rows of the reproduction")
+        require("cv2", "reproducing the AprilTag rows")
+        require("pupil_apriltags", "reproducing the AprilTag rows")
     except MissingDependencyError as e:
         return str(e)
     return None
