@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use visrhc_core::control::rhc::RhcController;
 use visrhc_core::control::rhc_problem::{prediction_state, HeldTarget, RhcProblem};
 use visrhc_core::error_system::Vector12;
-use visrhc_core::solver::OcpProblem;
+use visrhc_core::solver::{OcpProblem, StageCache};
 
 use crate::args::{Arr1, Arr2, Vector};
 use crate::ocp::{error_state, solver_pymethods, vec12};
@@ -81,7 +81,8 @@ solver_pymethods!(error_poses PyRhcSolver, "RhcSolver", {
     fn dynamics<'py>(&self, py: Python<'py>, z: Arr1, u: Arr1) -> PyResult<Vector<'py>> {
         let (z, u) = (vec12("z", &z)?, vec12("u", &u)?);
         let mut out = Vector12::zeros();
-        self.problem.state_eq(0.0, &z, &u, &mut out);
+        self.problem
+            .state_eq(0.0, &z, &u, &mut out, &mut StageCache::default());
         Ok(vec_out(py, out.as_slice()))
     }
 

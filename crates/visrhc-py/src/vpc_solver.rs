@@ -8,7 +8,7 @@ use pyo3::types::PyDict;
 
 use visrhc_core::control::vpc::VpcController;
 use visrhc_core::control::vpc_problem::{VpcState, VPC_POINTS};
-use visrhc_core::solver::OcpProblem;
+use visrhc_core::solver::{OcpProblem, StageCache};
 
 use crate::args::{Arr1, Arr2, Mat, Vector};
 use crate::ocp::{self, solver_pymethods};
@@ -66,7 +66,7 @@ solver_pymethods!(PyVpcSolver, "VpcSolver", {
         self.inner
             .solver()
             .problem()
-            .state_eq(0.0, &x, &u, &mut out);
+            .state_eq(0.0, &x, &u, &mut out, &mut StageCache::default());
         Ok(vec_out(py, out.as_slice()))
     }
 

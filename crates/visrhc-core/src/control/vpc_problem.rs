@@ -61,7 +61,7 @@
 
 use nalgebra::{SVector, Vector3, Vector6};
 
-use crate::solver::{OcpProblem, Stage};
+use crate::solver::{OcpProblem, Stage, StageCache};
 
 /// The number of feature points the VPC predicts (the state holds each in the camera frame).
 pub const VPC_POINTS: usize = 4;
@@ -224,7 +224,14 @@ fn point(x: &VpcState, i: usize) -> Vector3<f64> {
 impl OcpProblem<VPC_STATES, VPC_INPUTS> for VpcProblem {
     /// `ṗ_i = p_i × ω − v` (eq. 2 with `V_wo = 0`, acting on points).
     #[inline]
-    fn state_eq(&self, _t: f64, x: &VpcState, u: &Vector6<f64>, out: &mut VpcState) {
+    fn state_eq(
+        &self,
+        _t: f64,
+        x: &VpcState,
+        u: &Vector6<f64>,
+        out: &mut VpcState,
+        _cache: &mut StageCache,
+    ) {
         let v = Vector3::new(u[0], u[1], u[2]);
         let w = Vector3::new(u[3], u[4], u[5]);
         for i in 0..VPC_POINTS {
@@ -359,7 +366,7 @@ mod tests {
         let lambda = VpcState::from_fn(|i, _| 0.01 * (i as f64 - 5.5));
         let h = |x: &VpcState, u: &Vector6<f64>| {
             let mut f = VpcState::zeros();
-            p.state_eq(0.0, x, u, &mut f);
+            p.state_eq(0.0, x, u, &mut f, &mut StageCache::default());
             p.stage_cost(x, u) + lambda.dot(&f)
         };
         for x in states() {
@@ -404,9 +411,9 @@ mod tests {
         let mut k1 = VpcState::zeros();
         for _ in 0..steps {
             // Midpoint rule: second order, so 1e-5 steps give ~1e-10.
-            p.state_eq(0.0, &x, &u, &mut k1);
+            p.state_eq(0.0, &x, &u, &mut k1, &mut StageCache::default());
             let mid = x + k1 * (0.5 * dt);
-            p.state_eq(0.0, &mid, &u, &mut k1);
+            p.state_eq(0.0, &mid, &u, &mut k1, &mut StageCache::default());
             x += k1 * dt;
         }
         let exact = state_of(&Pose::exp(&(u * -(steps as f64 * dt))).compose(&g));

@@ -23,7 +23,7 @@ pub struct Stage<'a, const NX: usize, const NU: usize> {
     pub u: &'a SVector<f64, NU>,
     /// The costate `λ`.
     pub lambda: &'a SVector<f64, NX>,
-    /// The data [`OcpProblem::state_eq_cached`] left at the same `(t, x, u)`, if any
+    /// The data [`OcpProblem::state_eq`] left at the same `(t, x, u)`, if any
     /// (the solver's backward sweep); a problem may use it instead of recomputing it.
     pub cache: Option<&'a StageCache>,
 }
@@ -64,13 +64,18 @@ impl<'a, const NX: usize, const NU: usize> Stage<'a, NX, NU> {
 /// its result into `out` (or `hx`, `hu`) and must not allocate; non-finite inputs may
 /// give non-finite outputs but must not panic.
 pub trait OcpProblem<const NX: usize, const NU: usize> {
-    /// The state equation `ẋ = f(t, x, u)`.
+    /// The state equation `ẋ = f(t, x, u)`, which may also leave per-stage data in
+    /// `cache` (anything that depends on `(t, x, u)` only) for [`OcpProblem::hx_hu`] of
+    /// the same stage ([`Stage::cache`]): the solver's forward pass keeps one cache per
+    /// stage for its backward sweep; a caller that needs none passes a scratch one
+    /// (`&mut StageCache::default()`). `out` must not depend on what `cache` held before.
     fn state_eq(
         &self,
         t: f64,
         x: &SVector<f64, NX>,
         u: &SVector<f64, NU>,
         out: &mut SVector<f64, NX>,
+        cache: &mut StageCache,
     );
 
     /// The terminal-cost gradient `∂φ_T/∂x (t, x)`: the costate at the end of the horizon.
@@ -88,27 +93,10 @@ pub trait OcpProblem<const NX: usize, const NU: usize> {
         let mut hx = SVector::zeros();
         self.hx_hu(s, &mut hx, out);
     }
-
-    /// [`OcpProblem::state_eq`] for a stage of the forward pass, which may also leave
-    /// per-stage data in `cache` (anything that depends on `(t, x, u)` only) for
-    /// [`OcpProblem::hx_hu`] of the same stage in the backward sweep ([`Stage::cache`]).
-    /// The default ignores `cache`.
-    #[inline]
-    fn state_eq_cached(
-        &self,
-        t: f64,
-        x: &SVector<f64, NX>,
-        u: &SVector<f64, NU>,
-        out: &mut SVector<f64, NX>,
-        cache: &mut StageCache,
-    ) {
-        let _ = cache;
-        self.state_eq(t, x, u, out);
-    }
 }
 
 /// The number of `f64`s of per-stage data a problem can hand from the forward pass to
-/// the backward sweep ([`OcpProblem::state_eq_cached`]).
+/// the backward sweep ([`OcpProblem::state_eq`]).
 pub const STAGE_CACHE_LEN: usize = 16;
 
 /// Per-stage scratch of the forward pass, preallocated by the solver for every stage.

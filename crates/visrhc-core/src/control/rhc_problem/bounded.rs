@@ -308,8 +308,15 @@ impl BoundedRhcProblem {
 
 impl OcpProblem<12, 12> for BoundedRhcProblem {
     #[inline]
-    fn state_eq(&self, t: f64, z: &Vector12, u: &Vector12, out: &mut Vector12) {
-        self.inner.state_eq(t, z, u, out);
+    fn state_eq(
+        &self,
+        t: f64,
+        z: &Vector12,
+        u: &Vector12,
+        out: &mut Vector12,
+        cache: &mut StageCache,
+    ) {
+        self.inner.state_eq(t, z, u, out, cache);
     }
 
     #[inline]
@@ -323,18 +330,6 @@ impl OcpProblem<12, 12> for BoundedRhcProblem {
     fn hx_hu(&self, s: &Stage<12, 12>, hx: &mut Vector12, hu: &mut Vector12) {
         self.inner.hx_hu(s, hx, hu);
         self.add_bound_terms(s.t, s.u, hu);
-    }
-
-    #[inline]
-    fn state_eq_cached(
-        &self,
-        t: f64,
-        z: &Vector12,
-        u: &Vector12,
-        out: &mut Vector12,
-        cache: &mut StageCache,
-    ) {
-        self.inner.state_eq_cached(t, z, u, out, cache);
     }
 }
 

@@ -69,7 +69,7 @@ fn state(rng: &mut ChaCha8Rng) -> Vector12 {
 /// The Hamiltonian of the condensed problem, `H = l + P(y) + λᵀ f`.
 fn hamiltonian(p: &BoundedRhcProblem, z: &Vector12, u: &Vector12, l: &Vector12) -> f64 {
     let mut f = Vector12::zeros();
-    p.state_eq(0.0, z, u, &mut f);
+    p.state_eq(0.0, z, u, &mut f, &mut StageCache::default());
     p.stage_cost(0.0, z, u) + l.dot(&f)
 }
 
@@ -154,7 +154,8 @@ fn bound_terms_are_a_t_grad_p_in_h_u_only() {
     assert!((hu - hu0).norm() < 1e-15);
 }
 
-/// The cached path of the solver's sweeps gives what the plain one gives.
+/// The cached path of the solver's sweeps gives what the plain one gives: `ż` whatever
+/// the cache held before, `(H_x, H_u)` with the cache as without.
 #[test]
 fn cached_path_is_the_plain_path() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
@@ -165,8 +166,8 @@ fn cached_path_is_the_plain_path() {
         let lambda = Vector12::from_fn(|_, _| rng.random_range(-2.0..2.0));
         let mut cache = [0.0; STAGE_CACHE_LEN];
         let (mut f1, mut f2) = (Vector12::zeros(), Vector12::zeros());
-        p.state_eq_cached(0.0, &z, &u, &mut f1, &mut cache);
-        p.state_eq(0.0, &z, &u, &mut f2);
+        p.state_eq(0.0, &z, &u, &mut f1, &mut cache);
+        p.state_eq(0.0, &z, &u, &mut f2, &mut [f64::NAN; STAGE_CACHE_LEN]);
         assert_eq!(f1, f2);
         let (mut hx1, mut hu1, mut hx2, mut hu2) = (
             Vector12::zeros(),

@@ -34,7 +34,7 @@
 //! The two subsystems are decoupled and identical in form: the hot path computes both at
 //! once, each quantity a pair `[c, e]` (two SIMD lanes; see `lanes`), and the forward
 //! pass hands `θ², β, γ, sin θ/θ` of every stage to the backward sweep
-//! ([`OcpProblem::state_eq_cached`]).
+//! ([`OcpProblem::state_eq`]).
 //! At `T = 0` the costate is `ρ x`, and since `J_l⁻ᵀ r = r`, `H_u = 2 R u − ρ x`: the
 //! zero-horizon solution is the CLF law `u_k = (ρ/2) R⁻¹ x` of Lemma 1.
 //!
@@ -70,7 +70,7 @@ use nalgebra::{SVector, Vector3};
 use super::CostWeights;
 use crate::error_system::{ErrorState, Vector12};
 use crate::lie::{so3_log, Twist};
-use crate::solver::{OcpProblem, Stage, StageCache, STAGE_CACHE_LEN};
+use crate::solver::{OcpProblem, Stage, StageCache};
 
 /// `β` and `γ = β'/θ` switch from their Taylor series (in `θ²`) to the closed forms
 /// at `θ = 3`: there the series (30 terms; radius of convergence 2π) and the closed
@@ -353,10 +353,20 @@ impl RhcProblem {
 }
 
 impl OcpProblem<12, 12> for RhcProblem {
+    /// Caches `[θ², β, γ, sin θ/θ]` of both subsystems (the private `lanes` module).
     #[inline]
-    fn state_eq(&self, t: f64, z: &Vector12, u: &Vector12, out: &mut Vector12) {
-        let mut cache = [0.0; STAGE_CACHE_LEN];
-        self.state_eq_cached(t, z, u, out, &mut cache);
+    fn state_eq(
+        &self,
+        _t: f64,
+        z: &Vector12,
+        u: &Vector12,
+        out: &mut Vector12,
+        cache: &mut StageCache,
+    ) {
+        match &self.target {
+            None => lanes::state_eq(z, u, out, cache),
+            Some(m) => lanes::state_eq_moving(m, z, u, out, cache),
+        }
     }
 
     #[inline]
@@ -365,7 +375,7 @@ impl OcpProblem<12, 12> for RhcProblem {
     }
 
     /// Takes `[θ², β, γ, sin θ/θ]` from the stage's cache when the forward pass left
-    /// them there ([`OcpProblem::state_eq_cached`]), else computes them. Always
+    /// them there ([`OcpProblem::state_eq`]), else computes them. Always
     /// inlined: in the solver's backward sweep the cache is known to be there, and the
     /// recomputation folds away (with a plain `#[inline]` it was not inlined, and the
     /// seed update took ~15 % longer).
@@ -378,22 +388,6 @@ impl OcpProblem<12, 12> for RhcProblem {
         match &self.target {
             None => lanes::hx_hu(&self.lanes, s, a, hx, hu),
             Some(m) => lanes::hx_hu_moving(&self.lanes, m, s, a, hx, hu),
-        }
-    }
-
-    /// Caches `[θ², β, γ, sin θ/θ]` of both subsystems (the private `lanes` module).
-    #[inline]
-    fn state_eq_cached(
-        &self,
-        _t: f64,
-        z: &Vector12,
-        u: &Vector12,
-        out: &mut Vector12,
-        cache: &mut StageCache,
-    ) {
-        match &self.target {
-            None => lanes::state_eq(z, u, out, cache),
-            Some(m) => lanes::state_eq_moving(m, z, u, out, cache),
         }
     }
 }

@@ -98,7 +98,7 @@ fn assert_model_matches_the_exact_flow(
         (h.feedforward, h.v_wo)
     });
     let mut f = Vector12::zeros();
-    p.state_eq(0.0, z, u, &mut f);
+    p.state_eq(0.0, z, u, &mut f, &mut StageCache::default());
     let dt = 1e-5;
     for o in [0, 6] {
         let g = Pose::new(so3_exp(&v3(z, o + 3)), v3(z, o));
@@ -158,8 +158,8 @@ fn assert_central_differences(
 }
 
 /// `(H_x, H_u)` at `(z, u, λ)` from `hx_hu`, checked bit for bit against `hu` alone and
-/// against the cached path (`state_eq_cached`, then `hx_hu` with the cache), whose `ż` is
-/// checked against `state_eq`'s.
+/// against the cached path (`state_eq` into a cache, then `hx_hu` with the cache), whose
+/// `ż` is checked against `state_eq`'s into a cache that held garbage (NaN) before.
 fn hx_hu_every_path(
     p: &RhcProblem,
     z: &Vector12,
@@ -173,8 +173,8 @@ fn hx_hu_every_path(
     p.hu(&s, &mut hu2);
     assert_eq!(hu, hu2);
     let (mut f, mut f2, mut cache) = (Vector12::zeros(), Vector12::zeros(), [0.0; 16]);
-    p.state_eq(0.0, z, u, &mut f);
-    p.state_eq_cached(0.0, z, u, &mut f2, &mut cache);
+    p.state_eq(0.0, z, u, &mut f, &mut [f64::NAN; 16]);
+    p.state_eq(0.0, z, u, &mut f2, &mut cache);
     assert_eq!(f, f2);
     p.hx_hu(&s.with_cache(&cache), &mut hx2, &mut hu2);
     assert_eq!((hx, hu), (hx2, hu2));
@@ -187,7 +187,7 @@ fn hamiltonian_derivatives_match_central_differences() {
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let ham = |z: &Vector12, u: &Vector12, l: &Vector12| {
         let mut f = Vector12::zeros();
-        p.state_eq(0.0, z, u, &mut f);
+        p.state_eq(0.0, z, u, &mut f, &mut StageCache::default());
         p.stage_cost(z, u) + l.dot(&f)
     };
     for (tc, te) in angles(&mut rng) {
@@ -219,7 +219,7 @@ fn two_lane_stage_functions_match_the_per_subsystem_reference() {
         let u = vec12(&mut rng, 2.0);
         let l = vec12(&mut rng, 5.0);
         let (mut f, mut hx, mut hu) = (Vector12::zeros(), Vector12::zeros(), Vector12::zeros());
-        p.state_eq(0.0, &z, &u, &mut f);
+        p.state_eq(0.0, &z, &u, &mut f, &mut StageCache::default());
         p.hx_hu(&Stage::new(0.0, &z, &u, &l), &mut hx, &mut hu);
         let (mut f2, mut hx2, mut hu2) = (Vector12::zeros(), Vector12::zeros(), Vector12::zeros());
         for (sub, o) in subsystems(p.weights()) {
@@ -299,7 +299,7 @@ fn energy_rate_along_the_model_is_minus_x_dot_u() {
         let z = state(&mut rng, tc, te);
         let u = vec12(&mut rng, 1.0);
         let mut f = Vector12::zeros();
-        p.state_eq(0.0, &z, &u, &mut f);
+        p.state_eq(0.0, &z, &u, &mut f, &mut StageCache::default());
         let e = 1e-6;
         let vdot =
             (p.terminal_cost(&(z + f * e)) - p.terminal_cost(&(z - f * e))) / (2.0 * e * rho);
@@ -367,7 +367,7 @@ fn moving_target_hamiltonian_derivatives_match_central_differences_and_the_refer
         let held = *p.target().unwrap();
         let ham = |z: &Vector12, u: &Vector12, l: &Vector12| {
             let mut f = Vector12::zeros();
-            p.state_eq(0.0, z, u, &mut f);
+            p.state_eq(0.0, z, u, &mut f, &mut StageCache::default());
             p.stage_cost(z, u) + l.dot(&f)
         };
         let z = state(&mut rng, tc, te);
@@ -375,7 +375,7 @@ fn moving_target_hamiltonian_derivatives_match_central_differences_and_the_refer
         let l = vec12(&mut rng, 5.0);
         let (hx, hu) = hx_hu_every_path(&p, &z, &u, &l);
         let mut f = Vector12::zeros();
-        p.state_eq(0.0, &z, &u, &mut f);
+        p.state_eq(0.0, &z, &u, &mut f, &mut StageCache::default());
         if tc.max(te) < 3.0 {
             assert_central_differences(&ham, (&z, &u, &l), (&hx, &hu), (tc, te));
         }

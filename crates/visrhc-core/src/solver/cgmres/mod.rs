@@ -235,7 +235,7 @@ fn residual<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize>(
         .enumerate()
     {
         let ui = SVector::<f64, NU>::from_column_slice(ui);
-        p.state_eq_cached(t + i as f64 * dtau, &x, &ui, &mut dx, ci);
+        p.state_eq(t + i as f64 * dtau, &x, &ui, &mut dx, ci);
         x += dx * dtau;
         *xn = x;
     }
@@ -540,7 +540,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
         let residual_now = norm(f);
         let mut dx = SVector::<f64, NX>::zeros();
         let u0 = SVector::<f64, NU>::from_column_slice(&u[..NU]);
-        problem.state_eq(t, x, &u0, &mut dx);
+        problem.state_eq(t, x, &u0, &mut dx, &mut StageCache::default());
         let x_h = x + dx * h;
         residual(problem, xs, t_h, dtau_h, &x_h, u, f_xh);
         for ((ut, ui), di) in u_tmp.iter_mut().zip(u.iter()).zip(udot.iter()) {

@@ -31,6 +31,7 @@ impl OcpProblem<3, 2> for Lq {
         x: &SVector<f64, 3>,
         u: &SVector<f64, 2>,
         out: &mut SVector<f64, 3>,
+        _cache: &mut StageCache,
     ) {
         *out = self.a * x + self.b * u;
     }
