@@ -162,10 +162,8 @@ fn vpc_updates_allocate_nothing() {
         Vector3::new(0.0, 0.0, std::f64::consts::FRAC_PI_2),
     );
     for newton_init in [false, true] {
-        let settings = VpcSettings {
-            newton_init,
-            ..VpcSettings::default()
-        };
+        let mut settings = VpcSettings::default();
+        settings.guard.newton_init = newton_init;
         let mut ctrl = VpcController::new(settings, &model).unwrap();
         let mut g = Pose::from_parts(Vector3::new(0.2, 0.2, -1.35), Vector3::zeros());
         let dt = 0.002;

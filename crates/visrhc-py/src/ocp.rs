@@ -35,8 +35,8 @@ pub(crate) trait Controlled {
     fn horizon_steps(&self) -> usize;
 }
 
-/// `Controlled` for a controller whose solver is `solver()` and settings `settings()`,
-/// started by `$start` and updated by `$step`.
+/// `Controlled` for a controller whose solver is `solver()`, started by `$start` and
+/// updated by `$step`.
 macro_rules! controlled {
     ([$($generics:tt)*] $ty:ty, $state:ty, $out:ty, $inputs:expr, $start:ident, $step:ident) => {
         impl<$($generics)*> Controlled for $ty {
@@ -56,7 +56,7 @@ macro_rules! controlled {
                 self.solver().horizon_at(t)
             }
             fn horizon_steps(&self) -> usize {
-                self.settings().solver.steps
+                self.solver().settings().steps
             }
         }
     };

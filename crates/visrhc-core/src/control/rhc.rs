@@ -8,16 +8,17 @@
 //!
 //! When `‖F‖` of the tracked solution at the present state
 //! ([`crate::solver::cgmres::CgmresReport::residual`]) is non-finite or above
-//! [`RhcSettings::max_residual`], or the updated first input is not finite,
+//! [`GuardedSettings::max_residual`], or the updated first input is not finite,
 //! [`RhcController::update`] returns `u_k` with
 //! `fallback = true` and re-seeds the solver at the current sample as at the start:
 //! `U` = the zero-horizon solution at the current state (which *is* `u_k`, the input
 //! just applied), `U̇ = 0`, the horizon ramp restarted at the current time (so, with
 //! `α > 0`, the next update starts from `T ≈ 0` where that seed is exact and the
 //! continuation regrows the horizon), plus Newton–GMRES on the full horizon when
-//! [`RhcSettings::newton_init`] is set. A non-finite state cannot seed anything: the
+//! [`GuardedSettings::newton_init`] is set. A non-finite state cannot seed anything: the
 //! solver is then re-seeded at the next finite state instead. One bad step therefore
-//! never leaves a poisoned `U` or `U̇` behind.
+//! never leaves a poisoned `U` or `U̇` behind. The guard is [`GuardedCgmres`], which
+//! the VPC ([`super::vpc`]) shares.
 
 use super::limits::TwistLimits;
 use super::rhc_problem::bounded::{BoundedRhcProblem, CommandMap};
@@ -25,7 +26,8 @@ use super::rhc_problem::{prediction_state, HeldTarget, RhcProblem};
 use super::CostWeights;
 use crate::error::{require_positive, FieldError};
 use crate::error_system::{ErrorState, Vector12};
-use crate::solver::cgmres::{Cgmres, CgmresSettings, InitReport};
+use crate::solver::cgmres::{Cgmres, InitReport};
+use crate::solver::guarded::{GuardedCgmres, GuardedSettings, Outcome};
 use crate::solver::OcpProblem;
 
 /// What the controller needs of its problem besides [`OcpProblem`]: the receding
@@ -35,15 +37,6 @@ use crate::solver::OcpProblem;
 pub trait RhcOcp: OcpProblem<12, 12> + Clone + std::fmt::Debug {
     /// Holds the target's motion over the horizon.
     fn set_target(&mut self, held: Option<HeldTarget>);
-
-    /// The zero-horizon solution at `(t, z)` when the problem computes it itself;
-    /// `None`: the solver's Newton–GMRES from `u = 0` (exact for the affine `H_u` of the
-    /// unconstrained problem).
-    #[inline]
-    fn zero_horizon(&self, t: f64, z: &Vector12) -> Option<Vector12> {
-        let _ = (t, z);
-        None
-    }
 }
 
 impl RhcOcp for RhcProblem {
@@ -58,58 +51,20 @@ impl RhcOcp for BoundedRhcProblem {
     fn set_target(&mut self, held: Option<HeldTarget>) {
         BoundedRhcProblem::set_target(self, held);
     }
-
-    /// The bounded zero-horizon optimum ([`BoundedRhcProblem::zero_horizon`]), which
-    /// is also this problem's fallback: unlike the CLF law it respects the bounds.
-    #[inline]
-    fn zero_horizon(&self, t: f64, z: &Vector12) -> Option<Vector12> {
-        Some(BoundedRhcProblem::zero_horizon(self, t, z))
-    }
 }
 
-/// Newton–GMRES initialization: stop when `‖F‖` is below this…
-const NEWTON_TOLERANCE: f64 = 1e-10;
-/// …or after this many Newton steps.
+/// Newton–GMRES initialization: at most this many Newton steps.
 const NEWTON_ITERATIONS: usize = 10;
 
-/// The settings of the receding horizon controller: the C/GMRES settings (sampling
-/// period included) and the controller's own two. Defaults: the seed scenario's C/GMRES
-/// numbers (SPEC.md), `max_residual = 1`, no Newton initialization.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RhcSettings {
-    /// `T(t)`, `N`, `ζ`, `h`, `kmax` and `δ` of the solver.
-    pub solver: CgmresSettings,
-    /// The largest `‖F‖` whose first input is still applied; above it (or when `‖F‖`
-    /// is non-finite) the CLF law is applied instead. Default 1.0: `F` stacks
-    /// `H_u = 2R(u − u_opt-like)` over `N` steps, so with `R = I` and `N = 10`,
-    /// `‖F‖ = 1` means an RMS input error of about `1/(2√10) ≈ 0.16` per step — about
-    /// 4 % of the seed's initial input (`‖u_k(0)‖ ≈ 3.9`). On the seed closed loop
-    /// (tests below) `‖F‖` peaks at 0.02 with ρ = 6.5 and at 0.34 with ρ = 20, so the
-    /// bound only catches a solver that has really lost track.
-    pub max_residual: f64,
-    /// Newton–GMRES on the full horizon at (re-)initialization; default false (with
-    /// `α > 0` the zero-horizon start is already exact).
-    pub newton_init: bool,
-}
-
-impl Default for RhcSettings {
-    fn default() -> Self {
-        Self {
-            solver: CgmresSettings::default(),
-            max_residual: 1.0,
-            newton_init: false,
-        }
-    }
-}
-
-impl RhcSettings {
-    /// Checks every field, naming the first bad one (the C/GMRES rules of
-    /// [`CgmresSettings::validate`] with 12 inputs, and `max_residual` finite, > 0).
-    pub fn validate(&self) -> Result<(), FieldError> {
-        self.solver.validate(12)?;
-        require_positive("max_residual", self.max_residual)
-    }
-}
+/// The settings of the receding horizon controller: those of its guarded C/GMRES
+/// solver, with the seed's defaults. On `max_residual = 1`: `F` stacks
+/// `H_u = 2R(u − u_opt-like)` over `N` steps, so with `R = I` and `N = 10`, `‖F‖ = 1`
+/// means an RMS input error of about `1/(2√10) ≈ 0.16` per step — about 4 % of the
+/// seed's initial input (`‖u_k(0)‖ ≈ 3.9`). On the seed closed loop (tests below) `‖F‖`
+/// peaks at 0.02 with ρ = 6.5 and at 0.34 with ρ = 20, so the bound only catches a
+/// solver that has really lost track. No Newton initialization: with `α > 0` the
+/// zero-horizon start is already exact.
+pub type RhcSettings = GuardedSettings;
 
 /// What one controller step did.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -128,13 +83,8 @@ pub struct RhcStep {
 /// The stabilizing receding horizon controller of eqs. 17–20, on the problem `P`.
 #[derive(Clone, Debug)]
 pub struct RhcController<P = RhcProblem> {
-    solver: Cgmres<P, 12, 12>,
-    settings: RhcSettings,
+    guard: GuardedCgmres<P, 12, 12>,
     weights: CostWeights,
-    /// Set when the solver has no valid seed (never initialized, or the last
-    /// fallback happened at a non-finite state).
-    needs_init: bool,
-    fallbacks: usize,
 }
 
 fn check_weights(w: &CostWeights) -> Result<(), FieldError> {
@@ -189,12 +139,14 @@ impl RhcController<BoundedRhcProblem> {
     /// the plan's distance to the bounds is kept, where the barrier is steep, instead of
     /// being moved by the change of `V_cd`. Allocation-free.
     pub fn set_command_map(&mut self, t: f64, map: CommandMap) {
-        let old = self.solver.problem().command_map_at(t);
-        if !self.needs_init {
+        let old = self.solver().problem().command_map_at(t);
+        let seeded = self.guard.is_seeded();
+        let solver = self.guard.solver_mut();
+        if seeded {
             if let Some(a_inv) = map.a.try_inverse() {
                 let shift = a_inv * (old.b - map.b);
                 let lin = a_inv * old.a;
-                let (u, udot) = self.solver.inputs_mut();
+                let (u, udot) = solver.inputs_mut();
                 for (ui, di) in u.chunks_exact_mut(12).zip(udot.chunks_exact_mut(12)) {
                     let uc = nalgebra::Vector6::from_column_slice(&ui[..6]);
                     let dc = nalgebra::Vector6::from_column_slice(&di[..6]);
@@ -203,7 +155,7 @@ impl RhcController<BoundedRhcProblem> {
                 }
             }
         }
-        self.solver.problem_mut().set_command_map(t, map);
+        solver.problem_mut().set_command_map(t, map);
     }
 }
 
@@ -215,20 +167,13 @@ impl<P: RhcOcp> RhcController<P> {
         weights: CostWeights,
         problem: P,
     ) -> Result<Self, FieldError> {
-        settings.validate()?;
+        let guard = GuardedCgmres::new(problem, settings, NEWTON_ITERATIONS)?;
         check_weights(&weights)?;
-        let solver = Cgmres::new(problem, settings.solver)?;
-        Ok(Self {
-            solver,
-            settings,
-            weights,
-            needs_init: true,
-            fallbacks: 0,
-        })
+        Ok(Self { guard, weights })
     }
 
     pub fn settings(&self) -> &RhcSettings {
-        &self.settings
+        self.guard.settings()
     }
 
     pub fn weights(&self) -> &CostWeights {
@@ -237,44 +182,24 @@ impl<P: RhcOcp> RhcController<P> {
 
     /// The solver, for inspection (`inputs()`, `horizon_at(t)`).
     pub fn solver(&self) -> &Cgmres<P, 12, 12> {
-        &self.solver
+        self.guard.solver()
     }
 
     /// Holds the target's motion over the horizon (eq. 13 with `V_wo ≠ 0`; `None`:
     /// static target), for the next updates.
     pub fn set_target(&mut self, held: Option<HeldTarget>) {
-        self.solver.problem_mut().set_target(held);
+        self.guard.solver_mut().problem_mut().set_target(held);
     }
 
     /// How many updates fell back to the CLF law so far.
     pub fn fallbacks(&self) -> usize {
-        self.fallbacks
-    }
-
-    fn seed(&mut self, t: f64, z: &Vector12) -> InitReport {
-        self.needs_init = false;
-        if let Some(u0) = self.solver.problem().zero_horizon(t, z) {
-            let rep = self.solver.init_from(t, z, &u0);
-            return if self.settings.newton_init {
-                self.solver
-                    .newton(t, z, NEWTON_TOLERANCE, NEWTON_ITERATIONS, rep)
-            } else {
-                rep
-            };
-        }
-        if self.settings.newton_init {
-            self.solver
-                .init_newton(t, z, NEWTON_TOLERANCE, NEWTON_ITERATIONS)
-        } else {
-            self.solver.init(t, z)
-        }
+        self.guard.fallbacks()
     }
 
     /// Initializes the solver at `(t₀, s)`: zero-horizon solution (the CLF law),
     /// horizon ramp starting at `t₀`, optional Newton–GMRES.
     pub fn init(&mut self, t0: f64, s: &ErrorState) -> InitReport {
-        let z = prediction_state(s);
-        self.seed(t0, &z)
+        self.guard.seed(t0, &prediction_state(s))
     }
 
     /// One sample: `z` from `s` (`r = so3_log(R)`), one C/GMRES update, the first
@@ -283,40 +208,20 @@ impl<P: RhcOcp> RhcController<P> {
     /// the fallback.
     pub fn update(&mut self, t: f64, s: &ErrorState) -> RhcStep {
         let z = prediction_state(s);
-        let finite = z.iter().all(|v| v.is_finite());
-        if self.needs_init && finite {
-            self.seed(t, &z);
-        }
-        let rep = self.solver.update(t, &z);
-        let u = self.solver.first_input();
-        if rep.residual.is_finite()
-            && rep.residual <= self.settings.max_residual
-            && u.iter().all(|v| v.is_finite())
-        {
-            return RhcStep {
-                u,
-                residual: rep.residual,
-                fallback: false,
-                gmres_iterations: rep.gmres_iterations,
-            };
-        }
-        self.fallbacks += 1;
+        let step = self.guard.update(t, &z);
         // The CLF law; a problem with its own zero-horizon solution (the bounded one)
         // falls back to that instead.
-        let mut fallback_u = self.weights.clf_law(&s.x);
-        if finite {
-            self.seed(t, &z);
-            if let Some(u0) = self.solver.problem().zero_horizon(t, &z) {
-                fallback_u = u0;
-            }
-        } else {
-            self.needs_init = true;
-        }
+        let u = match step.outcome {
+            Outcome::Applied(u) => u,
+            Outcome::Reseeded => (self.solver().problem().zero_horizon(t, &z))
+                .unwrap_or_else(|| self.weights.clf_law(&s.x)),
+            Outcome::Unseeded => self.weights.clf_law(&s.x),
+        };
         RhcStep {
-            u: fallback_u,
-            residual: rep.residual,
-            fallback: true,
-            gmres_iterations: rep.gmres_iterations,
+            u,
+            residual: step.residual,
+            fallback: step.fallback(),
+            gmres_iterations: step.gmres_iterations,
         }
     }
 }
@@ -336,7 +241,7 @@ mod tests {
     fn controller(s: RhcSettings, w: CostWeights, d: f64) -> Result<RhcController, FieldError> {
         RhcController::new(
             RhcSettings {
-                solver: CgmresSettings {
+                solver: crate::solver::cgmres::CgmresSettings {
                     sampling_period: d,
                     ..s.solver
                 },

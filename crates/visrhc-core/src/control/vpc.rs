@@ -24,39 +24,29 @@ use super::vpc_problem::{VpcProblem, VpcState, VpcWeights, VPC_INPUTS, VPC_POINT
 use crate::camera::FeatureModel;
 use crate::error::{require_positive, FieldError};
 use crate::lie::{Pose, Twist};
+use crate::settings::settings;
 use crate::solver::cgmres::{Cgmres, CgmresSettings, Horizon};
+use crate::solver::guarded::{GuardedCgmres, GuardedSettings, Outcome};
 
-/// Newton–GMRES initialization: stop when `‖F‖` is below this…
-const NEWTON_TOLERANCE: f64 = 1e-10;
-/// …or after this many Newton steps.
+/// Newton–GMRES initialization: at most this many Newton steps.
 const NEWTON_ITERATIONS: usize = 20;
 
-/// The settings of the `[vpc]` table: the C/GMRES settings of its own solver, the cost
-/// weights and the barrier, and the fallback bound.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct VpcSettings {
-    /// `T(t)`, `N`, `ζ`, `h`, `kmax`, `δ` of the VPC's solver.
-    pub solver: CgmresSettings,
-    pub weights: VpcWeights,
-    /// The largest `‖F‖` whose first input is applied (as `RhcSettings::max_residual`).
-    pub max_residual: f64,
-    /// Newton–GMRES on the full horizon at every (re-)initialization (as
-    /// `RhcSettings::newton_init`).
-    pub newton_init: bool,
-}
-
-impl Default for VpcSettings {
-    /// Chosen on the seed's constant-goal loop (README, *Visual predictive control*):
-    /// `T_f = 0.5 s` (long enough to see an edge coming at the seed's speeds), `N = 10`,
-    /// `α = 20 1/s` (the horizon grows from zero, where `u = 0` is exact without a
-    /// terminal cost), `ζ = 500 1/s`, `h = 1e-6`, `kmax = 10` (of 60 unknowns); `q = 5`,
-    /// `R = diag(0.1, 0.1, 0.1, 0.1, 0.1, 0.01)` (the rotation about the optical axis moves
-    /// the image about ten times less per rad/s than the others, so it is made cheaper),
-    /// `w_T = 0`, `μ = 0.01`, `δ = 0.01` (below the seed goal image's own margin, 0.044,
-    /// so the barrier is a true log barrier around the goal); `max_residual = 1`, no
-    /// Newton initialization.
-    fn default() -> Self {
-        Self {
+settings! {
+    /// The settings of the `[vpc]` table: its own guarded C/GMRES solver, the cost
+    /// weights and the barrier. Defaults chosen on the seed's constant-goal loop (README,
+    /// *Visual predictive control*): `T_f = 0.5 s` (long enough to see an edge coming at
+    /// the seed's speeds), `N = 10`, `α = 20 1/s` (the horizon grows from zero, where
+    /// `u = 0` is exact without a terminal cost), `ζ = 500 1/s`, `h = 1e-6`, `kmax = 10`
+    /// (of 60 unknowns); `q = 5`, `R = diag(0.1, 0.1, 0.1, 0.1, 0.1, 0.01)` (the rotation
+    /// about the optical axis moves the image about ten times less per rad/s than the
+    /// others, so it is made cheaper), `w_T = 0`, `μ = 0.01`, `δ = 0.01` (below the seed
+    /// goal image's own margin, 0.044, so the barrier is a true log barrier around the
+    /// goal); `max_residual = 1`, no Newton initialization.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct VpcSettings {
+        /// `T(t)`, `N`, `ζ`, `h`, `kmax`, `δ` of the VPC's solver, the largest `‖F‖`
+        /// whose first input is applied and the Newton initialization (as the RHC's).
+        pub guard: GuardedSettings = GuardedSettings {
             solver: CgmresSettings {
                 horizon: Horizon {
                     t_f: 0.5,
@@ -68,23 +58,23 @@ impl Default for VpcSettings {
                 kmax: 10,
                 sampling_period: 0.002,
             },
-            weights: VpcWeights {
-                q: 5.0,
-                r: Vector6::new(0.1, 0.1, 0.1, 0.1, 0.1, 0.01),
-                terminal: 0.0,
-                barrier: 0.01,
-                relaxation: 0.01,
-            },
             max_residual: 1.0,
             newton_init: false,
-        }
+        },
+        pub weights: VpcWeights = VpcWeights {
+            q: 5.0,
+            r: Vector6::new(0.1, 0.1, 0.1, 0.1, 0.1, 0.01),
+            terminal: 0.0,
+            barrier: 0.01,
+            relaxation: 0.01,
+        },
     }
 }
 
 impl VpcSettings {
     /// Checks every field, naming the first bad one (relative to the `[vpc]` table).
     pub fn validate(&self) -> Result<(), FieldError> {
-        self.solver.validate(VPC_INPUTS)?;
+        self.guard.validate(VPC_INPUTS)?;
         let w = &self.weights;
         require_positive("q", w.q)?;
         for (i, r) in w.r.iter().enumerate() {
@@ -111,7 +101,7 @@ impl VpcSettings {
                 ),
             ));
         }
-        require_positive("max_residual", self.max_residual)
+        Ok(())
     }
 }
 
@@ -129,12 +119,10 @@ pub struct VpcStep {
 /// The VPC: its solver, the object model it predicts with, and its fallback state.
 #[derive(Clone, Debug)]
 pub struct VpcController {
-    solver: Cgmres<VpcProblem, VPC_STATES, VPC_INPUTS>,
+    guard: GuardedCgmres<VpcProblem, VPC_STATES, VPC_INPUTS>,
     settings: VpcSettings,
     points: [Vector3<f64>; VPC_POINTS],
     depth_sign: f64,
-    needs_init: bool,
-    fallbacks: usize,
 }
 
 impl VpcController {
@@ -156,12 +144,10 @@ impl VpcController {
         let cam = &model.camera;
         let problem = VpcProblem::new(settings.weights, cam.focal_length, [cam.fov_x, cam.fov_y]);
         Ok(Self {
-            solver: Cgmres::new(problem, settings.solver)?,
+            guard: GuardedCgmres::new(problem, settings.guard, NEWTON_ITERATIONS)?,
             settings,
             points,
             depth_sign: model.depth_sign,
-            needs_init: true,
-            fallbacks: 0,
         })
     }
 
@@ -171,12 +157,12 @@ impl VpcController {
 
     /// The solver, for inspection (`inputs()`, `horizon_at(t)`, `problem()`).
     pub fn solver(&self) -> &Cgmres<VpcProblem, VPC_STATES, VPC_INPUTS> {
-        &self.solver
+        self.guard.solver()
     }
 
     /// How many updates fell back to the zero-horizon law so far.
     pub fn fallbacks(&self) -> usize {
-        self.fallbacks
+        self.guard.fallbacks()
     }
 
     /// The prediction state of a pose: every point in the camera frame (eq. 3).
@@ -205,52 +191,28 @@ impl VpcController {
     /// Sets the goal image held over the horizon (the continuation sees a change as a
     /// disturbance of `F`).
     pub fn set_goal(&mut self, goal: &[[f64; 2]; VPC_POINTS]) {
-        self.solver.problem_mut().set_goal(goal);
+        self.guard.solver_mut().problem_mut().set_goal(goal);
     }
 
     /// The zero-horizon start at `(t₀, x₀)` (module doc of [`super::vpc_problem`]).
     pub fn init(&mut self, t0: f64, x0: &VpcState) {
-        self.needs_init = false;
-        if self.settings.newton_init {
-            self.solver
-                .init_newton(t0, x0, NEWTON_TOLERANCE, NEWTON_ITERATIONS);
-        } else {
-            self.solver.init(t0, x0);
-        }
+        self.guard.seed(t0, x0);
     }
 
     /// One sample from the prediction state `x` (goal set by [`Self::set_goal`]): one
     /// C/GMRES update, the first input — or the zero-horizon law with `fallback = true`
     /// and a re-seed. Allocates nothing and never panics.
     pub fn update_state(&mut self, t: f64, x: &VpcState) -> VpcStep {
-        let finite = x.iter().all(|v| v.is_finite());
-        if self.needs_init && finite {
-            self.init(t, x);
-        }
-        let rep = self.solver.update(t, x);
-        let u = self.solver.first_input();
-        if rep.residual.is_finite()
-            && rep.residual <= self.settings.max_residual
-            && u.iter().all(|v| v.is_finite())
-        {
-            return VpcStep {
-                v_wc: u,
-                residual: rep.residual,
-                fallback: false,
-            };
-        }
-        self.fallbacks += 1;
-        let v_wc = if finite {
-            self.init(t, x);
-            self.solver.first_input()
-        } else {
-            self.needs_init = true;
-            Twist::zeros()
+        let step = self.guard.update(t, x);
+        let v_wc = match step.outcome {
+            Outcome::Applied(u) => u,
+            Outcome::Reseeded => self.guard.solver().first_input(),
+            Outcome::Unseeded => Twist::zeros(),
         };
         VpcStep {
             v_wc,
-            residual: rep.residual,
-            fallback: true,
+            residual: step.residual,
+            fallback: step.fallback(),
         }
     }
 
@@ -319,8 +281,11 @@ mod tests {
         assert_eq!(err(|s| s.weights.terminal = f64::NAN), "terminal_weight");
         assert_eq!(err(|s| s.weights.barrier = 0.0), "barrier_weight");
         assert_eq!(err(|s| s.weights.relaxation = 0.5), "relaxation");
-        assert_eq!(err(|s| s.max_residual = f64::INFINITY), "max_residual");
-        assert_eq!(err(|s| s.solver.kmax = 61), "kmax");
+        assert_eq!(
+            err(|s| s.guard.max_residual = f64::INFINITY),
+            "max_residual"
+        );
+        assert_eq!(err(|s| s.guard.solver.kmax = 61), "kmax");
         let mut three = model();
         three.points.pop();
         assert_eq!(

@@ -112,7 +112,8 @@ pub(super) fn check_rhc(r: &RhcSpec, period: f64) -> Result<RhcSettings, FieldEr
         newton_init: r.newton_init,
     };
     // The solver's own rules (N ≥ 1, 1 ≤ kmax ≤ 12N, ζ, h, T_f > 0, all finite) …
-    settings.validate().map_err(|e| e.within("rhc"))?;
+    // (12 inputs: u = [u_c; u_e])
+    settings.validate(12).map_err(|e| e.within("rhc"))?;
     // … and a bound on the memory a horizon may take.
     if r.steps > 1000 {
         return Err(FieldError::new(
@@ -247,12 +248,12 @@ pub(super) fn check_pbvs(spec: Option<&PbvsSpec>) -> Result<PbvsSettings, FieldE
 /// [`VpcSettings`] where it is absent or silent.
 pub(super) fn check_vpc(spec: Option<&VpcSpec>, period: f64) -> Result<VpcSettings, FieldError> {
     let mut s = VpcSettings::default();
-    s.solver.sampling_period = period;
+    s.guard.solver.sampling_period = period;
     let Some(t) = spec else {
         s.validate().map_err(|e| e.within("vpc"))?;
         return Ok(s);
     };
-    let o = &mut s.solver;
+    let o = &mut s.guard.solver;
     o.horizon.t_f = t.horizon.unwrap_or(o.horizon.t_f);
     o.horizon.alpha = t.alpha.unwrap_or(o.horizon.alpha);
     o.steps = t.steps.unwrap_or(o.steps);
@@ -276,13 +277,14 @@ pub(super) fn check_vpc(spec: Option<&VpcSpec>, period: f64) -> Result<VpcSettin
     w.terminal = t.terminal_weight.unwrap_or(w.terminal);
     w.barrier = t.barrier_weight.unwrap_or(w.barrier);
     w.relaxation = t.relaxation.unwrap_or(w.relaxation);
-    s.max_residual = t.max_residual.unwrap_or(s.max_residual);
-    s.newton_init = t.newton_init.unwrap_or(s.newton_init);
+    let g = &mut s.guard;
+    g.max_residual = t.max_residual.unwrap_or(g.max_residual);
+    g.newton_init = t.newton_init.unwrap_or(g.newton_init);
     s.validate().map_err(|e| e.within("vpc"))?;
-    if s.solver.steps > 1000 {
+    if s.guard.solver.steps > 1000 {
         return Err(FieldError::new(
             "vpc.steps",
-            format!("must be ≤ 1000, got {}", s.solver.steps),
+            format!("must be ≤ 1000, got {}", s.guard.solver.steps),
         ));
     }
     Ok(s)

@@ -634,19 +634,19 @@ impl Scenario {
         v["pbvs"]["gain"] = json!(self.pbvs.gain);
         let vp = &self.vpc;
         for (key, value) in [
-            ("horizon", json!(vp.solver.horizon.t_f)),
-            ("steps", json!(vp.solver.steps)),
-            ("alpha", json!(vp.solver.horizon.alpha)),
-            ("zeta", json!(vp.solver.zeta)),
-            ("fd_step", json!(vp.solver.fd_step)),
-            ("kmax", json!(vp.solver.kmax)),
+            ("horizon", json!(vp.guard.solver.horizon.t_f)),
+            ("steps", json!(vp.guard.solver.steps)),
+            ("alpha", json!(vp.guard.solver.horizon.alpha)),
+            ("zeta", json!(vp.guard.solver.zeta)),
+            ("fd_step", json!(vp.guard.solver.fd_step)),
+            ("kmax", json!(vp.guard.solver.kmax)),
             ("q", json!(vp.weights.q)),
             ("r", json!(vp.weights.r.as_slice())),
             ("terminal_weight", json!(vp.weights.terminal)),
             ("barrier_weight", json!(vp.weights.barrier)),
             ("relaxation", json!(vp.weights.relaxation)),
-            ("max_residual", json!(vp.max_residual)),
-            ("newton_init", json!(vp.newton_init)),
+            ("max_residual", json!(vp.guard.max_residual)),
+            ("newton_init", json!(vp.guard.newton_init)),
         ] {
             if v["vpc"][key].is_null() {
                 v["vpc"][key] = value;

@@ -10,6 +10,7 @@
 
 pub mod cgmres;
 pub mod gmres;
+pub mod guarded;
 
 use nalgebra::SVector;
 
@@ -92,6 +93,15 @@ pub trait OcpProblem<const NX: usize, const NU: usize> {
     fn hu(&self, s: &Stage<NX, NU>, out: &mut SVector<f64, NU>) {
         let mut hx = SVector::zeros();
         self.hx_hu(s, &mut hx, out);
+    }
+
+    /// The zero-horizon solution at `(t, x)` (`H_u = 0` with `λ = ∂φ_T/∂x`) when the
+    /// problem computes it itself; `None` (the default): [`cgmres::Cgmres::init`]'s
+    /// Newton–GMRES from `u = 0` (exact for an affine `H_u`, as the unconstrained RHC's).
+    #[inline]
+    fn zero_horizon(&self, t: f64, x: &SVector<f64, NX>) -> Option<SVector<f64, NU>> {
+        let _ = (t, x);
+        None
     }
 }
 

@@ -331,6 +331,14 @@ impl OcpProblem<12, 12> for BoundedRhcProblem {
         self.inner.hx_hu(s, hx, hu);
         self.add_bound_terms(s.t, s.u, hu);
     }
+
+    /// The bounded zero-horizon optimum ([`BoundedRhcProblem::zero_horizon`]), which
+    /// is also the RHC's fallback on this problem: unlike the CLF law it respects the
+    /// bounds.
+    #[inline]
+    fn zero_horizon(&self, t: f64, z: &Vector12) -> Option<Vector12> {
+        Some(BoundedRhcProblem::zero_horizon(self, t, z))
+    }
 }
 
 /// `SVector` of 12 from a camera half and an observer half (tests and bindings).

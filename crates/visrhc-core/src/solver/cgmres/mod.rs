@@ -81,8 +81,9 @@ impl Horizon {
     }
 }
 
-/// The settings of [`Cgmres`], the one settings type of the solver (the receding horizon
-/// controller wraps it with its own two). The defaults are the seed scenario's (SPEC.md).
+/// The settings of [`Cgmres`], the one settings type of the solver (the controllers' guard
+/// wraps it with its own two: [`super::guarded::GuardedSettings`]). The defaults are the
+/// seed scenario's (SPEC.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CgmresSettings {
     /// The horizon ramp `T(t)`.

@@ -1,0 +1,177 @@
+//! The guard both receding-horizon controllers (the RHC of paper Sec. IV-B and the VPC)
+//! put around their C/GMRES solver: apply the updated first input (eq. 20) only while
+//! the optimality residual `‖F‖` is finite and at most `max_residual`, else count a
+//! fallback and re-seed the solver at the current sample as at the start (the
+//! zero-horizon solution, optionally Newton–GMRES on the full horizon), or — at a
+//! non-finite state, which cannot seed anything — at the next finite one. What is
+//! applied on a fallback is the controller's own law ([`crate::control::rhc`],
+//! *Fallback and re-seeding*).
+
+use nalgebra::SVector;
+
+use super::cgmres::{Cgmres, CgmresSettings, InitReport};
+use super::OcpProblem;
+use crate::error::{require_positive, FieldError};
+use crate::settings::settings;
+
+/// Newton–GMRES initialization stops when `‖F‖` is below this (or after the
+/// controller's number of Newton steps, [`GuardedCgmres::new`]).
+const NEWTON_TOLERANCE: f64 = 1e-10;
+
+settings! {
+    /// The settings of a guarded C/GMRES solver: the solver's own (sampling period
+    /// included) and the guard's two. Defaults: the seed scenario's C/GMRES numbers
+    /// (SPEC.md), `max_residual = 1`, no Newton initialization.
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct GuardedSettings {
+        /// `T(t)`, `N`, `ζ`, `h`, `kmax` and `δ` of the solver.
+        pub solver: CgmresSettings = CgmresSettings::default(),
+        /// The largest `‖F‖` whose first input is still applied; above it (or when `‖F‖`
+        /// is non-finite) the controller's fallback is applied instead.
+        pub max_residual: f64 = 1.0,
+        /// Newton–GMRES on the full horizon at every (re-)initialization.
+        pub newton_init: bool = false,
+    }
+}
+
+impl GuardedSettings {
+    /// Checks every field for a problem with `nu` inputs, naming the first bad one (the
+    /// C/GMRES rules of [`CgmresSettings::validate`], and `max_residual` finite, > 0).
+    pub fn validate(&self, nu: usize) -> Result<(), FieldError> {
+        self.solver.validate(nu)?;
+        require_positive("max_residual", self.max_residual)
+    }
+}
+
+/// What the guard made of one update.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Outcome<const NU: usize> {
+    /// The updated solution's first input, trusted: apply it (eq. 20).
+    Applied(SVector<f64, NU>),
+    /// Not trusted; the solver was re-seeded at this sample.
+    Reseeded,
+    /// Not trusted, at a non-finite state: the solver re-seeds at the next finite one.
+    Unseeded,
+}
+
+/// What one [`GuardedCgmres::update`] did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GuardedStep<const NU: usize> {
+    pub outcome: Outcome<NU>,
+    /// `‖F‖` of the solver's update (non-finite on a non-finite state).
+    pub residual: f64,
+    /// GMRES iterations of the update.
+    pub gmres_iterations: usize,
+}
+
+impl<const NU: usize> GuardedStep<NU> {
+    /// True unless the first input was applied.
+    pub fn fallback(&self) -> bool {
+        !matches!(self.outcome, Outcome::Applied(_))
+    }
+}
+
+/// A C/GMRES solver of the problem `P` with the guard of the module doc.
+#[derive(Clone, Debug)]
+pub struct GuardedCgmres<P, const NX: usize, const NU: usize> {
+    solver: Cgmres<P, NX, NU>,
+    settings: GuardedSettings,
+    newton_iterations: usize,
+    /// Set when the solver has no valid seed (never initialized, or the last
+    /// fallback happened at a non-finite state).
+    needs_seed: bool,
+    fallbacks: usize,
+}
+
+impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> GuardedCgmres<P, NX, NU> {
+    /// Validates `settings` ([`GuardedSettings::validate`]) and allocates everything the
+    /// loop needs; a Newton initialization takes at most `newton_iterations` steps.
+    pub fn new(
+        problem: P,
+        settings: GuardedSettings,
+        newton_iterations: usize,
+    ) -> Result<Self, FieldError> {
+        settings.validate(NU)?;
+        Ok(Self {
+            solver: Cgmres::new(problem, settings.solver)?,
+            settings,
+            newton_iterations,
+            needs_seed: true,
+            fallbacks: 0,
+        })
+    }
+
+    pub fn settings(&self) -> &GuardedSettings {
+        &self.settings
+    }
+
+    /// The solver, for inspection (`inputs()`, `horizon_at(t)`, `problem()`).
+    pub fn solver(&self) -> &Cgmres<P, NX, NU> {
+        &self.solver
+    }
+
+    /// The solver, to change its problem or re-express its tracked solution.
+    pub fn solver_mut(&mut self) -> &mut Cgmres<P, NX, NU> {
+        &mut self.solver
+    }
+
+    /// How many updates fell back so far.
+    pub fn fallbacks(&self) -> usize {
+        self.fallbacks
+    }
+
+    /// False until the first seed, and after a fallback at a non-finite state.
+    pub fn is_seeded(&self) -> bool {
+        !self.needs_seed
+    }
+
+    /// Seeds the solver at `(t, x)`: the problem's own zero-horizon solution
+    /// ([`OcpProblem::zero_horizon`]) or else [`Cgmres::init`]'s, the horizon ramp
+    /// restarted at `t`, then Newton–GMRES when `newton_init` is set (which is
+    /// [`Cgmres::init_newton`] for a problem without its own).
+    pub fn seed(&mut self, t: f64, x: &SVector<f64, NX>) -> InitReport {
+        self.needs_seed = false;
+        let rep = match self.solver.problem().zero_horizon(t, x) {
+            Some(u0) => self.solver.init_from(t, x, &u0),
+            None => self.solver.init(t, x),
+        };
+        if self.settings.newton_init {
+            let n = self.newton_iterations;
+            self.solver.newton(t, x, NEWTON_TOLERANCE, n, rep)
+        } else {
+            rep
+        }
+    }
+
+    /// One sample at `(t, x)`: a seed first if there is none and `x` is finite, one
+    /// C/GMRES update, and the guard's verdict on it (module doc). Allocates nothing and
+    /// never panics.
+    pub fn update(&mut self, t: f64, x: &SVector<f64, NX>) -> GuardedStep<NU> {
+        let finite = x.iter().all(|v| v.is_finite());
+        if self.needs_seed && finite {
+            self.seed(t, x);
+        }
+        let rep = self.solver.update(t, x);
+        let u = self.solver.first_input();
+        let outcome = if rep.residual.is_finite()
+            && rep.residual <= self.settings.max_residual
+            && u.iter().all(|v| v.is_finite())
+        {
+            Outcome::Applied(u)
+        } else {
+            self.fallbacks += 1;
+            if finite {
+                self.seed(t, x);
+                Outcome::Reseeded
+            } else {
+                self.needs_seed = true;
+                Outcome::Unseeded
+            }
+        };
+        GuardedStep {
+            outcome,
+            residual: rep.residual,
+            gmres_iterations: rep.gmres_iterations,
+        }
+    }
+}
