@@ -175,3 +175,120 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> GuardedCgmres<P, N
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::{Stage, StageCache};
+    use nalgebra::Vector1;
+
+    /// `ẋ = a x + b u`, `l = ½(q x² + r u²)`, `φ_T = ½ s x²`; its zero-horizon solution
+    /// is `u = −b s x / r` (`H_u = r u + b λ` with `λ = s x`). `own`: the problem hands
+    /// the guard that solution shifted by `own` itself ([`OcpProblem::zero_horizon`]).
+    #[derive(Debug)]
+    struct Scalar {
+        own: Option<f64>,
+    }
+
+    const A: f64 = -0.5;
+    const B: f64 = 2.0;
+    const Q: f64 = 1.0;
+    const R: f64 = 0.5;
+    const S: f64 = 3.0;
+
+    fn zero_horizon_u(x: f64) -> f64 {
+        -B * S * x / R
+    }
+
+    impl OcpProblem<1, 1> for Scalar {
+        fn state_eq(
+            &self,
+            _t: f64,
+            x: &Vector1<f64>,
+            u: &Vector1<f64>,
+            out: &mut Vector1<f64>,
+            _cache: &mut StageCache,
+        ) {
+            *out = x * A + u * B;
+        }
+        fn terminal_grad(&self, _t: f64, x: &Vector1<f64>, out: &mut Vector1<f64>) {
+            *out = x * S;
+        }
+        fn hx_hu(&self, s: &Stage<1, 1>, hx: &mut Vector1<f64>, hu: &mut Vector1<f64>) {
+            *hx = s.x * Q + s.lambda * A;
+            *hu = s.u * R + s.lambda * B;
+        }
+        fn zero_horizon(&self, _t: f64, x: &Vector1<f64>) -> Option<Vector1<f64>> {
+            self.own.map(|d| Vector1::new(zero_horizon_u(x[0]) + d))
+        }
+    }
+
+    fn guard(own: Option<f64>, max_residual: f64) -> GuardedCgmres<Scalar, 1, 1> {
+        let settings = GuardedSettings {
+            max_residual,
+            ..Default::default()
+        };
+        GuardedCgmres::new(Scalar { own }, settings, 10).unwrap()
+    }
+
+    #[test]
+    fn an_untrusted_update_reseeds_at_the_zero_horizon_solution() {
+        // A new state at every sample, so ‖F‖ > 0 at every update (at the seed's own
+        // state and time it can be exactly 0), and above 1e-300: each update falls
+        // back and re-seeds.
+        let x = |k: usize| Vector1::new(0.7 - 0.1 * k as f64);
+        let mut g = guard(None, 1e-300);
+        g.seed(0.0, &x(0));
+        for k in 1..=3 {
+            let step = g.update(0.01 * k as f64, &x(k));
+            assert_eq!(step.outcome, Outcome::Reseeded);
+            assert!(step.fallback() && step.residual > 0.0 && g.is_seeded());
+            assert_eq!(g.fallbacks(), k);
+            // The Newton–GMRES of `Cgmres::init` from u = 0 on the affine H_u.
+            let u = g.solver().first_input()[0];
+            assert!((u - zero_horizon_u(x(k)[0])).abs() < 1e-12, "{u}");
+        }
+        // A problem's own zero-horizon solution is the seed, as it is.
+        let mut g = guard(Some(0.25), 1e-300);
+        g.seed(0.0, &x(0));
+        assert_eq!(g.update(0.01, &x(1)).outcome, Outcome::Reseeded);
+        let u = zero_horizon_u(x(1)[0]) + 0.25;
+        assert_eq!(g.solver().inputs(), &[u; 10]);
+    }
+
+    #[test]
+    fn a_non_finite_state_waits_for_the_next_finite_one() {
+        let x = Vector1::new(0.7);
+        let mut g = guard(None, 1.0);
+        assert!(!g.is_seeded());
+        let step = g.update(0.0, &x);
+        assert_eq!(step.outcome, Outcome::Applied(g.solver().first_input()));
+        assert!(g.is_seeded() && g.fallbacks() == 0);
+        let step = g.update(0.002, &Vector1::new(f64::NAN));
+        assert_eq!(step.outcome, Outcome::Unseeded);
+        assert!(step.fallback() && !step.residual.is_finite() && !g.is_seeded());
+        let step = g.update(0.004, &x);
+        assert!(!step.fallback() && step.residual.is_finite() && g.is_seeded());
+        assert_eq!(g.fallbacks(), 1);
+    }
+
+    #[test]
+    fn settings_are_validated_by_field() {
+        let bad = |s: GuardedSettings| {
+            GuardedCgmres::new(Scalar { own: None }, s, 10)
+                .unwrap_err()
+                .path
+        };
+        let d = GuardedSettings::default();
+        assert_eq!(
+            bad(GuardedSettings {
+                max_residual: 0.0,
+                ..d
+            }),
+            "max_residual"
+        );
+        let mut s = d;
+        s.solver.kmax = 11; // N · NU = 10 unknowns
+        assert_eq!(bad(s), "kmax");
+    }
+}
