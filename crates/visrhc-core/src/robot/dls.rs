@@ -37,9 +37,9 @@ use crate::lie::Twist;
 use crate::settings::settings;
 
 settings! {
-    /// Settings of [`resolve`]. Units of `λ²` are those of `J Jᵀ` (m² in the translation
-    /// block, 1 in the rotation block); of `w` those of `√det(J Jᵀ)` (m³ for a 6×N `J`
-    /// with a 3×N translation block).
+    /// Settings of [`Arm::resolve`]. Units of `λ²` are those of `J Jᵀ` (m² in the
+    /// translation block, 1 in the rotation block); of `w` those of `√det(J Jᵀ)` (m³ for
+    /// a 6×N `J` with a 3×N translation block).
     ///
     /// The defaults: `λ²_max = 1e-2` caps the joint speed at `‖V‖/(2λ) = 5 ‖V‖` (rad/s
     /// per m/s or rad/s). `w₀ = 1e-2` m³ is about a tenth of the manipulability in the
@@ -177,71 +177,76 @@ pub fn joint_range_cost<const N: usize>(arm: &Arm<N>, q: &JointVector<N>) -> f64
         .sum()
 }
 
-/// The joint velocities that move the camera with body twist `v_wc` from joint state
-/// `q` (the call a robot driver makes every period). Allocation-free.
-///
-/// Faults: a non-finite input; a joint at or past its limit (`q` outside the open
-/// range); a singular configuration (`w < w_fault`).
-pub fn resolve<const N: usize>(
-    arm: &Arm<N>,
-    settings: &DlsSettings,
-    q: &JointVector<N>,
-    v_wc: &Twist,
-) -> Result<JointCommand<N>, RobotFault> {
-    require_finite(q, "joint positions q", RobotFault::NonFinite)?;
-    require_finite(v_wc, "camera twist V_wc", RobotFault::NonFinite)?;
-    arm.limits().check(q)?;
-    let j: ArmJacobian<N> = arm.camera_jacobian(q);
-    let w = manipulability(&j);
-    if !(w >= settings.singular_threshold) {
-        return Err(RobotFault::Singular {
+impl<const N: usize> Arm<N> {
+    /// The joint velocities that move the camera with body twist `v_wc` from joint state
+    /// `q` (the call a robot driver makes every period). Allocation-free.
+    ///
+    /// Faults: a non-finite input; a joint at or past its limit (`q` outside the open
+    /// range); a singular configuration (`w < w_fault`).
+    pub fn resolve(
+        &self,
+        settings: &DlsSettings,
+        q: &JointVector<N>,
+        v_wc: &Twist,
+    ) -> Result<JointCommand<N>, RobotFault> {
+        self.check_input::<RobotFault>(
+            q,
+            "joint positions q",
+            v_wc.as_slice(),
+            "camera twist V_wc",
+        )?;
+        let j: ArmJacobian<N> = self.camera_jacobian(q);
+        let w = manipulability(&j);
+        if !(w >= settings.singular_threshold) {
+            return Err(RobotFault::Singular {
+                manipulability: w,
+                threshold: settings.singular_threshold,
+            });
+        }
+        let damping = settings.damping(w);
+        let singular = || RobotFault::Singular {
             manipulability: w,
             threshold: settings.singular_threshold,
-        });
-    }
-    let damping = settings.damping(w);
-    let singular = || RobotFault::Singular {
-        manipulability: w,
-        threshold: settings.singular_threshold,
-    };
-    let mut qdot = damped_least_squares(&j, v_wc, damping).ok_or_else(singular)?;
+        };
+        let mut qdot = damped_least_squares(&j, v_wc, damping).ok_or_else(singular)?;
 
-    if N > 6 && settings.null_space_gain > 0.0 {
-        // (I − J⁺J) q̇₀ with the undamped J⁺ = Jᵀ(JJᵀ)⁻¹.
-        let q0 = joint_range_gradient(arm, q) * (-settings.null_space_gain);
-        let chol = Cholesky::new(j * j.transpose()).ok_or_else(singular)?;
-        let back = j.transpose() * chol.solve(&(j * q0));
-        qdot += q0 - back;
-    }
+        if N > 6 && settings.null_space_gain > 0.0 {
+            // (I − J⁺J) q̇₀ with the undamped J⁺ = Jᵀ(JJᵀ)⁻¹.
+            let q0 = joint_range_gradient(self, q) * (-settings.null_space_gain);
+            let chol = Cholesky::new(j * j.transpose()).ok_or_else(singular)?;
+            let back = j.transpose() * chol.solve(&(j * q0));
+            qdot += q0 - back;
+        }
 
-    let lim = arm.limits();
-    let mut ratio = 0.0_f64;
-    for i in 0..N {
-        ratio = ratio.max(qdot[i].abs() / lim.velocity[i]);
+        let lim = self.limits();
+        let mut ratio = 0.0_f64;
+        for i in 0..N {
+            ratio = ratio.max(qdot[i].abs() / lim.velocity[i]);
+        }
+        let scaled = ratio > 1.0;
+        let scale = if scaled { 1.0 / ratio } else { 1.0 };
+        if scaled {
+            qdot *= scale;
+        }
+        require_finite(&qdot, "joint velocities q̇", RobotFault::NonFinite)?;
+        let applied_twist = j * qdot;
+        let twist_error = (applied_twist - v_wc * scale).norm();
+        let (min_limit_margin, min_margin_joint) = lim.min_margin(q);
+        Ok(JointCommand {
+            qdot,
+            measures: StepMeasures {
+                manipulability: w,
+                damping,
+                min_limit_margin,
+                min_margin_joint,
+                speed_ratio: ratio,
+                scale,
+                scaled,
+                twist_error,
+                applied_twist,
+            },
+        })
     }
-    let scaled = ratio > 1.0;
-    let scale = if scaled { 1.0 / ratio } else { 1.0 };
-    if scaled {
-        qdot *= scale;
-    }
-    require_finite(&qdot, "joint velocities q̇", RobotFault::NonFinite)?;
-    let applied_twist = j * qdot;
-    let twist_error = (applied_twist - v_wc * scale).norm();
-    let (min_limit_margin, min_margin_joint) = lim.min_margin(q);
-    Ok(JointCommand {
-        qdot,
-        measures: StepMeasures {
-            manipulability: w,
-            damping,
-            min_limit_margin,
-            min_margin_joint,
-            speed_ratio: ratio,
-            scale,
-            scaled,
-            twist_error,
-            applied_twist,
-        },
-    })
 }
 
 #[cfg(test)]
@@ -249,7 +254,7 @@ mod tests {
     use nalgebra::{Matrix2, Matrix6, Vector2, Vector6};
 
     use super::*;
-    use crate::robot::presets;
+    use crate::robot::{presets, LimitViolation};
 
     #[test]
     fn dls_of_a_diagonal_jacobian_is_d_v_over_d_squared_plus_lambda_squared() {
@@ -335,7 +340,7 @@ mod tests {
         let v = Vector6::new(0.02, -0.01, 0.03, 0.05, 0.1, -0.08);
         let panda = presets::panda();
         let s = DlsSettings::default();
-        let c = resolve(&panda, &s, &panda_working_pose(), &v).unwrap();
+        let c = panda.resolve(&s, &panda_working_pose(), &v).unwrap();
         assert_eq!(c.measures.damping, 0.0);
         assert!(!c.measures.scaled);
         let j = panda.camera_jacobian(&panda_working_pose());
@@ -344,7 +349,7 @@ mod tests {
 
         let ur = presets::ur5e();
         let q = JointVector::<6>::from([0.3, -1.2, 1.5, -1.9, -1.57, 0.2]);
-        let c = resolve(&ur, &s, &q, &v).unwrap();
+        let c = ur.resolve(&s, &q, &v).unwrap();
         assert!((ur.camera_jacobian(&q) * c.qdot - v).norm() < 1e-12);
     }
 
@@ -355,7 +360,7 @@ mod tests {
         // Joint 4 close to its upper limit (−0.0698).
         let mut q = panda_working_pose();
         q[3] = -0.2;
-        let c = resolve(&panda, &s, &q, &Twist::zeros()).unwrap();
+        let c = panda.resolve(&s, &q, &Twist::zeros()).unwrap();
         let j = panda.camera_jacobian(&q);
         assert!(
             (j * c.qdot).norm() < 1e-12,
@@ -376,12 +381,12 @@ mod tests {
         let ur = presets::ur5e();
         let q = JointVector::<6>::from([0.3, -1.2, 1.5, -1.9, -1.57, 0.2]);
         let v = Vector6::new(0.01, 0.02, -0.01, 0.1, 0.0, 0.05);
-        let on = resolve(&ur, &DlsSettings::default(), &q, &v).unwrap();
+        let on = ur.resolve(&DlsSettings::default(), &q, &v).unwrap();
         let off = DlsSettings {
             null_space_gain: 0.0,
             ..DlsSettings::default()
         };
-        assert_eq!(resolve(&ur, &off, &q, &v).unwrap(), on);
+        assert_eq!(ur.resolve(&off, &q, &v).unwrap(), on);
     }
 
     #[test]
@@ -393,7 +398,7 @@ mod tests {
         };
         let q = panda_working_pose();
         let v = Vector6::new(2.0, -1.0, 1.5, 3.0, 2.0, -4.0);
-        let c = resolve(&panda, &s, &q, &v).unwrap();
+        let c = panda.resolve(&s, &q, &v).unwrap();
         let m = c.measures;
         assert!(m.scaled && m.speed_ratio > 1.0);
         assert!((m.applied_twist - v * m.scale).norm() < 1e-12);
@@ -415,7 +420,7 @@ mod tests {
         };
         let mut q = JointVector::<6>::from([0.3, -1.2, 1.5, -1.9, 1e-3, 0.2]);
         let v = Vector6::new(0.0, 0.0, 0.0, 0.1, 0.0, 0.0);
-        let c = resolve(&ur, &s, &q, &v).unwrap();
+        let c = ur.resolve(&s, &q, &v).unwrap();
         assert!(c.measures.damping > 0.0);
         assert!(c.measures.twist_error > 0.0);
         // ‖q̇‖² = Σ (σ_i/(σ_i² + λ²))² (u_iᵀV)² ≤ ‖V‖²/(4λ²): σ/(σ² + λ²) peaks at σ = λ.
@@ -429,7 +434,7 @@ mod tests {
         let exact = damped_least_squares(&ur.camera_jacobian(&q), &v, 0.0).unwrap();
         assert!(exact.norm() > 10.0 * c.qdot.norm());
         q[4] = 0.0;
-        let e = resolve(&ur, &s, &q, &v).unwrap_err();
+        let e = ur.resolve(&s, &q, &v).unwrap_err();
         assert!(matches!(e, RobotFault::Singular { .. }), "{e}");
     }
 
@@ -439,22 +444,24 @@ mod tests {
         let s = DlsSettings::default();
         let mut q = panda_working_pose();
         q[3] = -0.0698; // exactly at joint 4's upper limit
-        let e = resolve(&panda, &s, &q, &Twist::zeros()).unwrap_err();
+        let e = panda.resolve(&s, &q, &Twist::zeros()).unwrap_err();
         assert_eq!(
             e,
-            RobotFault::JointLimit {
+            RobotFault::JointLimit(LimitViolation {
                 joint: 3,
                 q: -0.0698,
                 lower: -3.0718,
                 upper: -0.0698
-            }
+            })
         );
         assert_eq!(
             e.to_string(),
             "joint 4 at its limit: q = -0.0698 rad outside (-3.0718, -0.0698)"
         );
         let ur = presets::ur5e();
-        let e = resolve(&ur, &s, &JointVector::zeros(), &Twist::zeros()).unwrap_err();
+        let e = ur
+            .resolve(&s, &JointVector::zeros(), &Twist::zeros())
+            .unwrap_err();
         assert!(
             e.to_string()
                 .starts_with("singular configuration: manipulability"),
@@ -462,14 +469,9 @@ mod tests {
         );
         let mut qn = panda_working_pose();
         qn[0] = f64::NAN;
-        let e = resolve(&panda, &s, &qn, &Twist::zeros()).unwrap_err();
+        let e = panda.resolve(&s, &qn, &Twist::zeros()).unwrap_err();
         assert_eq!(e, RobotFault::NonFinite("joint positions q"));
-        let e = resolve(
-            &panda,
-            &s,
-            &panda_working_pose(),
-            &Twist::repeat(f64::INFINITY),
-        );
+        let e = panda.resolve(&s, &panda_working_pose(), &Twist::repeat(f64::INFINITY));
         assert_eq!(e.unwrap_err(), RobotFault::NonFinite("camera twist V_wc"));
     }
 
@@ -479,7 +481,7 @@ mod tests {
         let mut q = panda_working_pose();
         q[5] = 3.7; // joint 6, upper limit 3.7525
         let v = Vector6::new(0.01, 0.0, 0.0, 0.0, 0.0, 0.0);
-        let c = resolve(&panda, &DlsSettings::default(), &q, &v).unwrap();
+        let c = panda.resolve(&DlsSettings::default(), &q, &v).unwrap();
         assert_eq!(c.measures.min_margin_joint, 5);
         assert!((c.measures.min_limit_margin - 0.0525).abs() < 1e-12);
         let lim = panda.limits().velocity;

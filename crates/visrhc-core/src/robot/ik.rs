@@ -22,12 +22,12 @@
 
 use nalgebra::Cholesky;
 
-use super::kinematics::{Arm, Frame, JointVector};
-use super::{require_finite, se3_log};
+use super::kinematics::{Arm, Bounds, Frame, JointVector, LimitViolation};
+use super::{se3_log, InputFault};
 use crate::settings::settings;
 
 settings! {
-    /// Settings of [`solve`].
+    /// Settings of [`Arm::inverse_kinematics`].
     #[derive(Clone, Copy, Debug, PartialEq)]
     pub struct IkSettings {
         /// Largest number of iterations (accepted and rejected steps together).
@@ -47,13 +47,11 @@ settings! {
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum IkError {
     /// The seed is not a configuration of this arm.
-    #[error("seed: joint {joint} is {q} rad, outside its limits ({lower}, {upper})", joint = .joint + 1)]
-    SeedOutsideLimits {
-        joint: usize,
-        q: f64,
-        lower: f64,
-        upper: f64,
-    },
+    #[error(
+        "seed: joint {} is {} rad, outside its limits ({}, {})",
+        .0.joint + 1, .0.q, .0.lower, .0.upper
+    )]
+    SeedOutsideLimits(LimitViolation),
     /// The seed or the target is not finite.
     #[error("{0} is not finite")]
     NonFinite(&'static str),
@@ -72,80 +70,78 @@ pub enum IkError {
     },
 }
 
-/// The configuration that puts the camera at `target` (= `g_bc`, in the base frame),
-/// starting from `seed`.
-pub fn solve<const N: usize>(
-    arm: &Arm<N>,
-    target: &Frame,
-    seed: &JointVector<N>,
-    settings: &IkSettings,
-) -> Result<JointVector<N>, IkError> {
-    require_finite(seed, "seed", IkError::NonFinite)?;
-    require_finite(&target.to_homogeneous(), "target pose", IkError::NonFinite)?;
-    let lim = arm.limits();
-    for i in 0..N {
-        if !(seed[i] >= lim.lower[i] && seed[i] <= lim.upper[i]) {
-            return Err(IkError::SeedOutsideLimits {
-                joint: i,
-                q: seed[i],
-                lower: lim.lower[i],
-                upper: lim.upper[i],
-            });
-        }
-    }
-    let project = |q: &mut JointVector<N>| {
-        for i in 0..N {
-            let half = 0.5 * (lim.upper[i] - lim.lower[i]);
-            let m = settings.limit_margin.min(0.5 * half);
-            q[i] = q[i].clamp(lim.lower[i] + m, lim.upper[i] - m);
-        }
-    };
-    let error = |q: &JointVector<N>| se3_log(&(arm.camera_pose(q).inverse() * target));
+impl InputFault for IkError {
+    const BOUNDS: Bounds = Bounds::Closed;
+    const NON_FINITE: fn(&'static str) -> Self = Self::NonFinite;
+    const OUTSIDE: fn(LimitViolation) -> Self = Self::SeedOutsideLimits;
+}
 
-    let mut q = *seed;
-    project(&mut q);
-    let mut e = error(&q);
-    let mut boost = 1.0;
-    let mut iterations = 0;
-    while iterations < settings.max_iterations {
+impl<const N: usize> Arm<N> {
+    /// The configuration that puts the camera at `target` (= `g_bc`, in the base
+    /// frame), starting from `seed`.
+    pub fn inverse_kinematics(
+        &self,
+        target: &Frame,
+        seed: &JointVector<N>,
+        settings: &IkSettings,
+    ) -> Result<JointVector<N>, IkError> {
+        let target_h = target.to_homogeneous();
+        self.check_input::<IkError>(seed, "seed", target_h.as_slice(), "target pose")?;
+        let lim = self.limits();
+        let project = |q: &mut JointVector<N>| {
+            for i in 0..N {
+                let half = 0.5 * (lim.upper[i] - lim.lower[i]);
+                let m = settings.limit_margin.min(0.5 * half);
+                q[i] = q[i].clamp(lim.lower[i] + m, lim.upper[i] - m);
+            }
+        };
+        let error = |q: &JointVector<N>| se3_log(&(self.camera_pose(q).inverse() * target));
+
+        let mut q = *seed;
+        project(&mut q);
+        let mut e = error(&q);
+        let mut boost = 1.0;
+        let mut iterations = 0;
+        while iterations < settings.max_iterations {
+            let (ep, ew) = (e.fixed_rows::<3>(0).norm(), e.fixed_rows::<3>(3).norm());
+            if ep < settings.position_tol && ew < settings.rotation_tol {
+                return Ok(q);
+            }
+            iterations += 1;
+            let j = self.camera_jacobian(&q);
+            let mu = boost * (0.5 * e.norm_squared() + settings.damping_floor);
+            let mut a = j * j.transpose();
+            for i in 0..6 {
+                a[(i, i)] += mu;
+            }
+            let Some(chol) = Cholesky::new(a) else {
+                break;
+            };
+            let mut trial = q + j.transpose() * chol.solve(&e);
+            project(&mut trial);
+            let e_trial = error(&trial);
+            if e_trial.norm() < e.norm() {
+                q = trial;
+                e = e_trial;
+                boost = (boost * 0.1).max(1.0);
+            } else {
+                boost *= 10.0;
+                if boost > 1e12 {
+                    // Stuck against a limit or in a local minimum of ‖e‖.
+                    break;
+                }
+            }
+        }
         let (ep, ew) = (e.fixed_rows::<3>(0).norm(), e.fixed_rows::<3>(3).norm());
         if ep < settings.position_tol && ew < settings.rotation_tol {
             return Ok(q);
         }
-        iterations += 1;
-        let j = arm.camera_jacobian(&q);
-        let mu = boost * (0.5 * e.norm_squared() + settings.damping_floor);
-        let mut a = j * j.transpose();
-        for i in 0..6 {
-            a[(i, i)] += mu;
-        }
-        let Some(chol) = Cholesky::new(a) else {
-            break;
-        };
-        let mut trial = q + j.transpose() * chol.solve(&e);
-        project(&mut trial);
-        let e_trial = error(&trial);
-        if e_trial.norm() < e.norm() {
-            q = trial;
-            e = e_trial;
-            boost = (boost * 0.1).max(1.0);
-        } else {
-            boost *= 10.0;
-            if boost > 1e12 {
-                // Stuck against a limit or in a local minimum of ‖e‖.
-                break;
-            }
-        }
+        Err(IkError::Unreachable {
+            iterations,
+            position_error: ep,
+            rotation_error: ew,
+        })
     }
-    let (ep, ew) = (e.fixed_rows::<3>(0).norm(), e.fixed_rows::<3>(3).norm());
-    if ep < settings.position_tol && ew < settings.rotation_tol {
-        return Ok(q);
-    }
-    Err(IkError::Unreachable {
-        iterations,
-        position_error: ep,
-        rotation_error: ew,
-    })
 }
 
 #[cfg(test)]
@@ -171,7 +167,8 @@ mod tests {
             (q_true[i] + kick * if i % 2 == 0 { 1.0 } else { -1.0 })
                 .clamp(l.lower[i] + 0.01, l.upper[i] - 0.01)
         });
-        let q = solve(arm, &target, &seed, &IkSettings::default())
+        let q = arm
+            .inverse_kinematics(&target, &seed, &IkSettings::default())
             .unwrap_or_else(|e| panic!("{}: {e}", arm.name()));
         let (dp, dr) = pose_error(&arm.camera_pose(&q), &target);
         assert!(
@@ -182,6 +179,26 @@ mod tests {
         let l = arm.limits();
         for i in 0..N {
             assert!(q[i] > l.lower[i] && q[i] < l.upper[i]);
+        }
+    }
+
+    /// The position error (m) of the answer "unreachable", with its message checked; any
+    /// other answer fails the test.
+    fn unreachable_position_error<const N: usize>(
+        arm: &Arm<N>,
+        target: &Frame,
+        seed: &JointVector<N>,
+    ) -> f64 {
+        match arm.inverse_kinematics(target, seed, &IkSettings::default()) {
+            Err(e @ IkError::Unreachable { position_error, .. }) => {
+                let text = e.to_string();
+                assert!(
+                    text.starts_with("unreachable from the seed configuration"),
+                    "{text}"
+                );
+                position_error
+            }
+            other => panic!("expected unreachable, got {other:?}"),
         }
     }
 
@@ -205,17 +222,9 @@ mod tests {
         let arm = presets::ur5e();
         let target = frame(nalgebra::Matrix3::identity(), Vector3::new(2.0, 0.0, 0.5));
         let seed = JointVector::<6>::from([0.3, -1.2, 1.5, -1.9, -1.57, 0.2]);
-        let e = solve(&arm, &target, &seed, &IkSettings::default()).unwrap_err();
-        match e {
-            IkError::Unreachable { position_error, .. } => {
-                // UR5e reach ≈ 0.85 m from the shoulder: at least 1 m short.
-                assert!(position_error > 1.0, "{position_error}");
-            }
-            other => panic!("{other}"),
-        }
-        assert!(e
-            .to_string()
-            .starts_with("unreachable from the seed configuration"));
+        // UR5e reach ≈ 0.85 m from the shoulder: at least 1 m short.
+        let position_error = unreachable_position_error(&arm, &target, &seed);
+        assert!(position_error > 1.0, "{position_error}");
     }
 
     #[test]
@@ -239,15 +248,12 @@ mod tests {
         let q_true = JointVector::<6>::from([1.0, -1.2, 1.5, -1.9, -1.57, 0.2]);
         let target = arm.camera_pose(&q_true);
         let seed = JointVector::<6>::from([0.0, -1.2, 1.5, -1.9, -1.57, 0.2]);
-        let e = solve(&arm, &target, &seed, &IkSettings::default()).unwrap_err();
-        match e {
-            IkError::Unreachable { position_error, .. } => {
-                assert!(position_error > 0.05, "{position_error}")
-            }
-            other => panic!("{other}"),
-        }
+        let position_error = unreachable_position_error(&arm, &target, &seed);
+        assert!(position_error > 0.05, "{position_error}");
         // With the full range the same target is found.
-        let q = solve(&ur, &target, &seed, &IkSettings::default()).unwrap();
+        let q = ur
+            .inverse_kinematics(&target, &seed, &IkSettings::default())
+            .unwrap();
         let (dp, dr) = pose_error(&ur.camera_pose(&q), &target);
         assert!(dp < 1e-9 && dr < 1e-9);
     }
@@ -257,10 +263,43 @@ mod tests {
         let arm = presets::panda();
         let mut seed = arm.limits().middle();
         seed[3] = 0.2;
-        let e = solve(&arm, &Frame::identity(), &seed, &IkSettings::default()).unwrap_err();
+        let e = arm
+            .inverse_kinematics(&Frame::identity(), &seed, &IkSettings::default())
+            .unwrap_err();
         assert_eq!(
             e.to_string(),
             "seed: joint 4 is 0.2 rad, outside its limits (-3.0718, -0.0698)"
         );
+    }
+
+    #[test]
+    fn a_seed_on_a_limit_is_projected_inside_and_bad_inputs_are_named_in_order() {
+        // The seed's bounds are closed (the servo state's are open): a seed with joint 4
+        // exactly on its upper limit is a start, and the answer lies strictly inside.
+        let arm = presets::panda();
+        let q_true = JointVector::<7>::from([0.0, -0.3, 0.0, -0.3, 0.0, 2.0, 0.785]);
+        let target = arm.camera_pose(&q_true);
+        let mut seed = q_true;
+        seed[3] = arm.limits().upper[3];
+        let q = arm
+            .inverse_kinematics(&target, &seed, &IkSettings::default())
+            .unwrap();
+        let (dp, dr) = pose_error(&arm.camera_pose(&q), &target);
+        assert!(dp < 1e-9 && dr < 1e-9, "{dp:e} m, {dr:e} rad");
+        assert!(q[3] < arm.limits().upper[3]);
+        // The seed is checked before the target, the target before the limits.
+        let s = IkSettings::default();
+        let mut bad_target = target;
+        bad_target.translation.vector.x = f64::NAN;
+        let mut outside = seed;
+        outside[3] = 0.2;
+        let e = arm.inverse_kinematics(&bad_target, &outside, &s);
+        assert_eq!(e.unwrap_err(), IkError::NonFinite("target pose"));
+        outside[0] = f64::INFINITY;
+        let e = arm
+            .inverse_kinematics(&bad_target, &outside, &s)
+            .unwrap_err();
+        assert_eq!(e, IkError::NonFinite("seed"));
+        assert_eq!(e.to_string(), "seed is not finite");
     }
 }

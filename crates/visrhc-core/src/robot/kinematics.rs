@@ -148,21 +148,55 @@ impl<const N: usize> JointLimits<N> {
         best
     }
 
-    /// The first joint outside the open box `lower < q < upper` (Franka's "necessary
-    /// condition"; a NaN position also fails), as a fault.
-    pub fn check(&self, q: &JointVector<N>) -> Result<(), RobotFault> {
+    /// `Ok` if every position lies within `bounds`, else the first joint outside them
+    /// (a NaN position is outside either): the one limit check of the servo state
+    /// ([`Self::check`]) and of an IK seed.
+    pub fn within(&self, q: &JointVector<N>, bounds: Bounds) -> Result<(), LimitViolation> {
         for i in 0..N {
-            if !(q[i] > self.lower[i] && q[i] < self.upper[i]) {
-                return Err(RobotFault::JointLimit {
+            let (x, lower, upper) = (q[i], self.lower[i], self.upper[i]);
+            let inside = match bounds {
+                Bounds::Open => x > lower && x < upper,
+                Bounds::Closed => x >= lower && x <= upper,
+            };
+            if !inside {
+                return Err(LimitViolation {
                     joint: i,
-                    q: q[i],
-                    lower: self.lower[i],
-                    upper: self.upper[i],
+                    q: x,
+                    lower,
+                    upper,
                 });
             }
         }
         Ok(())
     }
+
+    /// The first joint outside the open box `lower < q < upper` (Franka's "necessary
+    /// condition"; a NaN position also fails), as a fault.
+    pub fn check(&self, q: &JointVector<N>) -> Result<(), RobotFault> {
+        self.within(q, Bounds::Open).map_err(RobotFault::JointLimit)
+    }
+}
+
+/// A joint outside its position limits: the joint (0-based), its position and limits
+/// (rad). Carried by [`RobotFault::JointLimit`] and [`super::IkError::SeedOutsideLimits`],
+/// which word it each their own way.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LimitViolation {
+    pub joint: usize,
+    pub q: f64,
+    pub lower: f64,
+    pub upper: f64,
+}
+
+/// Which joint positions count as within the limits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Bounds {
+    /// The open box `lower < q < upper`: a servo state's (a joint on its limit cannot
+    /// move both ways, so it is a fault).
+    Open,
+    /// The closed box `lower ≤ q ≤ upper`: an IK seed's (it is projected strictly inside
+    /// before the first step).
+    Closed,
 }
 
 /// A bad joint-limit table: the joint (1-based) and why.
@@ -471,6 +505,32 @@ mod tests {
         assert!((m - 0.01).abs() < 1e-12);
         q[3] = f64::NAN;
         assert_eq!(arm.limits().min_margin(&q).1, 3);
+    }
+
+    #[test]
+    fn a_joint_on_its_limit_is_outside_the_open_bounds_and_inside_the_closed_ones() {
+        let l = *presets::panda().limits();
+        let joint = |r: Result<(), LimitViolation>| r.map_err(|v| v.joint);
+        let mut q = l.middle();
+        assert_eq!(joint(l.within(&q, Bounds::Open)), Ok(()));
+        assert_eq!(joint(l.within(&q, Bounds::Closed)), Ok(()));
+        q[3] = l.upper[3];
+        q[5] = l.lower[5];
+        assert_eq!(
+            l.within(&q, Bounds::Open),
+            Err(LimitViolation {
+                joint: 3,
+                q: -0.0698,
+                lower: -3.0718,
+                upper: -0.0698
+            })
+        );
+        assert_eq!(joint(l.within(&q, Bounds::Closed)), Ok(()));
+        q[5] = l.lower[5] - 1e-12;
+        assert_eq!(joint(l.within(&q, Bounds::Closed)), Err(5));
+        q[1] = f64::NAN;
+        assert_eq!(joint(l.within(&q, Bounds::Open)), Err(1));
+        assert_eq!(joint(l.within(&q, Bounds::Closed)), Err(1));
     }
 
     #[test]

@@ -28,11 +28,11 @@ pub mod ik;
 pub mod kinematics;
 pub mod presets;
 
-pub use dls::{resolve, DlsSettings, JointCommand, StepMeasures};
+pub use dls::{DlsSettings, JointCommand, StepMeasures};
 pub use ik::{IkError, IkSettings};
 pub use kinematics::{
-    manipulability, Arm, ArmJacobian, DhConvention, DhLink, Frame, JointLimits, JointVector,
-    Kinematics, LimitsError,
+    manipulability, Arm, ArmJacobian, Bounds, DhConvention, DhLink, Frame, JointLimits,
+    JointVector, Kinematics, LimitViolation, LimitsError,
 };
 pub use presets::ArmModel;
 
@@ -46,13 +46,11 @@ pub const MAX_DOF: usize = 7;
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 pub enum RobotFault {
     /// A joint at or past a position limit (outside the open range `(lower, upper)`).
-    #[error("joint {} at its limit: q = {q} rad outside ({lower}, {upper})", .joint + 1)]
-    JointLimit {
-        joint: usize,
-        q: f64,
-        lower: f64,
-        upper: f64,
-    },
+    #[error(
+        "joint {} at its limit: q = {} rad outside ({}, {})",
+        .0.joint + 1, .0.q, .0.lower, .0.upper
+    )]
+    JointLimit(LimitViolation),
     /// The manipulability `√det(J Jᵀ)` fell below the singular threshold.
     #[error("singular configuration: manipulability {manipulability:.3e} below {threshold:.3e}")]
     Singular { manipulability: f64, threshold: f64 },
@@ -79,9 +77,45 @@ impl RobotFault {
     /// The joint at its limit, 1-based as on the datasheets (None for other faults).
     pub fn joint(&self) -> Option<usize> {
         match self {
-            Self::JointLimit { joint, .. } => Some(joint + 1),
+            Self::JointLimit(v) => Some(v.joint + 1),
             _ => None,
         }
+    }
+}
+
+/// The error type a resolver tells its bad input in, in its own variants and words:
+/// [`RobotFault`] for [`Arm::resolve`], [`IkError`] for [`Arm::inverse_kinematics`].
+/// One set of input checks ([`Arm::check_input`]) serves both.
+pub(crate) trait InputFault: Sized {
+    /// Where the joint input must lie: [`Bounds::Open`] for a servo state,
+    /// [`Bounds::Closed`] for an IK seed.
+    const BOUNDS: Bounds;
+    /// The input named by the argument is not finite.
+    const NON_FINITE: fn(&'static str) -> Self;
+    /// The joint input is outside [`Self::BOUNDS`].
+    const OUTSIDE: fn(LimitViolation) -> Self;
+}
+
+impl InputFault for RobotFault {
+    const BOUNDS: Bounds = Bounds::Open;
+    const NON_FINITE: fn(&'static str) -> Self = Self::NonFinite;
+    const OUTSIDE: fn(LimitViolation) -> Self = Self::JointLimit;
+}
+
+impl<const N: usize> Arm<N> {
+    /// The opening of both resolvers, in this order: the joint input `q` finite, the
+    /// other input finite, then `q` within the limits by `E`'s bounds; the faults name
+    /// `q_name` and `other_name`.
+    pub(crate) fn check_input<E: InputFault>(
+        &self,
+        q: &JointVector<N>,
+        q_name: &'static str,
+        other: &[f64],
+        other_name: &'static str,
+    ) -> Result<(), E> {
+        require_finite(q, q_name, E::NON_FINITE)?;
+        require_finite(other, other_name, E::NON_FINITE)?;
+        self.limits().within(q, E::BOUNDS).map_err(E::OUTSIDE)
     }
 }
 
@@ -120,7 +154,7 @@ pub enum AnyArm {
 }
 
 /// `Err(fault(what))` unless every one of `values` is finite (the input checks of
-/// [`dls::resolve`] and [`ik::solve`]).
+/// [`Arm::check_input`] and the output check of [`Arm::resolve`]).
 pub(crate) fn require_finite<'a, E>(
     values: impl IntoIterator<Item = &'a f64>,
     what: &'static str,
@@ -238,7 +272,7 @@ impl AnyArm {
         on_arm!(self, a => Ok(manipulability(&a.camera_jacobian(&joints(q)?))))
     }
 
-    /// [`dls::resolve`]: joint velocities into `qdot` for the camera twist `v_wc`.
+    /// [`Arm::resolve`]: joint velocities into `qdot` for the camera twist `v_wc`.
     /// Allocation-free.
     pub fn resolve(
         &self,
@@ -248,13 +282,14 @@ impl AnyArm {
         qdot: &mut [f64],
     ) -> Result<StepMeasures, RobotFault> {
         on_arm!(self, a => {
-            let c = dls::resolve(a, settings, &joints(q)?, v_wc)?;
+            let c = a.resolve(settings, &joints(q)?, v_wc)?;
             write(&c.qdot, qdot)?;
             Ok(c.measures)
         })
     }
 
-    /// [`ik::solve`]: the configuration (into `out`) putting the camera at `target`.
+    /// [`Arm::inverse_kinematics`]: the configuration (into `out`) putting the camera at
+    /// `target`.
     pub fn inverse_kinematics(
         &self,
         target: &Frame,
@@ -267,7 +302,7 @@ impl AnyArm {
             _ => IkError::NonFinite("seed"),
         };
         on_arm!(self, a => {
-            let q = ik::solve(a, target, &joints(seed).map_err(as_ik)?, settings)?;
+            let q = a.inverse_kinematics(target, &joints(seed).map_err(as_ik)?, settings)?;
             write(&q, out).map_err(as_ik)
         })
     }
@@ -323,13 +358,9 @@ mod tests {
         let m = arm
             .resolve(&DlsSettings::default(), &q, &v, &mut qdot)
             .unwrap();
-        let c = dls::resolve(
-            &presets::panda(),
-            &DlsSettings::default(),
-            &JointVector::from(q),
-            &v,
-        )
-        .unwrap();
+        let c = presets::panda()
+            .resolve(&DlsSettings::default(), &JointVector::from(q), &v)
+            .unwrap();
         assert_eq!((qdot, m), (c.qdot.into(), c.measures));
         let mut short = [0.0; 6];
         assert!(arm
