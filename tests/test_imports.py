@@ -1,16 +1,20 @@
-"""The package's import graph: no cycle, library modules without argparse, the command line
-without the plotting stack, and every module importable on its own."""
+"""The import graphs: the Python package's and the Rust crates' modules have no cycle, library
+modules hold no argparse, the command line needs no plotting stack, every module imports on its
+own, and no source file outside the tests is over the line limit."""
 
 from __future__ import annotations
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-PACKAGE = Path(__file__).resolve().parent.parent / "python" / "visrhc"
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGE = ROOT / "python" / "visrhc"
+CRATES = {name: ROOT / "crates" / name / "src" for name in ("visrhc-core", "visrhc-py")}
 MAX_LINES = 700
 
 
@@ -121,3 +125,105 @@ def test_each_module_imports_in_a_fresh_interpreter(name: str) -> None:
     if name == "visrhc" or name == "visrhc.cli" or name.startswith("visrhc.cli."):
         # `visrhc run --help` and `import visrhc` need no plotting stack.
         assert r.stdout.strip() == "False", name
+
+
+def rust_test_only(src: Path, path: Path) -> bool:
+    """A file that is compiled only for the tests: the file that declares its module (the
+    parent's ``mod.rs``, ``lib.rs`` or ``<parent>.rs``, found by name or by ``#[path]``)
+    puts that ``mod`` under ``#[cfg(test)]``, or its parent module is itself test-only."""
+    if path.name in ("lib.rs", "mod.rs") and path.parent == src:
+        return False
+    parent = path.parent if path.name != "mod.rs" else path.parent.parent
+    stem = path.stem if path.name != "mod.rs" else path.parent.name
+    declarers = [parent / "mod.rs", parent.with_suffix(".rs")] if parent != src else [src / "lib.rs"]
+    declarers += [q for q in parent.glob("*.rs") if q != path]  # `#[path = "x.rs"] mod y;` beside it
+    attr = r"#\[cfg\(test\)\]\s*(?:#\[[^\]]*\]\s*)*"
+    for d in declarers:
+        if not d.is_file():
+            continue
+        text = d.read_text(encoding="utf-8")
+        if re.search(rf"{attr}(?:pub(?:\([^)]*\))?\s+)?mod {stem};", text) or re.search(
+            rf"#\[cfg\(test\)\]\s*#\[path = \"{re.escape(path.name)}\"\]", text
+        ) or re.search(rf"#\[path = \"{re.escape(path.name)}\"\]\s*{attr}", text):
+            return True
+    up = path.parent / "mod.rs" if path.name != "mod.rs" else path.parent.parent / "mod.rs"
+    return up.is_file() and up != path and rust_test_only(src, up)
+
+
+def rust_test_blocks(text: str) -> list[tuple[int, int]]:
+    """The spans of ``text``'s inline ``#[cfg(test)] mod … { … }`` blocks, braces counted
+    with comments masked out (the crates keep no unbalanced brace in a literal there)."""
+    masked = re.sub(r"/\*.*?\*/|//[^\n]*", lambda m: re.sub(r"[^\n]", " ", m.group()), text, flags=re.S)
+    spans = []
+    for m in re.finditer(r"#\[cfg\(test\)\]\s*mod\s+\w+\s*\{", masked):
+        depth, i = 1, m.end()
+        while depth:
+            depth += {"{": 1, "}": -1}.get(masked[i], 0)
+            i += 1
+        spans.append((m.start(), i))
+    return spans
+
+
+def without_spans(text: str, spans: list[tuple[int, int]]) -> str:
+    for start, end in reversed(spans):
+        text = text[:start] + text[end:]
+    return text
+
+
+def rust_code(text: str) -> str:
+    """``text`` without comments (doc links name modules that the code does not use) and
+    without its inline test modules."""
+    text = without_spans(text, rust_test_blocks(text))
+    return re.sub(r"/\*.*?\*/|//[^\n]*", "", text, flags=re.S)
+
+
+def rust_graph(src: Path) -> dict[str, set[str]]:
+    """The crate's top-level modules (``lib.rs``'s ``mod`` items) and, for each, the others
+    its non-test code names: ``crate::x`` anywhere, ``use crate::{x, …}`` groups, and
+    ``super::x`` from a file directly under ``src/`` (where ``super`` is the crate root)."""
+    lib = (src / "lib.rs").read_text(encoding="utf-8")
+    top = set(re.findall(r"^\s*(?:pub(?:\([^)]*\))?\s+)?mod (\w+);", lib, re.M))
+    g: dict[str, set[str]] = {m: set() for m in top}
+    for path in sorted(src.rglob("*.rs")):
+        if path.name == "lib.rs" or rust_test_only(src, path):
+            continue
+        rel = path.relative_to(src).parts
+        mod = rel[0] if len(rel) > 1 else path.stem
+        code = rust_code(path.read_text(encoding="utf-8"))
+        named = set(re.findall(r"\bcrate::(\w+)", code))
+        for group in re.findall(r"\bcrate::\{([^}]*)\}", code):
+            named |= set(re.findall(r"(?:^|,)\s*(\w+)", group))
+        if len(rel) == 1:
+            named |= set(re.findall(r"\bsuper::(\w+)", code))
+        g[mod] |= (named & top) - {mod}
+    return g
+
+
+def test_the_rust_graph_reads_uses_and_skips_comments_and_tests() -> None:
+    g = rust_graph(CRATES["visrhc-core"])
+    assert {"servo", "sim", "planner", "control"} <= g["diagram"]  # the one wiring of Fig. 3
+    assert "lie" in g["camera"]
+    assert "diagram" not in g["sim"]  # only a doc link in sim/mod.rs
+    assert "test_fixtures" not in g["control"]  # used by the test modules only
+    code = rust_code(
+        "use crate::a; // crate::b\n#[cfg(test)]\nmod tests {\n    fn f() { crate::c::g() }\n}\n"
+        "use crate::d; /* crate::e */"
+    )
+    assert re.findall(r"crate::(\w+)", code) == ["a", "d"]
+
+
+@pytest.mark.parametrize("crate", sorted(CRATES))
+def test_the_rust_crate_has_no_module_cycle(crate: str) -> None:
+    g = rust_graph(CRATES[crate])
+    assert find_cycle(g) is None, " -> ".join(find_cycle(g) or [])
+
+
+@pytest.mark.parametrize("crate", sorted(CRATES))
+def test_no_rust_source_file_is_over_the_line_limit(crate: str) -> None:
+    src = CRATES[crate]
+    for path in sorted(src.rglob("*.rs")):
+        if rust_test_only(src, path):
+            continue
+        text = path.read_text(encoding="utf-8")
+        n = len(without_spans(text, rust_test_blocks(text)).splitlines())
+        assert n <= MAX_LINES, f"{path.relative_to(ROOT)}: {n} lines"
