@@ -214,12 +214,60 @@ impl FeatureModel {
     }
 }
 
+/// A measured image `f` (eq. 6) as the loop receives it: the features in the model's
+/// image coordinates of eq. 3, stacked as above, and which of them were measured
+/// (issue 9, item 2; `None`: all). The entries of a hidden feature are ignored.
+#[derive(Clone, Copy, Debug)]
+pub struct Image<'a> {
+    pub features: &'a [Vector2<f64>],
+    pub visible: Option<&'a [bool]>,
+}
+
+impl<'a> Image<'a> {
+    /// An image with every feature measured.
+    pub fn all(features: &'a [Vector2<f64>]) -> Self {
+        Self {
+            features,
+            visible: None,
+        }
+    }
+
+    /// Was feature `i` measured? (Not if the mask ends before `i`.)
+    #[inline]
+    pub fn is_visible(&self, i: usize) -> bool {
+        self.visible
+            .is_none_or(|v| v.get(i).copied().unwrap_or(false))
+    }
+
+    /// How many of the first `m` features were measured.
+    pub fn count_visible(&self, m: usize) -> usize {
+        self.visible
+            .map_or(m, |v| v.iter().take(m).filter(|&&x| x).count())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::lie::Twist;
     use crate::test_fixtures::{seed_camera, seed_points};
     use proptest::prelude::*;
+
+    /// A mask hides what it marks `false` and everything past its end; no mask hides
+    /// nothing.
+    #[test]
+    fn an_image_counts_what_its_mask_shows() {
+        let f = [Vector2::zeros(); 4];
+        let all = Image::all(&f);
+        assert_eq!((all.count_visible(4), all.is_visible(3)), (4, true));
+        let short = Image {
+            features: &f,
+            visible: Some(&[true, false, true]),
+        };
+        assert_eq!(short.count_visible(4), 2);
+        let seen: Vec<bool> = (0..4).map(|i| short.is_visible(i)).collect();
+        assert_eq!(seen, [true, false, true, false]);
+    }
 
     proptest! {
         /// ḟ = J_L V (eq. 31): the Jacobian against central differences of the

@@ -14,7 +14,7 @@
 
 use nalgebra::Vector2;
 
-use crate::camera::FeatureModel;
+use crate::camera::{FeatureModel, Image};
 use crate::lie::Pose;
 
 /// Gauss–Newton iterations at most per solve.
@@ -61,17 +61,15 @@ impl PnpSolver {
         self.last.as_ref()
     }
 
-    /// Solves from `start`; allocation-free.
+    /// Solves for the pose of `image`'s visible features from `start`; allocation-free.
     pub fn solve(
         &mut self,
         model: &FeatureModel,
-        measured: &[Vector2<f64>],
-        visible: Option<&[bool]>,
+        image: Image<'_>,
         start: &Pose,
     ) -> Result<Pose, PnpFault> {
         self.last = None;
-        let m = model.len().min(measured.len());
-        let seen = visible.map_or(m, |v| v.iter().take(m).filter(|&&x| x).count());
+        let seen = image.count_visible(model.len().min(image.features.len()));
         if seen < MIN_FEATURES {
             return Err(PnpFault::TooFewFeatures(seen));
         }
@@ -84,13 +82,16 @@ impl PnpSolver {
             for (i, (r, (f, fb))) in self
                 .residual
                 .iter_mut()
-                .zip(measured.iter().zip(&self.f_bar))
+                .zip(image.features.iter().zip(&self.f_bar))
                 .enumerate()
             {
-                let on = visible.is_none_or(|v| v.get(i).copied().unwrap_or(false));
-                *r = if on { f - fb } else { Vector2::zeros() };
+                *r = if image.is_visible(i) {
+                    f - fb
+                } else {
+                    Vector2::zeros()
+                };
             }
-            let dx = match visible {
+            let dx = match image.visible {
                 None => model.pinv_apply(&g, &self.residual),
                 Some(v) => model.pinv_apply_visible(&g, &self.residual, v),
             };
@@ -133,13 +134,13 @@ mod tests {
             Vector3::new(0.05, 0.08, -0.1),
         ));
         let mut pnp = PnpSolver::new(model.len());
-        let g = pnp.solve(&model, &f, None, &start).unwrap();
+        let g = pnp.solve(&model, Image::all(&f), &start).unwrap();
         let err = g.inverse().compose(&truth);
         assert!(err.translation().norm() < 1e-10 && err.rotation_vector().norm() < 1e-10);
         assert!(pnp.iterations <= 8, "{} iterations", pnp.iterations);
         // Warm: from the last solution it is done at once.
         let warm = *pnp.last().unwrap();
-        let again = pnp.solve(&model, &f, None, &warm).unwrap();
+        let again = pnp.solve(&model, Image::all(&f), &warm).unwrap();
         assert!(again.inverse().compose(&truth).translation().norm() < 1e-10);
         assert!(pnp.iterations <= 2);
     }
@@ -153,12 +154,19 @@ mod tests {
         let mut pnp = PnpSolver::new(model.len());
         let hidden = [true, true, true, false];
         assert_eq!(
-            pnp.solve(&model, &f, Some(&hidden), &truth),
+            pnp.solve(
+                &model,
+                Image {
+                    features: &f,
+                    visible: Some(&hidden),
+                },
+                &truth
+            ),
             Err(PnpFault::TooFewFeatures(3))
         );
         assert!(pnp.last().is_none());
         // A start on the image plane's other side: the projection faults, never a NaN pose.
         let behind = Pose::from_parts(Vector3::new(0.0, 0.0, 0.0), Vector3::zeros());
-        assert!(pnp.solve(&model, &f, None, &behind).is_err());
+        assert!(pnp.solve(&model, Image::all(&f), &behind).is_err());
     }
 }

@@ -24,7 +24,7 @@
 
 use nalgebra::Vector2;
 
-use crate::camera::{FeatureModel, ProjectionFault};
+use crate::camera::{FeatureModel, Image, ProjectionFault};
 use crate::control::limits::TwistLimits;
 use crate::control::rhc_problem::HeldTarget;
 use crate::control::CostWeights;
@@ -349,10 +349,12 @@ impl ServoLoop {
         }
         let sample = Sample {
             model: &self.model,
-            measured,
+            image: Image {
+                features: measured,
+                visible: mask.map(|(v, _)| v),
+            },
             estimate: &estimate,
             g_cd: &g_cd,
-            visible: mask.map(|(v, _)| v),
         };
         let mut control = self
             .controller

@@ -14,7 +14,7 @@ use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
 
-use visrhc_core::sim::measure::{Frame, Measure, MeasureFault};
+use visrhc_core::sim::measure::{Detection, Frame, Measure, MeasureFault};
 
 use crate::args::mat_out;
 
@@ -55,8 +55,7 @@ impl PyMeasure {
         &self,
         py: Python<'_>,
         frame: &Frame<'_>,
-        pixels: &mut [Vector2<f64>],
-        found: &mut [bool],
+        found: &mut [Detection],
     ) -> PyResult<Result<(), String>> {
         let m = frame.points_cv.len();
         let cv = mat_out(
@@ -102,22 +101,16 @@ impl PyMeasure {
             )));
         }
         let (px, ok) = (px.as_array(), ok.as_array());
-        for (i, (p, f)) in pixels.iter_mut().zip(found.iter_mut()).enumerate() {
-            *p = Vector2::new(px[[i, 0]], px[[i, 1]]);
-            *f = ok[i];
+        for (i, f) in found.iter_mut().enumerate() {
+            *f = ok[i].then(|| Vector2::new(px[[i, 0]], px[[i, 1]]));
         }
         Ok(Ok(()))
     }
 }
 
 impl Measure for PyMeasure {
-    fn measure(
-        &mut self,
-        frame: &Frame<'_>,
-        pixels: &mut [Vector2<f64>],
-        found: &mut [bool],
-    ) -> Result<(), MeasureFault> {
-        Python::attach(|py| match self.call(py, frame, pixels, found) {
+    fn measure(&mut self, frame: &Frame<'_>, found: &mut [Detection]) -> Result<(), MeasureFault> {
+        Python::attach(|py| match self.call(py, frame, found) {
             Ok(Ok(())) => Ok(()),
             Ok(Err(why)) => Err(MeasureFault::Failed(why)),
             Err(e) if e.is_instance_of::<PyKeyboardInterrupt>(py) => Err(MeasureFault::Interrupted),

@@ -3,6 +3,7 @@
 
 use pyo3::prelude::*;
 
+use visrhc_core::camera::Image;
 use visrhc_core::pnp::{PnpFault, PnpSolver};
 
 use crate::args::pixels_arg;
@@ -34,7 +35,7 @@ fn solve_pnp<'py>(
         }
         let g0 = pose_arg("start", &start)?;
         let mut pnp = PnpSolver::new(model.len());
-        match pnp.solve(model, &f, None, &g0) {
+        match pnp.solve(model, Image::all(&f), &g0) {
             Ok(g) => Ok((pose_out(py, &g)?, pnp.iterations)),
             Err(PnpFault::TooFewFeatures(n)) => {
                 Err(value_error("measured", format!("{n} features are too few")))

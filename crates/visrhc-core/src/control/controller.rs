@@ -3,9 +3,7 @@
 //! eq. 20, bounded or not, and the baselines IBVS, PBVS and VPC), with the one update
 //! that turns the error state (eqs. 9–11) into the controller's input `u` of eq. 28.
 
-use nalgebra::Vector2;
-
-use crate::camera::FeatureModel;
+use crate::camera::{FeatureModel, Image};
 use crate::control::ibvs::IbvsController;
 use crate::control::passivity::PassivityController;
 use crate::control::pbvs::PbvsController;
@@ -52,13 +50,11 @@ pub struct BaselineObserved<C> {
 #[derive(Clone, Copy, Debug)]
 pub struct Sample<'a> {
     pub model: &'a FeatureModel,
-    /// The measured image `f`.
-    pub measured: &'a [Vector2<f64>],
+    /// The measured image `f`, with which of its features were measured.
+    pub image: Image<'a>,
     /// The observer's estimate `ḡ_co`.
     pub estimate: &'a Pose,
     pub g_cd: &'a Pose,
-    /// Which features were measured (`None`: all).
-    pub visible: Option<&'a [bool]>,
 }
 
 /// What the controller did at one sample.
@@ -158,17 +154,18 @@ impl Controller {
             Self::Rhc(c) => c.update(t, err).into(),
             Self::RhcBounded(c) => c.update(t, err).into(),
             Self::Ibvs(c) => {
-                let v =
-                    c.law
-                        .command(sample.model, sample.measured, sample.estimate, sample.g_cd)?;
+                let v = c.law.command(
+                    sample.model,
+                    sample.image.features,
+                    sample.estimate,
+                    sample.g_cd,
+                )?;
                 baseline(v, &c.observer_gains)
             }
             Self::Pbvs(c) => {
                 // Eq. 10: the pose the error system rebuilds from the estimate and e_e.
                 let observed = sample.estimate.compose(&err.g_ee);
-                let (g_co, fell_back) =
-                    c.law
-                        .pose(sample.model, sample.measured, sample.visible, &observed);
+                let (g_co, fell_back) = c.law.pose(sample.model, sample.image, &observed);
                 let mut step = baseline(c.law.command(&g_co, sample.g_cd), &c.observer_gains);
                 step.fallback = fell_back;
                 step

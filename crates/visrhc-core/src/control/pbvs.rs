@@ -12,9 +12,7 @@
 //! the visual motion observer (eq. 10: `g_co = ḡ_co g_ee`), or from any other
 //! estimator given to [`PbvsController::command`].
 
-use nalgebra::Vector2;
-
-use crate::camera::FeatureModel;
+use crate::camera::{FeatureModel, Image};
 use crate::choices::choices;
 use crate::control::ibvs::SpeedCap;
 use crate::error::{require_positive, FieldError};
@@ -69,22 +67,17 @@ impl PbvsController {
     }
 
     /// The pose the law acts on: the observer's `observed` (eq. 10), or with
-    /// [`PoseSource::Pnp`] the image's own, falling back to `observed` (then `true`).
+    /// [`PoseSource::Pnp`] the measured `image`'s own, falling back to `observed` (then
+    /// `true`).
     pub fn pose(
         &mut self,
         model: &FeatureModel,
-        measured: &[Vector2<f64>],
-        visible: Option<&[bool]>,
+        image: Image<'_>,
         observed: &Pose,
     ) -> (Pose, bool) {
         match &mut self.pnp {
             None => (*observed, false),
-            Some(pnp) => match pnp.solve(
-                model,
-                measured,
-                visible,
-                &pnp.last().copied().unwrap_or(*observed),
-            ) {
+            Some(pnp) => match pnp.solve(model, image, &pnp.last().copied().unwrap_or(*observed)) {
                 Ok(g) => (g, false),
                 Err(_) => (*observed, true),
             },

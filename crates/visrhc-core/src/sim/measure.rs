@@ -10,11 +10,12 @@
 //!   core stays Python-free). It works in pixels, as a real detector does: it is handed
 //!   the model points in OpenCV's camera frame at the true pose, their true pixels
 //!   (distortion included) and the pixels predicted from the observer's estimate
-//!   `ḡ_co` (eq. 4, for matching dots), and returns one pixel and a found flag per
-//!   model point. [`RenderedCamera`] turns those pixels back into what the loop uses,
-//!   the model frame's undistorted normalized coordinates (eq. 3 with `λ = 1`, see
-//!   [`crate::intrinsics`]); a feature not found, or whose pixel does not undistort, is
-//!   not visible, and the loop goes on with the visibility mask of item 2.
+//!   `ḡ_co` (eq. 4, for matching dots), and returns a [`Detection`] per model point:
+//!   the pixel where it was found, if it was. [`RenderedCamera`] turns those pixels
+//!   back into what the loop uses, the model frame's undistorted normalized coordinates
+//!   (eq. 3 with `λ = 1`, see [`crate::intrinsics`]); a feature not found, or whose
+//!   pixel does not undistort, is not visible, and the loop goes on with the visibility
+//!   mask of item 2.
 //! * **Faults.** A detector that fails (an exception in Python) is a
 //!   [`MeasureFault::Failed`]: the run ends with status `measurement_error` and keeps
 //!   the data so far. [`MeasureFault::Interrupted`] (Ctrl-C during the callback) ends it
@@ -125,16 +126,15 @@ pub struct Frame<'a> {
     pub predicted_px: &'a [Vector2<f64>],
 }
 
-/// A camera that renders and detects: one pixel and a found flag per model point.
+/// What a detector reports of one model point: the pixel where it found it (px, as
+/// imaged: distortion included), or `None` where it did not.
+pub type Detection = Option<Vector2<f64>>;
+
+/// A camera that renders and detects: one [`Detection`] per model point.
 pub trait Measure {
-    /// Writes `pixels[i]` and `found[i]` for every model point of `frame`; a point not
-    /// found gets `found[i] = false` (its pixel is then ignored).
-    fn measure(
-        &mut self,
-        frame: &Frame<'_>,
-        pixels: &mut [Vector2<f64>],
-        found: &mut [bool],
-    ) -> Result<(), MeasureFault>;
+    /// Writes `found[i]` for every model point `i` of `frame`; each starts as `None`
+    /// (not found) at every call.
+    fn measure(&mut self, frame: &Frame<'_>, found: &mut [Detection]) -> Result<(), MeasureFault>;
 }
 
 /// The rendered camera's side of the loop: builds the [`Frame`] from the true pose and
@@ -146,8 +146,7 @@ pub struct RenderedCamera<'m> {
     points_cv: Vec<Vector3<f64>>,
     truth_px: Vec<Vector2<f64>>,
     predicted_px: Vec<Vector2<f64>>,
-    pixels: Vec<Vector2<f64>>,
-    found: Vec<bool>,
+    found: Vec<Detection>,
     features: Vec<Vector2<f64>>,
     visible: Vec<bool>,
 }
@@ -162,8 +161,7 @@ impl<'m> RenderedCamera<'m> {
             points_cv: vec![Vector3::zeros(); m],
             truth_px: vec![Vector2::zeros(); m],
             predicted_px: vec![Vector2::zeros(); m],
-            pixels: vec![Vector2::zeros(); m],
-            found: vec![false; m],
+            found: vec![None; m],
             features: vec![Vector2::repeat(f64::NAN); m],
             visible: vec![false; m],
         }
@@ -188,27 +186,23 @@ impl<'m> RenderedCamera<'m> {
                 .project(&opencv_point(&estimate.act(p), ds))
                 .unwrap_or(nan);
         }
-        self.found.iter_mut().for_each(|f| *f = false);
+        self.found.fill(None);
         let frame = Frame {
             t,
             points_cv: &self.points_cv,
             truth_px: &self.truth_px,
             predicted_px: &self.predicted_px,
         };
-        self.detector
-            .measure(&frame, &mut self.pixels, &mut self.found)?;
-        for (((uv, &found), f), v) in self
-            .pixels
+        self.detector.measure(&frame, &mut self.found)?;
+        for ((found, f), v) in self
+            .found
             .iter()
-            .zip(&self.found)
             .zip(self.features.iter_mut())
             .zip(self.visible.iter_mut())
         {
-            let m = if found && uv.x.is_finite() && uv.y.is_finite() {
-                self.intrinsics.undistort(uv).ok()
-            } else {
-                None
-            };
+            let m = found
+                .filter(|uv| uv.x.is_finite() && uv.y.is_finite())
+                .and_then(|uv| self.intrinsics.undistort(&uv).ok());
             *v = m.is_some();
             *f = m.map_or(nan, |m| model_normalized(&m, ds));
         }
@@ -243,20 +237,13 @@ mod tests {
         fn measure(
             &mut self,
             frame: &Frame<'_>,
-            pixels: &mut [Vector2<f64>],
-            found: &mut [bool],
+            found: &mut [Detection],
         ) -> Result<(), MeasureFault> {
             if let Some(why) = self.fails {
                 return Err(MeasureFault::Failed(why.into()));
             }
-            for (i, ((px, f), t)) in pixels
-                .iter_mut()
-                .zip(found.iter_mut())
-                .zip(frame.truth_px)
-                .enumerate()
-            {
-                *px = *t;
-                *f = Some(i) != self.drop && t.x.is_finite();
+            for (i, (f, t)) in found.iter_mut().zip(frame.truth_px).enumerate() {
+                *f = (Some(i) != self.drop && t.x.is_finite()).then_some(*t);
             }
             Ok(())
         }
