@@ -1,6 +1,8 @@
 import json
 import subprocess
 import sys
+import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -12,52 +14,41 @@ ROOT = Path(__file__).resolve().parent.parent
 SEED = ROOT / "scenarios" / "seed.toml"
 SEED_BOUNDED = ROOT / "scenarios" / "seed_bounded.toml"
 
-#: Edits of the seed scenario's text that its checks reject: (old, new, the field path its
-#: one-line message starts with). The library is tried with all of them (test_scenario.py),
-#: the command line with :data:`CLI_SCENARIO_ERRORS` (test_cli.py).
-CLI_SCENARIO_ERRORS = [
-    # One of each kind: malformed TOML, a wrong type, a non-finite number, a wrong length, an empty list.
-    ("focal_length = 0.008", "focal_length = 0.008 0.1", "toml"),
-    ("focal_length = 0.008", "focal_length = [1, 2]", "camera.focal_length"),
-    ("rho = 6.5", "rho = nan", "cost.rho"),
-    ("[-0.1, 0.1, 0.0]", "[-0.1, 0.1]", "target.points[1]"),
-    ("points = [[0.1, 0.1, -0.1], [-0.1, 0.1, 0.0], [-0.1, -0.1, 0.0], [0.1, -0.1, 0.0]]", "points = []",
-     "target.points"),
-]
-SCENARIO_ERRORS = [
-    ("focal_length = 0.008", "focal_length = \"x\"", "camera.focal_length"),
-    ("focal_length = 0.008", "focal_length = nan", "camera.focal_length"),
-    ("focal_length = 0.008", "focal_length = -0.008", "camera.focal_length"),
-    ("fov_x = [-0.0023, 0.0023]", "fov_x = [0.0023, -0.0023]", "camera.fov_x"),
-    ("fov_y = [-0.0026, 0.0026]", "fov_y = [-0.0026]", "camera.fov_y"),
-    ("[-0.1, -0.1, 0.0]", "[-0.1, inf, 0.0]", "target.points[2][1]"),
-    ("points = [[0.1, 0.1, -0.1], ", "points = [", "target.points"),
-    ("position = [0.2, 0.2, -1.35]", "position = [0.2, 0.2, 0.05]", "initial"),
-    ("position = [0.2, 0.2, -1.35]", "position = [0.7, 0.2, -1.35]", "initial"),
-    ("position = [-0.23, -0.3, -1.35]", "position = [-0.9, -0.3, -1.35]", "goal"),
-    ("period = 0.002", "period = 0", "simulation.period"),
-    ("duration = 6.0", "duration = -1.0", "simulation.duration"),
-    ("log_every = 1", "log_every = 0", "simulation.log_every"),
-    ("image_noise_std = 0.0", "image_noise_std = -1.0", "simulation.image_noise_std"),
-    ("seed = 0", "seed = -1", "simulation.seed"),
-    ("q_pc = 10.0", "q_pc = -10.0", "cost.q_pc"),
-    ("r = 1.0", "r = [1.0, 2.0]", "cost.r"),
-    ("rho = 6.5", "rho = 6.0", "cost.rho"),
-    ("rho = 6.5", "rho = 0.0", "cost.rho"),
-    ("steps = 10", "steps = 0", "rhc.steps"),
-    ("kmax = 5", "kmax = 500", "rhc.kmax"),
-    ("zeta = 500.0", "zeta = -1.0", "rhc.zeta"),
-    ("fd_step = 1e-6", "fd_step = 0.0", "rhc.fd_step"),
-    ("horizon = 0.02", "horizon = -0.02", "rhc.horizon"),
-    ("kappa = 1.0", "kappa = 0.0", "planner.kappa"),
-    ("k_cd = 2e-5", "k_cd = -2e-5", "planner.k_cd"),
-    ("kind = \"navigation\"", "kind = \"potential\"", "planner.kind"),
-    ("controller = \"rhc\"", "controller = \"lqr\"", "controller"),
-    ("[camera]", "[camera]\nzoom = 2.0", "camera.zoom"),
-    ("[camera]", "[camra]\nfocal_length = 1.0\n[camera]", "camra"),
-    *CLI_SCENARIO_ERRORS,
-]
+#: The one table of edits of a shipped scenario's text that its checks reject, shared with
+#: the Rust tests (its header says who reads it): the library is tried with every row
+#: (test_scenario.py), the command line with the rows marked ``cli`` (test_cli.py).
+REJECTED_EDITS_FILE = ROOT / "crates" / "visrhc-core" / "tests" / "data" / "rejected_edits.toml"
 
+
+@dataclass(frozen=True)
+class RejectedEdit:
+    """A row of :data:`REJECTED_EDITS_FILE`: ``scenarios/<scenario>.toml`` with its first
+    ``old`` replaced by ``new`` fails in one line at the field ``path``, its reason starting
+    with ``reason``."""
+
+    old: str
+    new: str
+    path: str
+    reason: str = ""
+    scenario: str = "seed"
+    cli: bool = False
+
+    def text(self):
+        """The edited scenario (after asserting that the edit happens)."""
+        return variant((ROOT / "scenarios" / f"{self.scenario}.toml").read_text(), self.old, self.new)
+
+    @property
+    def message(self):
+        """How the one-line message starts: ``path: reason``."""
+        return f"{self.path}: {self.reason}"
+
+    @property
+    def id(self):
+        edit = self.new[:24] if self.new else f"without {self.old.strip()}"
+        return f"{self.scenario}:{self.path}:{edit}".replace("\n", " ")
+
+
+REJECTED_EDITS = [RejectedEdit(**row) for row in tomllib.loads(REJECTED_EDITS_FILE.read_text())["edits"]]
 
 def canonical(records):
     """A campaign's records without wall-clock columns or empty cells, as exact text (NaN

@@ -6,7 +6,7 @@ import pytest
 
 from visrhc.cli import main
 
-from .conftest import CLI_SCENARIO_ERRORS, SEED, one_error_line, run_cli, variant
+from .conftest import REJECTED_EDITS, SEED, one_error_line, run_cli
 
 
 def test_run_writes_the_four_files(tmp_path):
@@ -49,12 +49,15 @@ def test_a_command_takes_its_help_from_its_functions_docstring():
     assert "example:\n  t y FILE\n" in kept.format_help()
 
 
-@pytest.mark.parametrize(("old", "new", "field"), CLI_SCENARIO_ERRORS)
-def test_user_errors_are_one_line_with_exit_code_2(tmp_path, old, new, field):
+CLI_EDITS = [e for e in REJECTED_EDITS if e.cli]
+
+
+@pytest.mark.parametrize("edit", CLI_EDITS, ids=[e.id for e in CLI_EDITS])
+def test_user_errors_are_one_line_with_exit_code_2(tmp_path, edit):
     p = tmp_path / "bad.toml"
-    p.write_text(variant(SEED.read_text(), old, new))
+    p.write_text(edit.text())
     line = one_error_line(run_cli("run", str(p), "--out", str(tmp_path / "out")))
-    assert line.startswith(f"visrhc: error: {field}"), line
+    assert line.startswith(f"visrhc: error: {edit.message}"), line
 
 
 def test_missing_file_exit_code_2(tmp_path):

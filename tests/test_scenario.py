@@ -8,7 +8,7 @@ import pytest
 import visrhc
 from visrhc import Scenario, ScenarioError
 
-from .conftest import SCENARIO_ERRORS, variant
+from .conftest import REJECTED_EDITS, variant
 
 
 def test_seed_loads_with_the_spec_numbers(seed):
@@ -24,12 +24,12 @@ def test_seed_loads_with_the_spec_numbers(seed):
 
 
 
-@pytest.mark.parametrize(("old", "new", "field"), SCENARIO_ERRORS, ids=[f"{c[2]}:{c[1][:20]}" for c in SCENARIO_ERRORS])
-def test_every_validation_error_names_its_field(seed_text, old, new, field):
+@pytest.mark.parametrize("edit", REJECTED_EDITS, ids=[e.id for e in REJECTED_EDITS])
+def test_every_validation_error_names_its_field(edit):
     with pytest.raises(ScenarioError) as e:
-        Scenario.from_toml(variant(seed_text, old, new))
+        Scenario.from_toml(edit.text())
     msg = str(e.value)
-    assert msg.startswith(field + ":"), msg
+    assert msg.startswith(edit.message), msg
     assert "\n" not in msg
 
 

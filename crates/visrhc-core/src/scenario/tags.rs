@@ -113,16 +113,12 @@ pub(super) fn target_points(target: &TargetSpec) -> Result<(Vec<[f64; 3]>, Vec<T
 
 #[cfg(test)]
 mod tests {
-    use super::super::tests::assert_field_error;
     use super::super::Scenario;
     use super::*;
 
+    // (Bad tags, each a one-line error naming the field: the seed_tag rows of
+    // crates/visrhc-core/tests/data/rejected_edits.toml.)
     const TAGS: &str = include_str!("../../../../scenarios/seed_tag.toml");
-
-    fn with(replace: &str, by: &str) -> Result<Scenario, FieldError> {
-        assert!(TAGS.contains(replace), "{replace}");
-        Scenario::from_toml_str(&TAGS.replacen(replace, by, 1))
-    }
 
     #[test]
     fn the_points_are_the_tags_corners_placed_by_their_poses() {
@@ -162,34 +158,6 @@ mod tests {
         ];
         for (a, b) in c.iter().zip(flat) {
             assert_eq!(*a, Vector3::from(b));
-        }
-    }
-
-    #[test]
-    fn bad_tags_are_one_line_errors_naming_the_field() {
-        for (replace, by, path, reason) in [
-            ("id = 1,", "id = 0,", "target.tags[1].id", "repeats target.tags[0].id"),
-            ("id = 1,", "id = 600,", "target.tags[1].id", "must be a tag36h11 id"),
-            ("size = 0.14,", "size = -0.1,", "target.tags[1].size", "must be > 0"),
-            (
-                "[target]",
-                "[target]\npoints = [[0.1, 0.1, 0.0], [-0.1, 0.1, 0.0], [-0.1, -0.1, 0.0], [0.1, -0.1, 0.0]]",
-                "target.tags",
-                "give the features as target.points or as target.tags",
-            ),
-            ("[target]", "[target]\ntag_id = 3", "target.tag_id", "with target.tags"),
-            ("texture = \"apriltag\"", "texture = \"dots\"", "target.texture", "with target.tags"),
-            ("position = [0.0, -0.28, 0.2]", "position = [0.0, -0.28, inf]", "target.tags[1].position[2]", "must be a finite number, got inf"),
-            ("size = 0.14,", "size = 0.14, colour = 1,", "target.tags[1].colour", "unknown field"),
-            // Turned half a turn about x: its printed face looks away from the camera.
-            (
-                "rotation_vector = [0.0, 0.0, 0.0] }\n]",
-                "rotation_vector = [3.141592653589793, 0.0, 0.0] }\n]",
-                "target.tags[1]",
-                "the tag's printed face",
-            ),
-        ] {
-            assert_field_error(with(replace, by), path, reason, by);
         }
     }
 }

@@ -1,36 +1,87 @@
+use serde::Deserialize;
+
 use super::*;
 use crate::target_estimator::TargetEstimatorSettings;
 
 pub(crate) const SEED: &str = include_str!("../../../../scenarios/seed.toml");
+const SEED_PIXELS: &str = include_str!("../../../../scenarios/seed_pixels.toml");
+const SEED_TAG: &str = include_str!("../../../../scenarios/seed_tag.toml");
+
+/// The one table of rejected edits, which `tests/conftest.py` reads too (its header says how).
+const REJECTED_EDITS: &str = include_str!("../../tests/data/rejected_edits.toml");
+
+/// A row of [`REJECTED_EDITS`].
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RejectedEdit {
+    old: String,
+    new: String,
+    path: String,
+    #[serde(default)]
+    reason: String,
+    #[serde(default = "seed_name")]
+    scenario: String,
+    /// Also run through the command line (by `tests/test_cli.py`); all the same here.
+    #[serde(default)]
+    #[allow(dead_code)]
+    cli: bool,
+}
+
+fn seed_name() -> String {
+    "seed".into()
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RejectedEdits {
+    edits: Vec<RejectedEdit>,
+}
+
+/// The text of the shipped scenario `name` (one that [`REJECTED_EDITS`] edits).
+fn shipped(name: &str) -> &'static str {
+    match name {
+        "seed" => SEED,
+        "seed_pixels" => SEED_PIXELS,
+        "seed_tag" => SEED_TAG,
+        _ => panic!("no shipped scenario {name:?} in the tests"),
+    }
+}
+
+/// `text` with its first `replace` swapped for `by`, read and checked; the edit must
+/// happen (`replace` is in `text`).
+fn edited(text: &str, replace: &str, by: &str) -> Result<Scenario, FieldError> {
+    assert!(text.contains(replace), "the scenario lacks {replace:?}");
+    Scenario::from_toml_str(&text.replacen(replace, by, 1))
+}
 
 fn with(replace: &str, by: &str) -> Result<Scenario, FieldError> {
-    assert!(SEED.contains(replace), "seed.toml lacks {replace:?}");
-    Scenario::from_toml_str(&SEED.replacen(replace, by, 1))
+    edited(SEED, replace, by)
 }
 
 fn err_path(replace: &str, by: &str) -> String {
     with(replace, by).expect_err("expected an error").path
 }
 
-/// Each `(replace, by, path)`: the seed with `replace` swapped for `by` fails at `path`.
-fn assert_paths(cases: &[(&str, &str, &str)]) {
-    for (replace, by, path) in cases {
-        assert_eq!(err_path(replace, by), *path, "{replace:?} -> {by:?}");
-    }
-}
-
 /// `got` fails at `path` with a one-line reason that starts with `reason`; `case` names
 /// the input in a failure.
-pub(crate) fn assert_field_error(
-    got: Result<Scenario, FieldError>,
-    path: &str,
-    reason: &str,
-    case: &str,
-) {
+fn assert_field_error(got: Result<Scenario, FieldError>, path: &str, reason: &str, case: &str) {
     let e = got.expect_err(case);
     assert_eq!(e.path, path, "{case}: {e}");
     assert!(e.reason.starts_with(reason), "{case}: {e}");
     assert!(!e.to_string().contains('\n'), "one line: {e}");
+}
+
+/// Every row of `tests/data/rejected_edits.toml`: the shipped scenario with the edit fails
+/// at exactly the row's field, in one line, with the row's reason where it gives one.
+#[test]
+fn every_rejected_edit_fails_at_its_field() {
+    let table: RejectedEdits = toml::from_str(REJECTED_EDITS).expect("rejected_edits.toml");
+    assert!(table.edits.len() >= 100, "{} rows", table.edits.len());
+    for row in &table.edits {
+        let case = format!("{}: {:?} -> {:?}", row.scenario, row.old, row.new);
+        let got = edited(shipped(&row.scenario), &row.old, &row.new);
+        assert_field_error(got, &row.path, &row.reason, &case);
+    }
 }
 
 #[test]
@@ -53,93 +104,6 @@ fn toml_syntax_error_is_one_line() {
 }
 
 #[test]
-fn unknown_keys_are_rejected_with_their_table() {
-    let e = with(
-        "focal_length = 0.008",
-        "focal_length = 0.008\nfocal_lenght = 1.0",
-    )
-    .unwrap_err();
-    assert_eq!(e.path, "camera.focal_lenght");
-    assert!(e.reason.contains("unknown field"), "{e}");
-}
-
-#[test]
-fn wrong_types_and_ragged_arrays_name_the_field() {
-    assert_paths(&[
-        (
-            "focal_length = 0.008",
-            "focal_length = \"big\"",
-            "camera.focal_length",
-        ),
-        (
-            "fov_x = [-0.0023, 0.0023]",
-            "fov_x = [-0.0023]",
-            "camera.fov_x",
-        ),
-        ("[-0.1, 0.1, 0.0]", "[-0.1, 0.1]", "target.points[1]"),
-        ("points = [", "points = [[],", "target.points[0]"),
-    ]);
-}
-
-#[test]
-fn non_finite_values_are_rejected() {
-    assert_paths(&[
-        (
-            "focal_length = 0.008",
-            "focal_length = nan",
-            "camera.focal_length",
-        ),
-        ("rho = 6.5", "rho = inf", "cost.rho"),
-        (
-            "position = [0.2, 0.2, -1.35]",
-            "position = [0.2, nan, -1.35]",
-            "initial.position[1]",
-        ),
-        ("duration = 6.0", "duration = -inf", "simulation.duration"),
-    ]);
-}
-
-#[test]
-fn every_value_is_range_checked() {
-    assert_paths(&[
-        (
-            "focal_length = 0.008",
-            "focal_length = 0.0",
-            "camera.focal_length",
-        ),
-        (
-            "fov_x = [-0.0023, 0.0023]",
-            "fov_x = [0.0023, -0.0023]",
-            "camera.fov_x",
-        ),
-        (
-            "fov_y = [-0.0026, 0.0026]",
-            "fov_y = [0.0026, 0.0026]",
-            "camera.fov_y",
-        ),
-        ("period = 0.002", "period = 0.0", "simulation.period"),
-        ("duration = 6.0", "duration = 0.001", "simulation.duration"),
-        ("log_every = 1", "log_every = 0", "simulation.log_every"),
-        (
-            "image_noise_std = 0.0",
-            "image_noise_std = -1e-6",
-            "simulation.image_noise_std",
-        ),
-        ("q_pc = 10.0", "q_pc = -1.0", "cost.q_pc"),
-        ("r = 1.0", "r = 0.0", "cost.r"),
-        ("r = 1.0", "r = [1.0, 1.0]", "cost.r"),
-        ("rho = 6.5", "rho = -6.5", "cost.rho"),
-        (
-            "[passivity]",
-            "[passivity]\ngains = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0]",
-            "passivity.gains[11]",
-        ),
-        ("controller = \"rhc\"", "controller = \"pid\"", "controller"),
-        ("kind = \"navigation\"", "kind = \"astar\"", "planner.kind"),
-    ]);
-}
-
-#[test]
 fn runs_too_long_to_hold_are_rejected_before_they_start() {
     let e = with("duration = 6.0", "duration = 1e6").unwrap_err();
     assert_eq!(e.path, "simulation.duration");
@@ -155,35 +119,8 @@ fn runs_too_long_to_hold_are_rejected_before_they_start() {
 }
 
 #[test]
-fn fewer_than_four_points_are_rejected() {
-    let e = with(
-        "points = [[0.1, 0.1, -0.1], [-0.1, 0.1, 0.0], [-0.1, -0.1, 0.0], [0.1, -0.1, 0.0]]",
-        "points = [[0.1, 0.1, -0.1], [-0.1, 0.1, 0.0], [-0.1, -0.1, 0.0]]",
-    )
-    .unwrap_err();
-    assert_eq!(e.path, "target.points");
-    assert_eq!(
-        err_path("[-0.1, -0.1, 0.0]", "[-0.1, 0.1, 0.0]"),
-        "target.points[2]"
-    );
-}
-
-#[test]
 fn images_are_checked_against_the_field_of_view() {
-    // The goal pushed sideways: its image leaves D.
-    let e = with(
-        "position = [-0.23, -0.3, -1.35]",
-        "position = [-0.6, -0.3, -1.35]",
-    )
-    .unwrap_err();
-    assert_eq!(e.path, "goal");
-    // The object behind the camera.
-    let e = with(
-        "position = [0.2, 0.2, -1.35]",
-        "position = [0.2, 0.2, 0.05]",
-    )
-    .unwrap_err();
-    assert_eq!(e.path, "initial");
+    // (A goal or an initial pose whose image leaves D: rows of rejected_edits.toml.)
     // The initial image outside D is rejected only where the scenario asks for it.
     let out = "position = [0.5, 0.2, -1.35]";
     assert_eq!(err_path("position = [0.2, 0.2, -1.35]", out), "initial");
@@ -213,32 +150,8 @@ fn lemma_1_violation_names_the_pair_and_the_smallest_rho() {
 }
 
 #[test]
-fn rhc_parameters_are_range_checked() {
-    assert_paths(&[
-        ("steps = 10", "steps = 0", "rhc.steps"),
-        ("kmax = 5", "kmax = 0", "rhc.kmax"),
-        ("kmax = 5", "kmax = 121", "rhc.kmax"),
-        ("zeta = 500.0", "zeta = 0.0", "rhc.zeta"),
-        ("fd_step = 1e-6", "fd_step = -1e-6", "rhc.fd_step"),
-        ("horizon = 0.02", "horizon = 0.0", "rhc.horizon"),
-        ("alpha = 100.0", "alpha = nan", "rhc.alpha"),
-        ("steps = 10", "steps = -3", "rhc.steps"),
-    ]);
-}
-
-#[test]
-fn planner_parameters_are_range_checked() {
-    assert_paths(&[
-        ("kappa = 1.0", "kappa = 0.0", "planner.kappa"),
-        ("kappa = 1.0", "kappa = -1.0", "planner.kappa"),
-        ("k_cd = 2e-5", "k_cd = 0.0", "planner.k_cd"),
-        ("k_cd = 2e-5", "k_cd = nan", "planner.k_cd"),
-        (
-            "k_cd = 2e-5",
-            "k_cd = 2e-5\nK_s = [[1.0, 0.0], [0.0, 1.0]]",
-            "planner.K_s",
-        ),
-    ]);
+fn planner_gains_k_s_are_checked_as_a_matrix() {
+    // (κ, k_cd and a K_s of the wrong size: rows of rejected_edits.toml.)
     let eye = |n: usize, bad: Option<(usize, usize, f64)>| {
         let rows: Vec<String> = (0..n)
             .map(|i| {
@@ -257,42 +170,27 @@ fn planner_parameters_are_range_checked() {
         format!("k_cd = 2e-5\nK_s = [{}]", rows.join(", "))
     };
     let ragged = eye(8, None).replacen("[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]", "[1.0, 0.0]", 1);
-    assert_paths(&[
-        // Not symmetric.
-        ("k_cd = 2e-5", &eye(8, Some((0, 1, 0.5))), "planner.K_s"),
-        // Not positive definite.
-        ("k_cd = 2e-5", &eye(8, Some((3, 3, -1.0))), "planner.K_s"),
-        // A ragged row.
-        ("k_cd = 2e-5", &ragged, "planner.K_s[0]"),
-    ]);
+    // Not symmetric; not positive definite; a ragged row.
+    assert_eq!(
+        err_path("k_cd = 2e-5", &eye(8, Some((0, 1, 0.5)))),
+        "planner.K_s"
+    );
+    assert_eq!(
+        err_path("k_cd = 2e-5", &eye(8, Some((3, 3, -1.0)))),
+        "planner.K_s"
+    );
+    assert_eq!(err_path("k_cd = 2e-5", &ragged), "planner.K_s[0]");
     assert!(with("k_cd = 2e-5", &eye(8, None)).is_ok());
     // Non-integer κ is fine.
     assert!(with("kappa = 1.0", "kappa = 1.5").is_ok());
 }
 
+/// Each kind of `target.motion` with its keys moves the target as written (a kind with
+/// keys that are missing or do not apply: rows of rejected_edits.toml).
 #[test]
-fn target_motion_kinds_are_checked() {
+fn target_motion_kinds_move_the_target() {
     let base = "[simulation]";
     let m = |body: &str| format!("[target.motion]\n{body}\n\n{base}");
-    assert_paths(&[
-        (base, &m("kind = \"wobbly\""), "target.motion.kind"),
-        (base, &m("kind = \"constant\""), "target.motion.twist"),
-        (
-            base,
-            &m("kind = \"static\"\ntwist = [0,0,0,0,0,0]"),
-            "target.motion.twist",
-        ),
-        (
-            base,
-            &m("kind = \"piecewise\"\ntimes = [0.0, 1.0]\ntwists = [[0,0,0,0,0,0]]"),
-            "target.motion.twists",
-        ),
-        (
-            base,
-            &m("kind = \"piecewise\"\ntimes = [0.0, 0.0]\ntwists = [[0,0,0,0,0,0],[0,0,0,0,0,0]]"),
-            "target.motion.times[1]",
-        ),
-    ]);
     let s = with(
         base,
         &m("kind = \"piecewise\"\ntimes = [0.0, 1.0]\ntwists = [[0,0,0,0,0,0],[0.01,0,0,0,0,0]]"),
@@ -410,14 +308,8 @@ fn target_motion_errors_speak_of_keys_and_kinds() {
     assert_eq!(back.spec, s.spec);
 }
 
-const SEED_PIXELS: &str = include_str!("../../../../scenarios/seed_pixels.toml");
-
 fn pixels_with(replace: &str, by: &str) -> Result<Scenario, FieldError> {
-    assert!(
-        SEED_PIXELS.contains(replace),
-        "seed_pixels.toml lacks {replace:?}"
-    );
-    Scenario::from_toml_str(&SEED_PIXELS.replacen(replace, by, 1))
+    edited(SEED_PIXELS, replace, by)
 }
 
 #[test]
@@ -448,29 +340,9 @@ fn the_pixel_seed_is_the_metric_seed_in_normalized_coordinates() {
     assert!((sy - 2.0 / 738.4615384615386).abs() < 1e-15);
 }
 
+/// A margin shrinks D (a bad pixel camera: rows of rejected_edits.toml).
 #[test]
-fn pixel_camera_errors_name_the_field() {
-    let e = pixels_with("cx = 319.5\n", "").unwrap_err();
-    assert_eq!(e.path, "camera.cx");
-    assert!(e.reason.contains("required for a pixel camera"), "{e}");
-    let e = pixels_with("fx = 1113.0434782608697", "fx = -3.0").unwrap_err();
-    assert_eq!(e.path, "camera.fx");
-    let e = pixels_with("width = 640", "width = 640\nfocal_length = 0.008").unwrap_err();
-    assert_eq!(e.path, "camera");
-    assert!(
-        e.reason.contains("not both") && e.reason.contains("focal_length"),
-        "{e}"
-    );
-    let e = pixels_with("width = 640", "width = 640\nmargin_px = 300.0").unwrap_err();
-    assert_eq!(e.path, "camera.margin_px");
-    // Barrel distortion so strong that the polynomial folds back inside the sensor.
-    let e = pixels_with("width = 640", "width = 640\nk1 = -1.0").unwrap_err();
-    assert_eq!(e.path, "camera");
-    assert!(e.reason.starts_with("the distortion"), "{e}");
-    let e = pixels_with("width = 640", "width = 640\ncalibration_file = \"c.yaml\"").unwrap_err();
-    assert_eq!(e.path, "camera.calibration_file");
-    let e = with("focal_length = 0.008\n", "").unwrap_err();
-    assert_eq!(e.path, "camera.focal_length");
+fn a_pixel_margin_shrinks_the_field_of_view() {
     // A margin shrinks D: 10 px on each side of 640 leaves 620/640 of the width.
     let s = pixels_with("width = 640", "width = 640\nmargin_px = 10.0").unwrap();
     let full = Scenario::from_toml_str(SEED_PIXELS)
@@ -482,25 +354,11 @@ fn pixel_camera_errors_name_the_field() {
 }
 
 #[test]
-fn target_feedforward_and_estimator_settings_are_checked() {
+fn target_feedforward_and_estimator_settings_are_read_with_their_defaults() {
+    // (A bad value of either: rows of rejected_edits.toml.)
     let base = "[simulation]";
     let t = |body: &str| format!("[target.estimator]\n{body}\n\n{base}");
-    assert_paths(&[
-        (
-            base,
-            &t("measurement_std_v = -0.1"),
-            "target.estimator.measurement_std_v",
-        ),
-        (base, &t("jerk_std_w = 0.0"), "target.estimator.jerk_std_w"),
-    ]);
-    assert!(err_path(base, &t("jerk_stdv = 1.0")).starts_with("target.estimator"));
     let pts = "[target]\n";
-    let e = with(pts, "[target]\nfeedforward = \"guessed\"\n").unwrap_err();
-    assert_eq!(e.path, "target.feedforward");
-    assert!(
-        e.reason.contains("\"none\", \"estimated\" or \"known\""),
-        "{e}"
-    );
     // Default: none, and the estimator's defaults in effect.
     let s = Scenario::from_toml_str(SEED).unwrap();
     assert_eq!(s.feedforward, FeedforwardKind::None);
@@ -520,7 +378,7 @@ fn target_feedforward_and_estimator_settings_are_checked() {
 }
 
 /// `[limits]` (issue 13, item 1): a number bounds each axis alike, three bound them one
-/// by one; a bad value gets one line naming the field.
+/// by one (a bad value gets one line naming the field: rows of rejected_edits.toml).
 #[test]
 fn limits_are_read_and_checked() {
     use crate::control::limits::LimitMode;
@@ -545,71 +403,6 @@ fn limits_are_read_and_checked() {
     assert!(with("", "").unwrap().limits.is_none());
     let s = lim("v_max = 0.3\nw_max = 1\nmode = \"saturate\"\ndummy_weight = 0.5").unwrap();
     assert_eq!(s.limits.unwrap().mode, LimitMode::Saturate);
-    for (body, path, reason) in [
-        (
-            "v_max = 0.0\nw_max = 1.0",
-            "limits.v_max",
-            "must be finite and positive, got 0",
-        ),
-        (
-            "v_max = 0.3\nw_max = [1.0, -2.0, 1.0]",
-            "limits.w_max[1]",
-            "must be finite and positive, got -2",
-        ),
-        (
-            "v_max = [0.3, 0.3]\nw_max = 1.0",
-            "limits.v_max",
-            "must be a number or 3 numbers (x, y, z), got 2 numbers",
-        ),
-        (
-            "v_max = 0.3\nw_max = 1.0\nmode = \"clip\"",
-            "limits.mode",
-            "must be \"bounded\" or \"saturate\", got \"clip\"",
-        ),
-        (
-            "v_max = 0.3\nw_max = 1.0\ndummy_weight = 0.0",
-            "limits.dummy_weight",
-            "must be positive, got 0",
-        ),
-        ("v_max = 1e400\nw_max = 1.0", "limits.v_max", ""),
-        (
-            "v_max = 0.3\nw_max = 1.0\nplanner_share = 0.0",
-            "limits.planner_share",
-            "must be in (0, 1], got 0",
-        ),
-        (
-            "v_max = 0.3\nplanner_share = 1.5",
-            "limits.planner_share",
-            "must be in (0, 1], got 1.5",
-        ),
-        (
-            "v_norm_max = -0.4",
-            "limits.v_norm_max",
-            "must be finite and positive, got -0.4",
-        ),
-        (
-            "v_max = 0.3\nw_norm_max = nan",
-            "limits.w_norm_max",
-            "must be finite and positive, got NaN",
-        ),
-        (
-            "w_norm_max = inf",
-            "limits.w_norm_max",
-            "must be finite and positive, got inf",
-        ),
-        (
-            "v_max = [0.3, inf, 0.3]",
-            "limits.v_max[1]",
-            "must be finite and positive, got inf",
-        ),
-        (
-            "mode = \"saturate\"",
-            "limits",
-            "needs at least one bound: v_max, w_max, v_norm_max or w_norm_max",
-        ),
-    ] {
-        assert_field_error(lim(body), path, reason, body);
-    }
     // Either kind alone, or both: an absent bound is infinite.
     let l = lim("w_max = 1.0").unwrap().limits.unwrap();
     assert_eq!(l.max[0], f64::INFINITY);
@@ -625,8 +418,6 @@ fn limits_are_read_and_checked() {
         (l.max[2], l.max[3], l.norm_max),
         (0.3, f64::INFINITY, [0.4, 1.5])
     );
-    let e = lim("v_max = 1.0\nw_max = 1.0\nv_norm = 2.0").unwrap_err();
-    assert!(e.to_string().contains("v_norm"), "{e}");
 }
 
 /// Every named choice is a serde enum: an unknown name is serde's error at the key,
