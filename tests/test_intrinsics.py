@@ -141,3 +141,30 @@ def test_bad_point_arrays_are_one_line_errors():
         cam.undistort(np.zeros((3, 3)))
     with pytest.raises(ValueError, match="depth_sign"):
         opencv_points(np.zeros((1, 3)), 0.5)
+
+
+def test_array_arguments_take_lists_and_any_float_dtype_like_the_metric_camera():
+    cam = camera(LENSES[1])
+    pts = np.array([[0.1, -0.05, 1.2], [-0.2, 0.1, 2.0]])
+    px = cam.project(pts)
+    np.testing.assert_array_equal(cam.project(pts.tolist()), px)
+    p32 = pts.astype(np.float32)
+    np.testing.assert_array_equal(cam.project(p32), cam.project(p32.astype(float)))
+    np.testing.assert_array_equal(cam.sees(pts.tolist()), cam.sees(pts))
+    np.testing.assert_array_equal(cam.in_sensor(px.tolist()), cam.in_sensor(px))
+    np.testing.assert_array_equal(cam.undistort(px.tolist()), cam.undistort(px))
+    n = cam.undistort(px)
+    np.testing.assert_array_equal(cam.distort(n.tolist()), cam.distort(n))
+    np.testing.assert_array_equal(cam.pixel_jacobian(pts.tolist()), cam.pixel_jacobian(pts))
+    with pytest.raises(ValueError, match=r"^points: "):
+        cam.project([[0.0, 0.0]])
+
+
+def test_the_numbers_read_back_as_given():
+    cam = Intrinsics(612.3, 608.9, 318.2, 243.7, 640, 480, margin_px=3.5, **LENSES[1])
+    assert (cam.fx, cam.fy, cam.cx, cam.cy, cam.width, cam.height, cam.margin_px) == (
+        612.3, 608.9, 318.2, 243.7, 640, 480, 3.5)
+    assert isinstance(cam.width, int) and isinstance(cam.height, int)
+    np.testing.assert_array_equal(cam.distortion, [LENSES[1][k] for k in ("k1", "k2", "p1", "p2", "k3")])
+    with pytest.raises(AttributeError):
+        cam.fx = 1.0  # frozen

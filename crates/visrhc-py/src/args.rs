@@ -25,6 +25,8 @@ pub(crate) type Arr1<'py> = numpy::PyArrayLike1<'py, f64, numpy::AllowTypeChange
 pub(crate) type Mat<'py> = Bound<'py, PyArray2<f64>>;
 /// A 1-d float array result.
 pub(crate) type Vector<'py> = Bound<'py, PyArray1<f64>>;
+/// A 1-d boolean array result (one flag a row: seen, in view, on the sensor).
+pub(crate) type Mask<'py> = Bound<'py, PyArray1<bool>>;
 
 /// Runs `f`, turning a panic of the core into a `RuntimeError`.
 pub(crate) fn guard<T>(

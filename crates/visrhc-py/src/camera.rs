@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use visrhc_core::camera::{Camera, FeatureModel};
 use visrhc_core::lie::Pose;
 
-use crate::args::{mat_out, points_arg, pose_arg, value_error, Arr2, Mat};
+use crate::args::{mat_out, points_arg, pose_arg, value_error, Arr2, Mask, Mat};
 
 /// A pinhole camera (eq. 3) with the field of view `D`.
 #[pyclass(name = "Camera", module = "visrhc._core", frozen, from_py_object)]
@@ -142,12 +142,7 @@ impl PyCamera {
     }
 
     /// `(m,)` booleans: is each feature strictly inside `D` (and off the image plane)?
-    fn in_view<'py>(
-        &self,
-        py: Python<'py>,
-        pose: Arr2,
-        points: Arr2,
-    ) -> PyResult<Bound<'py, PyArray1<bool>>> {
+    fn in_view<'py>(&self, py: Python<'py>, pose: Arr2, points: Arr2) -> PyResult<Mask<'py>> {
         let (g, pts, side) = self.seen(&pose, &points)?;
         let v: Vec<bool> = pts
             .iter()

@@ -5,7 +5,7 @@
 //! and the row; a bad field is a `ValueError` naming the field.
 
 use nalgebra::{Vector2, Vector3};
-use numpy::{PyArray1, PyReadonlyArray2};
+use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
@@ -14,7 +14,7 @@ use visrhc_core::intrinsics::{
 };
 
 use crate::args::pixels_arg;
-use crate::args::{Mat, Vector};
+use crate::args::{Arr2, Mask, Mat, Vector};
 use crate::{guard, mat_out, points_arg, value_error, PyCamera};
 
 /// A pixel camera: `fx, fy, cx, cy` (pixels), `width × height`, plumb_bob distortion
@@ -60,6 +60,25 @@ fn each_row<P, T, R: std::fmt::Display>(
         .map(|(i, p)| f(p).map_err(|why| value_error(&format!("{name}[{i}]"), why)))
         .collect()
 }
+
+/// The spec's plain numbers as read-only properties (`fx`, …, `margin_px`), one getter
+/// each, all read from the one spec the camera keeps ([`Intrinsics::spec`]). A second
+/// `#[pymethods]` block of the class (PyO3's `multiple-pymethods`).
+macro_rules! spec_getters {
+    ($($field:ident: $ty:ty),+ $(,)?) => {
+        #[pymethods]
+        impl PyIntrinsics {
+            $(
+                #[getter]
+                fn $field(&self) -> $ty {
+                    self.inner.spec().$field
+                }
+            )+
+        }
+    };
+}
+
+spec_getters!(fx: f64, fy: f64, cx: f64, cy: f64, width: u32, height: u32, margin_px: f64);
 
 #[pymethods]
 impl PyIntrinsics {
@@ -107,35 +126,6 @@ impl PyIntrinsics {
             .map_err(|e| PyValueError::new_err(e.to_string()))
     }
 
-    #[getter]
-    fn fx(&self) -> f64 {
-        self.inner.spec().fx
-    }
-    #[getter]
-    fn fy(&self) -> f64 {
-        self.inner.spec().fy
-    }
-    #[getter]
-    fn cx(&self) -> f64 {
-        self.inner.spec().cx
-    }
-    #[getter]
-    fn cy(&self) -> f64 {
-        self.inner.spec().cy
-    }
-    #[getter]
-    fn width(&self) -> u32 {
-        self.inner.spec().width
-    }
-    #[getter]
-    fn height(&self) -> u32 {
-        self.inner.spec().height
-    }
-    #[getter]
-    fn margin_px(&self) -> f64 {
-        self.inner.spec().margin_px
-    }
-
     /// `K` (3×3), for OpenCV.
     #[getter]
     fn camera_matrix<'py>(&self, py: Python<'py>) -> PyResult<Mat<'py>> {
@@ -169,7 +159,7 @@ impl PyIntrinsics {
 
     /// `cv2.projectPoints` of camera-frame points (OpenCV frame) → `(m, 2)` pixels.
     /// A point not in front of the camera is an error naming its row.
-    fn project<'py>(&self, py: Python<'py>, points: PyReadonlyArray2<f64>) -> PyResult<Mat<'py>> {
+    fn project<'py>(&self, py: Python<'py>, points: Arr2<'py>) -> PyResult<Mat<'py>> {
         let pts = points_arg("points", &points)?;
         let out = each_row("points", &pts, |p| {
             self.inner
@@ -181,11 +171,7 @@ impl PyIntrinsics {
 
     /// `(m,)` booleans: is each camera-frame point (OpenCV frame) seen — in front,
     /// within the distortion's one-to-one region, and on the sensor less the margin?
-    fn sees<'py>(
-        &self,
-        py: Python<'py>,
-        points: PyReadonlyArray2<f64>,
-    ) -> PyResult<Bound<'py, PyArray1<bool>>> {
+    fn sees<'py>(&self, py: Python<'py>, points: Arr2<'py>) -> PyResult<Mask<'py>> {
         let pts = points_arg("points", &points)?;
         Ok(PyArray1::from_vec(
             py,
@@ -194,11 +180,7 @@ impl PyIntrinsics {
     }
 
     /// `(m,)` booleans: is each pixel inside the sensor less the margin?
-    fn in_sensor<'py>(
-        &self,
-        py: Python<'py>,
-        pixels: PyReadonlyArray2<f64>,
-    ) -> PyResult<Bound<'py, PyArray1<bool>>> {
+    fn in_sensor<'py>(&self, py: Python<'py>, pixels: Arr2<'py>) -> PyResult<Mask<'py>> {
         let px = pixels_arg("pixels", &pixels)?;
         Ok(PyArray1::from_vec(
             py,
@@ -209,7 +191,7 @@ impl PyIntrinsics {
     /// Pixels → undistorted normalized coordinates (OpenCV frame), iterated to
     /// convergence (`cv2.undistortPointsIter` with a tight criterion, not the 5 fixed
     /// iterations of `cv2.undistortPoints`).
-    fn undistort<'py>(&self, py: Python<'py>, pixels: PyReadonlyArray2<f64>) -> PyResult<Mat<'py>> {
+    fn undistort<'py>(&self, py: Python<'py>, pixels: Arr2<'py>) -> PyResult<Mat<'py>> {
         let px = pixels_arg("pixels", &pixels)?;
         let out = each_row("pixels", &px, |p| {
             self.inner.undistort(p).map_err(|e| match e {
@@ -223,11 +205,7 @@ impl PyIntrinsics {
     }
 
     /// Undistorted normalized coordinates (OpenCV frame) → pixels.
-    fn distort<'py>(
-        &self,
-        py: Python<'py>,
-        normalized: PyReadonlyArray2<f64>,
-    ) -> PyResult<Mat<'py>> {
+    fn distort<'py>(&self, py: Python<'py>, normalized: Arr2<'py>) -> PyResult<Mat<'py>> {
         let m = pixels_arg("normalized", &normalized)?;
         let out: Vec<Vector2<f64>> = m
             .iter()
@@ -237,11 +215,7 @@ impl PyIntrinsics {
     }
 
     /// The stacked `∂(u, v)/∂P` (2m × 3) of `project`, distortion included.
-    fn pixel_jacobian<'py>(
-        &self,
-        py: Python<'py>,
-        points: PyReadonlyArray2<f64>,
-    ) -> PyResult<Mat<'py>> {
+    fn pixel_jacobian<'py>(&self, py: Python<'py>, points: Arr2<'py>) -> PyResult<Mat<'py>> {
         let pts = points_arg("points", &points)?;
         let jacobians = each_row("points", &pts, |p| match self.inner.project(p) {
             Some(_) => Ok(self.inner.pixel_jacobian(p)),
@@ -267,11 +241,7 @@ impl PyIntrinsics {
 /// Model-frame points (`depth_sign` ±1) → OpenCV's camera frame, `(m, 3)`.
 #[pyfunction]
 #[pyo3(signature = (points, depth_sign=-1.0))]
-fn opencv_points<'py>(
-    py: Python<'py>,
-    points: PyReadonlyArray2<f64>,
-    depth_sign: f64,
-) -> PyResult<Mat<'py>> {
+fn opencv_points<'py>(py: Python<'py>, points: Arr2<'py>, depth_sign: f64) -> PyResult<Mat<'py>> {
     let s = depth_sign_arg(depth_sign)?;
     let pts = points_arg("points", &points)?;
     let v: Vec<f64> = pts
@@ -289,7 +259,7 @@ fn opencv_points<'py>(
 #[pyo3(signature = (normalized, depth_sign=-1.0))]
 fn model_normalized_points<'py>(
     py: Python<'py>,
-    normalized: PyReadonlyArray2<f64>,
+    normalized: Arr2<'py>,
     depth_sign: f64,
 ) -> PyResult<Mat<'py>> {
     let s = depth_sign_arg(depth_sign)?;
