@@ -213,8 +213,7 @@ impl<P: RhcOcp> RhcController<P> {
         // falls back to that instead.
         let u = match step.outcome {
             Outcome::Applied(u) => u,
-            Outcome::Reseeded => (self.solver().problem().zero_horizon(t, &z))
-                .unwrap_or_else(|| self.weights.clf_law(&s.x)),
+            Outcome::Reseeded(own) => own.unwrap_or_else(|| self.weights.clf_law(&s.x)),
             Outcome::Unseeded => self.weights.clf_law(&s.x),
         };
         RhcStep {

@@ -206,7 +206,7 @@ impl VpcController {
         let step = self.guard.update(t, x);
         let v_wc = match step.outcome {
             Outcome::Applied(u) => u,
-            Outcome::Reseeded => self.guard.solver().first_input(),
+            Outcome::Reseeded(_) => self.guard.solver().first_input(),
             Outcome::Unseeded => Twist::zeros(),
         };
         VpcStep {

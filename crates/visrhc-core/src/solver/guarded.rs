@@ -48,8 +48,9 @@ impl GuardedSettings {
 pub enum Outcome<const NU: usize> {
     /// The updated solution's first input, trusted: apply it (eq. 20).
     Applied(SVector<f64, NU>),
-    /// Not trusted; the solver was re-seeded at this sample.
-    Reseeded,
+    /// Not trusted; the solver was re-seeded at this sample, from the problem's own
+    /// zero-horizon solution ([`OcpProblem::zero_horizon`]) when it has one, given here.
+    Reseeded(Option<SVector<f64, NU>>),
     /// Not trusted, at a non-finite state: the solver re-seeds at the next finite one.
     Unseeded,
 }
@@ -130,17 +131,28 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> GuardedCgmres<P, N
     /// restarted at `t`, then Newton–GMRES when `newton_init` is set (which is
     /// [`Cgmres::init_newton`] for a problem without its own).
     pub fn seed(&mut self, t: f64, x: &SVector<f64, NX>) -> InitReport {
+        self.seed_from_own(t, x).0
+    }
+
+    /// [`Self::seed`], with the problem's own zero-horizon solution it started from.
+    fn seed_from_own(
+        &mut self,
+        t: f64,
+        x: &SVector<f64, NX>,
+    ) -> (InitReport, Option<SVector<f64, NU>>) {
         self.needs_seed = false;
-        let rep = match self.solver.problem().zero_horizon(t, x) {
-            Some(u0) => self.solver.init_from(t, x, &u0),
+        let own = self.solver.problem().zero_horizon(t, x);
+        let rep = match &own {
+            Some(u0) => self.solver.init_from(t, x, u0),
             None => self.solver.init(t, x),
         };
-        if self.settings.newton_init {
+        let rep = if self.settings.newton_init {
             let n = self.newton_iterations;
             self.solver.newton(t, x, NEWTON_TOLERANCE, n, rep)
         } else {
             rep
-        }
+        };
+        (rep, own)
     }
 
     /// One sample at `(t, x)`: a seed first if there is none and `x` is finite, one
@@ -161,8 +173,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> GuardedCgmres<P, N
         } else {
             self.fallbacks += 1;
             if finite {
-                self.seed(t, x);
-                Outcome::Reseeded
+                Outcome::Reseeded(self.seed_from_own(t, x).1)
             } else {
                 self.needs_seed = true;
                 Outcome::Unseeded
@@ -241,7 +252,7 @@ mod tests {
         g.seed(0.0, &x(0));
         for k in 1..=3 {
             let step = g.update(0.01 * k as f64, &x(k));
-            assert_eq!(step.outcome, Outcome::Reseeded);
+            assert_eq!(step.outcome, Outcome::Reseeded(None));
             assert!(step.fallback() && step.residual > 0.0 && g.is_seeded());
             assert_eq!(g.fallbacks(), k);
             // The Newton–GMRES of `Cgmres::init` from u = 0 on the affine H_u.
@@ -251,8 +262,9 @@ mod tests {
         // A problem's own zero-horizon solution is the seed, as it is.
         let mut g = guard(Some(0.25), 1e-300);
         g.seed(0.0, &x(0));
-        assert_eq!(g.update(0.01, &x(1)).outcome, Outcome::Reseeded);
         let u = zero_horizon_u(x(1)[0]) + 0.25;
+        let own = Some(Vector1::new(u));
+        assert_eq!(g.update(0.01, &x(1)).outcome, Outcome::Reseeded(own));
         assert_eq!(g.solver().inputs(), &[u; 10]);
     }
 
