@@ -11,8 +11,11 @@
 pub mod cgmres;
 pub mod gmres;
 pub mod guarded;
+pub mod sweep;
 
 use nalgebra::SVector;
+
+pub use sweep::Sweep;
 
 /// A point of the horizon at which the Hamiltonian's derivatives are taken: the
 /// arguments `(t, x, u, λ)` of `H(t, x, u, λ) = l + λᵀ f` (paper eq. 17), by reference,
@@ -93,6 +96,27 @@ pub trait OcpProblem<const NX: usize, const NU: usize> {
     fn hu(&self, s: &Stage<NX, NU>, out: &mut SVector<f64, NU>) {
         let mut hx = SVector::zeros();
         self.hx_hu(s, &mut hx, out);
+    }
+
+    /// `f64`s of [`Sweep::scratch`] per horizon step that [`OcpProblem::residual`] uses:
+    /// 0 for the generic sweep.
+    const SWEEP_SCRATCH: usize = 0;
+
+    /// The optimality residual `F(U, x₀, t)` into `out`, `N · NU` entries, over the
+    /// `N = sweep.steps()` steps of `Δτ = dtau` (module doc of [`sweep`]). The default is
+    /// [`Sweep::generic`], from the three functions above; a problem may fuse the sweep
+    /// for speed, and must then give the same numbers.
+    #[inline]
+    fn residual(
+        &self,
+        sweep: &mut Sweep<NX>,
+        t: f64,
+        dtau: f64,
+        x0: &SVector<f64, NX>,
+        u: &[f64],
+        out: &mut [f64],
+    ) {
+        sweep.generic::<Self, NU>(self, t, dtau, x0, u, out);
     }
 
     /// The zero-horizon solution at `(t, x)` (`H_u = 0` with `λ = ∂φ_T/∂x`) when the

@@ -11,7 +11,7 @@ use super::{
 };
 use crate::lie::Twist;
 use crate::solver::{Stage, StageCache};
-use std::ops::{Add, Mul, Neg, Sub};
+use std::ops::{Add, Index, IndexMut, Mul, Neg, Sub};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct L2(pub [f64; 2]);
@@ -59,9 +59,10 @@ pub struct V3 {
 }
 
 impl V3 {
-    /// Entries `o..o+3` (subsystem c) and `o+6..o+9` (subsystem e) of `v`.
+    /// Entries `o..o+3` (subsystem c) and `o+6..o+9` (subsystem e) of `v` (a
+    /// [`Vector12`] or one step's 12 entries of a flat sequence).
     #[inline(always)]
-    pub fn load(v: &Vector12, o: usize) -> Self {
+    pub fn load<S: Index<usize, Output = f64> + ?Sized>(v: &S, o: usize) -> Self {
         Self {
             x: L2([v[o], v[o + 6]]),
             y: L2([v[o + 1], v[o + 7]]),
@@ -69,7 +70,7 @@ impl V3 {
         }
     }
     #[inline(always)]
-    pub fn store(&self, v: &mut Vector12, o: usize) {
+    pub fn store<S: IndexMut<usize, Output = f64> + ?Sized>(&self, v: &mut S, o: usize) {
         v[o] = self.x.0[0];
         v[o + 1] = self.y.0[0];
         v[o + 2] = self.z.0[0];
@@ -230,6 +231,17 @@ pub fn angle_terms(r: &V3) -> Angle {
     Angle { th2, b, g, s }
 }
 
+/// `(ṗ, ṙ)` of both subsystems (module doc of [`super`]):
+/// `ṗ = p × ω − v`, `ṙ = −J_l⁻¹(r) ω = −(ω − ½ r × ω + β r × (r × ω))`.
+#[inline(always)]
+fn flow(p: &V3, r: &V3, v: &V3, w: &V3, b: L2) -> (V3, V3) {
+    let rw = r.cross(w);
+    (
+        p.cross(w) - *v,
+        -(*w - rw.scale(L2::splat(0.5)) + r.cross(&rw).scale(b)),
+    )
+}
+
 /// `ż` of both subsystems; leaves their [`Angle`] in `cache[..8]`.
 #[inline(always)]
 pub fn state_eq(z: &Vector12, u: &Vector12, out: &mut Vector12, cache: &mut StageCache) {
@@ -237,9 +249,9 @@ pub fn state_eq(z: &Vector12, u: &Vector12, out: &mut Vector12, cache: &mut Stag
     let (v, w) = (V3::load(u, 0), V3::load(u, 3));
     let a = angle_terms(&r);
     a.to_cache(cache);
-    let rw = r.cross(&w);
-    (p.cross(&w) - v).store(out, 0);
-    (-(w - rw.scale(L2::splat(0.5)) + r.cross(&rw).scale(a.b))).store(out, 3);
+    let (pd, rd) = flow(&p, &r, &v, &w, a.b);
+    pd.store(out, 0);
+    rd.store(out, 3);
 }
 
 /// `H_x`, `H_u` of both subsystems (module doc of [`super`]).
@@ -259,23 +271,145 @@ fn hx_hu_with(
     hx: &mut Vector12,
     hu: &mut Vector12,
 ) {
-    let (p, r) = (V3::load(s.x, 0), V3::load(s.x, 3));
-    let (v, w_in) = (V3::load(s.u, 0), V3::load(s.u, 3));
-    let w = w_dyn;
-    let (lp, lr) = (V3::load(s.lambda, 0), V3::load(s.lambda, 3));
-    let Angle { th2, b, g, s: sc } = a;
-    let half = L2::splat(0.5);
-    let r_w = r.dot(&w);
-    let r_l = r.dot(&lr);
-    let l_w = lr.dot(&w);
-    let wxl = w.cross(&lr);
-    (p.scale(k.q_p2) + w.cross(&lp)).store(hx, 0);
-    let coef = k.q_r * sc + L2::splat(2.0) * b * l_w - g * (r_l * r_w - th2 * l_w);
-    (r.scale(coef) + wxl.scale(half) - (lr.scale(r_w) + w.scale(r_l)).scale(b)).store(hx, 3);
-    (k.r2_v.mul(&v) - lp).store(hu, 0);
-    let rxl = r.cross(&lr);
-    let jt_l = lr + rxl.scale(half) + r.cross(&rxl).scale(b);
-    (k.r2_w.mul(&w_in) + lp.cross(&p) - jt_l).store(hu, 3);
+    let step = Step {
+        p: V3::load(s.x, 0),
+        r: V3::load(s.x, 3),
+        v: V3::load(s.u, 0),
+        w: V3::load(s.u, 3),
+        a,
+    };
+    let [hp, hr, hv, hw] =
+        step.derivatives(k, w_dyn, &V3::load(s.lambda, 0), &V3::load(s.lambda, 3));
+    hp.store(hx, 0);
+    hr.store(hx, 3);
+    hv.store(hu, 0);
+    hw.store(hu, 3);
+}
+
+/// One step of the horizon on lanes, as the forward pass leaves it for the backward
+/// sweep: the state `(p, r)`, the input `(v, ω)` and the [`Angle`] of `r`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Step {
+    p: V3,
+    r: V3,
+    v: V3,
+    w: V3,
+    a: Angle,
+}
+
+/// `f64`s of sweep scratch per step of [`residual`]: a [`Step`].
+pub const STEP_SCRATCH: usize = 32;
+
+impl Step {
+    /// `[H_p, H_r, H_v, H_ω]` with the costate `(λ_p, λ_r)`, and `w_dyn` the angular
+    /// velocity of the dynamics (module doc of [`super`]).
+    #[inline(always)]
+    fn derivatives(&self, k: &Weights, w_dyn: V3, lp: &V3, lr: &V3) -> [V3; 4] {
+        let Self {
+            p,
+            r,
+            v,
+            w: w_in,
+            a,
+        } = self;
+        let w = w_dyn;
+        let Angle { th2, b, g, s: sc } = *a;
+        let half = L2::splat(0.5);
+        let r_w = r.dot(&w);
+        let r_l = r.dot(lr);
+        let l_w = lr.dot(&w);
+        let wxl = w.cross(lr);
+        let coef = k.q_r * sc + L2::splat(2.0) * b * l_w - g * (r_l * r_w - th2 * l_w);
+        let rxl = r.cross(lr);
+        let jt_l = *lr + rxl.scale(half) + r.cross(&rxl).scale(b);
+        [
+            p.scale(k.q_p2) + w.cross(lp),
+            r.scale(coef) + wxl.scale(half) - (lr.scale(r_w) + w.scale(r_l)).scale(b),
+            k.r2_v.mul(v) - *lp,
+            k.r2_w.mul(w_in) + lp.cross(p) - jt_l,
+        ]
+    }
+
+    /// The step as 16 consecutive lane pairs.
+    #[inline(always)]
+    fn store(&self, out: &mut [f64]) {
+        let a = &self.a;
+        let pairs = [
+            self.p.x, self.p.y, self.p.z, self.r.x, self.r.y, self.r.z, self.v.x, self.v.y,
+            self.v.z, self.w.x, self.w.y, self.w.z, a.th2, a.b, a.g, a.s,
+        ];
+        for (o, l) in out.chunks_exact_mut(2).zip(pairs) {
+            o.copy_from_slice(&l.0);
+        }
+    }
+
+    #[inline(always)]
+    fn load(s: &[f64]) -> Self {
+        let l = |k: usize| L2([s[2 * k], s[2 * k + 1]]);
+        let v3 = |k: usize| V3 {
+            x: l(k),
+            y: l(k + 1),
+            z: l(k + 2),
+        };
+        Self {
+            p: v3(0),
+            r: v3(3),
+            v: v3(6),
+            w: v3(9),
+            a: Angle {
+                th2: l(12),
+                b: l(13),
+                g: l(14),
+                s: l(15),
+            },
+        }
+    }
+}
+
+/// `F(U, z₀, ·)` of the static-target problem ([`crate::solver::Sweep::generic`] over
+/// [`state_eq`], the terminal gradient `ρ [p, (sin θ/θ) r]` and [`hx_hu`]) fused on
+/// lanes: the state, costate and [`Step`]s stay in lane pairs, so only `U` and `F`
+/// are split into subsystems. The same operations in the same order, so the same
+/// numbers bit for bit (tested). `scratch` holds [`STEP_SCRATCH`] per step.
+#[inline(always)]
+pub fn residual(
+    k: &Weights,
+    rho: f64,
+    scratch: &mut [f64],
+    dtau: f64,
+    z0: &Vector12,
+    u: &[f64],
+    out: &mut [f64],
+) {
+    let dt = L2::splat(dtau);
+    let (mut p, mut r) = (V3::load(z0, 0), V3::load(z0, 3));
+    for (ui, si) in u
+        .chunks_exact(12)
+        .zip(scratch.chunks_exact_mut(STEP_SCRATCH))
+    {
+        let (v, w) = (V3::load(ui, 0), V3::load(ui, 3));
+        let a = angle_terms(&r);
+        let (pd, rd) = flow(&p, &r, &v, &w, a.b);
+        Step { p, r, v, w, a }.store(si);
+        p = p + pd.scale(dt);
+        r = r + rd.scale(dt);
+    }
+    let th2 = r.dot(&r);
+    let rho = L2::splat(rho);
+    let mut lp = p.scale(rho);
+    let mut lr = r.scale(L2([sinc(th2.0[0]), sinc(th2.0[1])])).scale(rho);
+    for (oi, si) in out
+        .chunks_exact_mut(12)
+        .zip(scratch.chunks_exact(STEP_SCRATCH))
+        .rev()
+    {
+        let step = Step::load(si);
+        let [hp, hr, hv, hw] = step.derivatives(k, step.w, &lp, &lr);
+        hv.store(oi, 0);
+        hw.store(oi, 3);
+        lp = lp + hp.scale(dt);
+        lr = lr + hr.scale(dt);
+    }
 }
 
 /// The held target motion of [`super::HeldTarget`] as lanes: the feed-forward `a` of

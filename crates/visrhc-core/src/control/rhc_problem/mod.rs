@@ -70,7 +70,7 @@ use nalgebra::{SVector, Vector3};
 use super::CostWeights;
 use crate::error_system::{ErrorState, Vector12};
 use crate::lie::{so3_log, Twist};
-use crate::solver::{OcpProblem, Stage, StageCache};
+use crate::solver::{OcpProblem, Stage, StageCache, Sweep};
 
 /// `β` and `γ = β'/θ` switch from their Taylor series (in `θ²`) to the closed forms
 /// at `θ = 3`: there the series (30 terms; radius of convergence 2π) and the closed
@@ -366,6 +366,34 @@ impl OcpProblem<12, 12> for RhcProblem {
         match &self.target {
             None => lanes::state_eq(z, u, out, cache),
             Some(m) => lanes::state_eq_moving(m, z, u, out, cache),
+        }
+    }
+
+    const SWEEP_SCRATCH: usize = lanes::STEP_SCRATCH;
+
+    /// The static target's sweep fused on lanes ([`lanes::residual`], bitwise the
+    /// generic one); with a held target, the generic sweep.
+    #[inline]
+    fn residual(
+        &self,
+        sweep: &mut Sweep<12>,
+        t: f64,
+        dtau: f64,
+        z0: &Vector12,
+        u: &[f64],
+        out: &mut [f64],
+    ) {
+        match &self.target {
+            None => lanes::residual(
+                &self.lanes,
+                self.weights.rho,
+                sweep.scratch(),
+                dtau,
+                z0,
+                u,
+                out,
+            ),
+            Some(_) => sweep.generic::<Self, 12>(self, t, dtau, z0, u, out),
         }
     }
 

@@ -246,6 +246,36 @@ fn two_lane_stage_functions_match_the_per_subsystem_reference() {
     }
 }
 
+/// The fused sweep of the static target ([`OcpProblem::residual`]) against the
+/// generic one over the problem's three functions: the same numbers, bit for bit, on
+/// horizons whose rotations cross every series bracket and the closed forms.
+#[test]
+fn fused_residual_is_the_generic_sweep_bit_for_bit() {
+    let p = RhcProblem::new(weights());
+    let mut rng = ChaCha8Rng::seed_from_u64(31);
+    let mut list = angles(&mut rng);
+    list.extend([(3.5, 0.1), (0.2, 4.0), (3.1, 3.1), (2.3, 2.4)]);
+    for (steps, (tc, te)) in list.into_iter().enumerate().map(|(k, a)| (1 + k % 12, a)) {
+        let z = state(&mut rng, tc, te);
+        let u: Vec<f64> = (0..steps * 12)
+            .map(|_| rng.random_range(-3.0..3.0))
+            .collect();
+        let dtau = rng.random_range(1e-4..0.05);
+        let mut fused = vec![f64::NAN; steps * 12];
+        let mut generic = vec![f64::NAN; steps * 12];
+        let mut sweep = Sweep::new(steps, RhcProblem::SWEEP_SCRATCH);
+        p.residual(&mut sweep, 0.3, dtau, &z, &u, &mut fused);
+        sweep.generic::<RhcProblem, 12>(&p, 0.3, dtau, &z, &u, &mut generic);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            bits(&fused),
+            bits(&generic),
+            "θ = ({tc}, {te}), N = {steps}"
+        );
+        assert!(fused.iter().all(|x| x.is_finite()));
+    }
+}
+
 #[test]
 fn terminal_gradient_is_rho_times_the_error_vector() {
     let p = RhcProblem::new(weights());

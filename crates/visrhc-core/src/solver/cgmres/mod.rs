@@ -23,7 +23,7 @@
 use nalgebra::SVector;
 
 use super::gmres::{norm, Gmres, GmresReport};
-use super::{OcpProblem, Stage, StageCache, STAGE_CACHE_LEN};
+use super::{OcpProblem, Stage, StageCache, Sweep};
 use crate::error::{require_positive, FieldError};
 
 /// The largest Krylov dimension used by the Newton–GMRES initialization on the full
@@ -191,73 +191,9 @@ pub struct Cgmres<P, const NX: usize, const NU: usize> {
     f_tmp: Vec<f64>,
     u_tmp: Vec<f64>,
     r0: Vec<f64>,
-    /// The predicted trajectory of the last evaluation of `F`.
-    xs: Trajectory<NX>,
+    /// The workspace of the evaluations of `F`.
+    xs: Sweep<NX>,
     gmres: Gmres,
-}
-
-/// The predicted states `x_0 … x_N` and the per-stage caches of the forward pass.
-#[derive(Clone, Debug)]
-struct Trajectory<const NX: usize> {
-    xs: Vec<SVector<f64, NX>>,
-    cache: Vec<StageCache>,
-}
-
-impl<const NX: usize> Trajectory<NX> {
-    fn new(n: usize) -> Self {
-        Self {
-            xs: vec![SVector::zeros(); n + 1],
-            cache: vec![[0.0; STAGE_CACHE_LEN]; n],
-        }
-    }
-}
-
-/// `F(U, x, t)` (module doc): forward Euler, backward costate sweep, stacked `H_u`.
-#[inline]
-#[allow(clippy::too_many_arguments)]
-fn residual<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize>(
-    p: &P,
-    traj: &mut Trajectory<NX>,
-    t: f64,
-    dtau: f64,
-    x0: &SVector<f64, NX>,
-    u: &[f64],
-    out: &mut [f64],
-) {
-    let Trajectory { xs, cache } = traj;
-    let n = cache.len();
-    xs[0] = *x0;
-    let mut dx = SVector::<f64, NX>::zeros();
-    let mut x = *x0;
-    for (i, ((ui, ci), xn)) in u
-        .chunks_exact(NU)
-        .zip(cache.iter_mut())
-        .zip(xs[1..].iter_mut())
-        .enumerate()
-    {
-        let ui = SVector::<f64, NU>::from_column_slice(ui);
-        p.state_eq(t + i as f64 * dtau, &x, &ui, &mut dx, ci);
-        x += dx * dtau;
-        *xn = x;
-    }
-    let mut lambda = SVector::<f64, NX>::zeros();
-    p.terminal_grad(t + n as f64 * dtau, &x, &mut lambda);
-    let mut hx = SVector::<f64, NX>::zeros();
-    let mut hu = SVector::<f64, NU>::zeros();
-    for (i, (((ui, oi), ci), xi)) in u
-        .chunks_exact(NU)
-        .zip(out.chunks_exact_mut(NU))
-        .zip(cache.iter())
-        .zip(xs.iter())
-        .enumerate()
-        .rev()
-    {
-        let uv = SVector::<f64, NU>::from_column_slice(ui);
-        let s = Stage::new(t + i as f64 * dtau, xi, &uv, &lambda).with_cache(ci);
-        p.hx_hu(&s, &mut hx, &mut hu);
-        oi.copy_from_slice(hu.as_slice());
-        lambda += hx * dtau;
-    }
 }
 
 impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> {
@@ -279,7 +215,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
             f_tmp: vec![0.0; dim],
             u_tmp: vec![0.0; dim],
             r0: vec![0.0; dim],
-            xs: Trajectory::new(n),
+            xs: Sweep::new(n, P::SWEEP_SCRATCH),
             gmres: Gmres::new(dim, krylov),
         })
     }
@@ -324,15 +260,8 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
     /// `‖F(U, x, t)‖` of the current `U` (no state change apart from scratch).
     pub fn optimality_residual(&mut self, t: f64, x: &SVector<f64, NX>) -> f64 {
         let dtau = self.horizon_at(t) / self.settings.steps as f64;
-        residual(
-            &self.problem,
-            &mut self.xs,
-            t,
-            dtau,
-            x,
-            &self.u,
-            &mut self.f,
-        );
+        self.problem
+            .residual(&mut self.xs, t, dtau, x, &self.u, &mut self.f);
         norm(&self.f)
     }
 
@@ -477,7 +406,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
                     for ((ut, ui), vi) in u_tmp.iter_mut().zip(u.iter()).zip(v) {
                         *ut = ui + h * vi;
                     }
-                    residual(problem, xs, t0, dtau, x0, u_tmp, out);
+                    problem.residual(xs, t0, dtau, x0, u_tmp, out);
                     for (o, fi) in out.iter_mut().zip(f.iter()) {
                         *o = (*o - fi) / h;
                     }
@@ -488,7 +417,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
             for ((ut, ui), di) in u_tmp.iter_mut().zip(u.iter()).zip(udot.iter()) {
                 *ut = ui + di;
             }
-            residual(problem, xs, t0, dtau, x0, u_tmp, f_tmp);
+            problem.residual(xs, t0, dtau, x0, u_tmp, f_tmp);
             let cres = norm(f_tmp);
             if cres >= res || cres.is_nan() {
                 break;
@@ -537,17 +466,17 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
             ..
         } = self;
 
-        residual(problem, xs, t, dtau, x, u, f);
+        problem.residual(xs, t, dtau, x, u, f);
         let residual_now = norm(f);
         let mut dx = SVector::<f64, NX>::zeros();
         let u0 = SVector::<f64, NU>::from_column_slice(&u[..NU]);
         problem.state_eq(t, x, &u0, &mut dx, &mut StageCache::default());
         let x_h = x + dx * h;
-        residual(problem, xs, t_h, dtau_h, &x_h, u, f_xh);
+        problem.residual(xs, t_h, dtau_h, &x_h, u, f_xh);
         for ((ut, ui), di) in u_tmp.iter_mut().zip(u.iter()).zip(udot.iter()) {
             *ut = ui + h * di;
         }
-        residual(problem, xs, t_h, dtau_h, &x_h, u_tmp, f_tmp);
+        problem.residual(xs, t_h, dtau_h, &x_h, u_tmp, f_tmp);
         let inv_h = 1.0 / h;
         for ((r, fi), fti) in r0.iter_mut().zip(f.iter()).zip(f_tmp.iter()) {
             *r = (inv_h - s.zeta) * fi - fti * inv_h;
@@ -558,7 +487,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
                 for ((ut, ui), vi) in u_tmp.iter_mut().zip(u.iter()).zip(v) {
                     *ut = ui + h * vi;
                 }
-                residual(problem, xs, t_h, dtau_h, &x_h, u_tmp, out);
+                problem.residual(xs, t_h, dtau_h, &x_h, u_tmp, out);
                 for (o, fi) in out.iter_mut().zip(f_xh.iter()) {
                     *o = (*o - fi) * inv_h;
                 }
