@@ -32,6 +32,8 @@ pub struct Gmres {
     y: Vec<f64>,
 }
 
+use wide::f64x2;
+
 /// `h_{k+1,k} ≤ BREAKDOWN ‖A v_k‖` counts as an exact breakdown: what is left of
 /// `A v_k` after orthogonalization is rounding noise.
 const BREAKDOWN: f64 = 1e-13;
@@ -39,6 +41,49 @@ const BREAKDOWN: f64 = 1e-13;
 /// Lanes of [`dot`]: independent partial sums, so the reduction is not one long chain
 /// of dependent additions (and vectorizes).
 const DOT_LANES: usize = 8;
+
+/// The [`DOT_LANES`] partial sums of a dot product, held as four pairs: lane `k` is
+/// lane `k mod 2` of pair `k / 2`, one two-wide SIMD register each.
+#[derive(Clone, Copy, Default)]
+struct DotAcc([f64x2; 4]);
+
+/// Entries `2q`, `2q + 1` of a chunk of [`DOT_LANES`].
+#[inline(always)]
+fn pair(x: &[f64], q: usize) -> f64x2 {
+    f64x2::new([x[2 * q], x[2 * q + 1]])
+}
+
+impl DotAcc {
+    /// Adds `x[k] y[k]` to lane `k` of one chunk of [`DOT_LANES`].
+    #[inline(always)]
+    fn add(&mut self, x: &[f64], y: &[f64]) {
+        for (q, acc) in self.0.iter_mut().enumerate() {
+            *acc += pair(x, q) * pair(y, q);
+        }
+    }
+
+    /// Adds `x[k] y[k]` of one chunk given as pairs.
+    #[inline(always)]
+    fn add_pairs(&mut self, x: &[f64x2; 4], y: &[f64x2; 4]) {
+        for ((acc, x), y) in self.0.iter_mut().zip(x).zip(y) {
+            *acc += *x * *y;
+        }
+    }
+
+    /// The sum in a fixed order, `((s₀ + s₄) + (s₁ + s₅)) + ((s₂ + s₆) + (s₃ + s₇))`,
+    /// plus the products of the remainders `x`, `y` in turn.
+    #[inline(always)]
+    fn sum(self, x: &[f64], y: &[f64]) -> f64 {
+        let [p0, p1, p2, p3] = self.0;
+        let a = (p0 + p2).to_array();
+        let b = (p1 + p3).to_array();
+        let mut s = (a[0] + a[1]) + (b[0] + b[1]);
+        for (x, y) in x.iter().zip(y) {
+            s += x * y;
+        }
+        s
+    }
+}
 
 /// `aᵀb` over the common length, summed in [`DOT_LANES`] interleaved partial sums
 /// (a fixed order: deterministic).
@@ -48,17 +93,71 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let (a, b) = (&a[..n], &b[..n]);
     let (ca, cb) = (a.chunks_exact(DOT_LANES), b.chunks_exact(DOT_LANES));
     let (ra, rb) = (ca.remainder(), cb.remainder());
-    let mut acc = [0.0; DOT_LANES];
+    let mut acc = DotAcc::default();
     for (x, y) in ca.zip(cb) {
-        for k in 0..DOT_LANES {
-            acc[k] += x[k] * y[k];
+        acc.add(x, y);
+    }
+    acc.sum(ra, rb)
+}
+
+/// `w ← w − α v`, then `wᵀu` of the new `w`, in one pass: the same numbers as the
+/// update followed by [`dot`] (the modified Gram–Schmidt step and the next
+/// projection, or the norm when `u` is `None`).
+#[inline]
+fn axpy_dot(w: &mut [f64], alpha: f64, v: &[f64], u: Option<&[f64]>) -> f64 {
+    let n = w.len();
+    let v = &v[..n];
+    let split = n - n % DOT_LANES;
+    let (wh, wr) = w.split_at_mut(split);
+    let (vh, vr) = v.split_at(split);
+    for (wi, vi) in wr.iter_mut().zip(vr) {
+        *wi -= alpha * vi;
+    }
+    let a = f64x2::splat(alpha);
+    let mut acc = DotAcc::default();
+    // The chunk `w − α v` as pairs, stored back.
+    let mut step = |wc: &mut [f64], vc: &[f64]| {
+        let new: [f64x2; 4] = std::array::from_fn(|q| pair(wc, q) - a * pair(vc, q));
+        for (o, p) in wc.chunks_exact_mut(2).zip(&new) {
+            o.copy_from_slice(p.as_array_ref());
+        }
+        new
+    };
+    let chunks = wh
+        .chunks_exact_mut(DOT_LANES)
+        .zip(vh.chunks_exact(DOT_LANES));
+    match u {
+        Some(u) => {
+            let (uh, ur) = u[..n].split_at(split);
+            for ((wc, vc), uc) in chunks.zip(uh.chunks_exact(DOT_LANES)) {
+                let new = step(wc, vc);
+                acc.add_pairs(&new, &std::array::from_fn(|q| pair(uc, q)));
+            }
+            acc.sum(wr, ur)
+        }
+        None => {
+            for (wc, vc) in chunks {
+                let new = step(wc, vc);
+                acc.add_pairs(&new, &new);
+            }
+            acc.sum(wr, wr)
         }
     }
-    let mut s = ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
-    for (x, y) in ra.iter().zip(rb) {
-        s += x * y;
+}
+
+/// `(wᵀw, wᵀv)` in one pass: the same numbers as two calls of [`dot`].
+#[inline]
+fn dot2(w: &[f64], v: &[f64]) -> (f64, f64) {
+    let n = w.len().min(v.len());
+    let (w, v) = (&w[..n], &v[..n]);
+    let (cw, cv) = (w.chunks_exact(DOT_LANES), v.chunks_exact(DOT_LANES));
+    let (rw, rv) = (cw.remainder(), cv.remainder());
+    let (mut ww, mut wv) = (DotAcc::default(), DotAcc::default());
+    for (x, y) in cw.zip(cv) {
+        ww.add(x, x);
+        wv.add(x, y);
     }
-    s
+    (ww.sum(rw, rw), wv.sum(rw, rv))
 }
 
 #[inline]
@@ -137,19 +236,19 @@ impl Gmres {
                 let (done, rest) = self.basis.split_at_mut((k + 1) * n);
                 apply(&done[k * n..], &mut rest[..n]);
             }
-            // Modified Gram–Schmidt against v_0 … v_k.
+            // Modified Gram–Schmidt against v_0 … v_k: each subtraction fused with the
+            // next projection (or, after the last, the norm).
             let (done, rest) = self.basis.split_at_mut((k + 1) * n);
             let w = &mut rest[..n];
-            let w_norm = norm(w);
             let col = &mut self.hess[k * ld..(k + 1) * ld];
-            for (j, vj) in done.chunks_exact(n).enumerate() {
-                let hjk = dot(w, vj);
+            let (w_norm2, mut hjk) = dot2(w, &done[..n]);
+            let w_norm = w_norm2.sqrt();
+            for j in 0..=k {
                 col[j] = hjk;
-                for (wi, vi) in w.iter_mut().zip(vj) {
-                    *wi -= hjk * vi;
-                }
+                let next = (j < k).then(|| &done[(j + 1) * n..(j + 2) * n]);
+                hjk = axpy_dot(w, col[j], &done[j * n..(j + 1) * n], next);
             }
-            let h_next = norm(w);
+            let h_next = hjk.sqrt();
             col[k + 1] = h_next;
             // Previous rotations on the new column, then a new one to zero h_{k+1,k}.
             for j in 0..k {
@@ -238,6 +337,34 @@ mod tests {
         move |v, out| {
             let av = a * DVector::from_column_slice(v);
             out.copy_from_slice(av.as_slice());
+        }
+    }
+
+    /// The fused passes of the Gram–Schmidt step give the numbers of the separate
+    /// operations bit for bit, for every remainder length of the lanes.
+    #[test]
+    fn fused_passes_are_the_separate_operations_bit_for_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for n in 0..40 {
+            let mut vec = || {
+                (0..n)
+                    .map(|_| rng.random_range(-2.0..2.0))
+                    .collect::<Vec<f64>>()
+            };
+            let (w, v, u) = (vec(), vec(), vec());
+            let alpha = 0.37;
+            assert_eq!(dot2(&w, &v), (dot(&w, &w), dot(&w, &v)), "n = {n}");
+            let mut separate = w.clone();
+            for (wi, vi) in separate.iter_mut().zip(&v) {
+                *wi -= alpha * vi;
+            }
+            for next in [Some(u.as_slice()), None] {
+                let mut fused = w.clone();
+                let d = axpy_dot(&mut fused, alpha, &v, next);
+                assert_eq!(fused, separate, "n = {n}");
+                let expected = dot(&separate, next.unwrap_or(&separate));
+                assert_eq!(d.to_bits(), expected.to_bits(), "n = {n}");
+            }
         }
     }
 
