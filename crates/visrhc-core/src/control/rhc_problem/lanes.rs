@@ -188,16 +188,35 @@ impl Angle {
     }
 }
 
-/// Horner over the first `N` coefficients of `β` and `γ` in both lanes.
+/// `Σ_{k<N} c_k z^k` in both lanes by Estrin's scheme: pairs `c_{2k} + c_{2k+1} z`,
+/// then pairs of those in `z²`, `z⁴`, …: a dependency chain of `⌈log₂ N⌉` steps
+/// where Horner's has `N − 1`. The series sits on the forward pass's critical path
+/// (`β` of one step feeds the next step's angle), so its latency is the pass's.
+/// Same accuracy here (tested against 40-digit values): the coefficients fall by
+/// about `4π² ≈ 39.5×` per power of `z`, and `z < 9`.
+#[inline(always)]
+fn estrin<const N: usize>(c: &[f64], z: L2) -> L2 {
+    let mut t: [L2; N] = std::array::from_fn(|k| L2::splat(c[k]));
+    let mut len = N;
+    let mut p = z;
+    while len > 1 {
+        let half = len / 2;
+        for k in 0..half {
+            t[k] = t[2 * k] + t[2 * k + 1] * p;
+        }
+        if len % 2 == 1 {
+            t[half] = t[len - 1];
+        }
+        len = half + len % 2;
+        p = p * p;
+    }
+    t[0]
+}
+
+/// The first `N` terms of the series of `β` and `γ` in both lanes.
 #[inline(always)]
 fn series2<const N: usize>(z: L2) -> (L2, L2) {
-    let mut b = L2::splat(BETA_SERIES[N - 1]);
-    let mut g = L2::splat(GAMMA_SERIES[N - 1]);
-    for k in (0..N - 1).rev() {
-        b = b * z + L2::splat(BETA_SERIES[k]);
-        g = g * z + L2::splat(GAMMA_SERIES[k]);
-    }
-    (b, g)
+    (estrin::<N>(&BETA_SERIES, z), estrin::<N>(&GAMMA_SERIES, z))
 }
 
 /// [`super::beta_gamma`] and [`super::sinc`] of both lanes; the series length is
@@ -220,11 +239,7 @@ pub fn angle_terms(r: &V3) -> Angle {
         (L2([bc, be]), L2([gc, ge]))
     };
     let s = if m < 0.25 {
-        // The series of `sinc`, in the same order.
-        SINC_SERIES
-            .iter()
-            .rev()
-            .fold(L2::splat(0.0), |acc, c| acc * th2 + L2::splat(*c))
+        estrin::<8>(&SINC_SERIES, th2)
     } else {
         L2([sinc(th2.0[0]), sinc(th2.0[1])])
     };

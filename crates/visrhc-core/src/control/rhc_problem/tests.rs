@@ -84,6 +84,33 @@ fn beta_and_its_derivative_match_high_precision_values() {
     assert!((sinc(0.2499) - 0.2499f64.sqrt().sin() / 0.2499f64.sqrt()).abs() < 1e-16);
 }
 
+/// The two-lane angle terms of the hot path (Estrin's scheme, [`lanes::angle_terms`])
+/// against the same 40-digit values, in either lane, on every series bracket.
+#[test]
+fn two_lane_angle_terms_match_high_precision_values() {
+    use super::lanes::{angle_terms, L2, V3};
+    let small = [0.01, 0.2, 0.45];
+    for (th, b, g) in REFERENCE.into_iter().chain(small.map(|th| {
+        let (b, g) = beta_gamma(th * th);
+        (th, b, g)
+    })) {
+        // θ along a different axis in each lane; the other lane's angle picks the
+        // bracket too (both lanes use the larger one's).
+        for other in [1e-3, th] {
+            let r = V3 {
+                x: L2([th, 0.0]),
+                y: L2([0.0, other * 0.6]),
+                z: L2([0.0, other * 0.8]),
+            };
+            let a = angle_terms(&r);
+            let (bb, gg, ss) = (a.b.0[0], a.g.0[0], a.s.0[0]);
+            assert!(((bb - b) / b).abs() < 2e-15, "β({th}) = {bb}, want {b}");
+            assert!(((gg - g) / g).abs() < 3e-15, "γ({th}) = {gg}, want {g}");
+            assert!((ss - th.sin() / th).abs() < 2e-16, "sinc({th}) = {ss}");
+        }
+    }
+}
+
 /// The model `ż = f(z, u)` against the exact flow of eq. 13 read back through `so3_log`
 /// (central differences of step 1e-5): `g ← exp(−(u + a)^ dt) g exp(b^ dt)` with the
 /// held target's feed-forward `a` and twist `b` (left and right factors commute), or
