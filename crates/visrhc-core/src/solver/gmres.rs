@@ -171,8 +171,12 @@ fn givens(a: f64, b: f64) -> (f64, f64) {
     if b == 0.0 {
         (1.0, 0.0)
     } else {
-        let r = a.hypot(b);
-        (a / r, b / r)
+        // `hypot` scaled by hand: as safe from overflow and underflow, without the
+        // library call (a few per cent of an update).
+        let m = a.abs().max(b.abs());
+        let (x, y) = (a / m, b / m);
+        let r = (x * x + y * y).sqrt();
+        (x / r, y / r)
     }
 }
 
@@ -224,8 +228,9 @@ impl Gmres {
         if beta == 0.0 || !beta.is_finite() || kmax == 0 {
             return report;
         }
+        let inv_beta = 1.0 / beta;
         for (v, r) in self.basis[..n].iter_mut().zip(&r0[..n]) {
-            *v = r / beta;
+            *v = r * inv_beta;
         }
         self.g[..=kmax].fill(0.0);
         self.g[0] = beta;
