@@ -116,7 +116,7 @@ fn axpy_dot(w: &mut [f64], alpha: f64, v: &[f64], u: Option<&[f64]>) -> f64 {
     let a = f64x2::splat(alpha);
     let mut acc = DotAcc::default();
     // The chunk `w − α v` as pairs, stored back.
-    let mut step = |wc: &mut [f64], vc: &[f64]| {
+    let step = |wc: &mut [f64], vc: &[f64]| {
         let new: [f64x2; 4] = std::array::from_fn(|q| pair(wc, q) - a * pair(vc, q));
         for (o, p) in wc.chunks_exact_mut(2).zip(&new) {
             o.copy_from_slice(p.as_array_ref());

@@ -371,7 +371,7 @@ impl OcpProblem<12, 12> for RhcProblem {
 
     const SWEEP_SCRATCH: usize = lanes::STEP_SCRATCH;
 
-    /// The static target's sweep fused on lanes ([`lanes::residual`], bitwise the
+    /// The static target's sweep fused on lanes (the private `lanes::residual`, bitwise the
     /// generic one); with a held target, the generic sweep.
     #[inline]
     fn residual(
