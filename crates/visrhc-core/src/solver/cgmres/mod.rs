@@ -187,6 +187,7 @@ pub struct Cgmres<P, const NX: usize, const NU: usize> {
     udot: Vec<f64>,
     /// Scratch: `F` at various points, the shifted `U`, the GMRES right-hand side.
     f: Vec<f64>,
+    f_xh: Vec<f64>,
     f_tmp: Vec<f64>,
     u_tmp: Vec<f64>,
     r0: Vec<f64>,
@@ -210,6 +211,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
             u: vec![0.0; dim],
             udot: vec![0.0; dim],
             f: vec![0.0; dim],
+            f_xh: vec![0.0; dim],
             f_tmp: vec![0.0; dim],
             u_tmp: vec![0.0; dim],
             r0: vec![0.0; dim],
@@ -435,14 +437,10 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
     /// (`ẋ = f(t, x, u₀)`, `(x_h, t_h) = (x + h ẋ, t + h)`):
     ///
     /// `r₀ = (1/h − ζ) F(U, x, t) − F(U + h U̇, x_h, t_h)/h`,
-    /// `A v = (F(U + h v, x, t) − F(U, x, t))/h`,
+    /// `A v = (F(U + h v, x_h, t_h) − F(U, x_h, t_h))/h`,
     ///
     /// then `U ← U + δ U̇`; reports `‖F(U, x, t)‖` of the incoming `U`
-    /// ([`CgmresReport::residual`]). Costs `kmax + 2` evaluations of `F`: the products
-    /// with `F_U` difference from the base point `F(U, x, t)` the update needs anyway,
-    /// where Ohtsuka's (and autogenu's) take `F_U` at `(x_h, t_h)` from a third base
-    /// point `F(U, x_h, t_h)`. The two operators differ by `O(h)`, the order of the
-    /// forward difference's own error.
+    /// ([`CgmresReport::residual`]). Costs `kmax + 3` evaluations of `F`.
     /// Allocates nothing,
     /// never panics; a non-finite `x` gives a non-finite residual (and leaves `U`
     /// non-finite: call [`Cgmres::init`] again).
@@ -459,6 +457,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
             u,
             udot,
             f,
+            f_xh,
             f_tmp,
             u_tmp,
             r0,
@@ -473,6 +472,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
         let u0 = SVector::<f64, NU>::from_column_slice(&u[..NU]);
         problem.state_eq(t, x, &u0, &mut dx, &mut StageCache::default());
         let x_h = x + dx * h;
+        problem.residual(xs, t_h, dtau_h, &x_h, u, f_xh);
         for ((ut, ui), di) in u_tmp.iter_mut().zip(u.iter()).zip(udot.iter()) {
             *ut = ui + h * di;
         }
@@ -487,8 +487,8 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
                 for ((ut, ui), vi) in u_tmp.iter_mut().zip(u.iter()).zip(v) {
                     *ut = ui + h * vi;
                 }
-                problem.residual(xs, t, dtau, x, u_tmp, out);
-                for (o, fi) in out.iter_mut().zip(f.iter()) {
+                problem.residual(xs, t_h, dtau_h, &x_h, u_tmp, out);
+                for (o, fi) in out.iter_mut().zip(f_xh.iter()) {
                     *o = (*o - fi) * inv_h;
                 }
             },
