@@ -5,12 +5,10 @@ pinned by a SHA-256 of every logged array, taken before the architecture rework:
 restructuring of the code must leave each trajectory identical to the last bit. A change
 that is meant to alter the numbers updates the pin in the same commit and says why.
 
-The two RHC pins were updated once, for issue 12 (speed): the angle series by Estrin's
-scheme (rounding only: |Δu| ≤ 5.7e-12) and the products with F_U differenced from the base
-point F(U, x, t) (kmax + 2 evaluations of F, not kmax + 3). Against the pins before:
-|Δu| ≤ 2.7e-7 (rhc/constant, max |u| 3.3; 8e-8 relative), less than halving or doubling
-the forward-difference step h moves u (5.5e-7, 1.1e-6); the navigation runs' applied twist
-V_wc is unchanged to the bit. The passivity pins are untouched.
+The two RHC pins were updated once, for issue 12 (speed): the angle series of the hot path
+by Estrin's scheme and the Givens radius without libm's hypot, which round differently.
+Against the pins before: |Δu| ≤ 7.1e-12 (rhc/constant, max |u| 3.3), |Δx| ≤ 4.0e-14. The
+passivity pins are untouched.
 """
 
 from __future__ import annotations
@@ -33,8 +31,8 @@ CHANNELS = (
 RENAMED = {"phi": "nav_phi"}
 
 PINNED = {
-    "rhc/navigation": "1227a36fdeeb183c1f89fe5332028a72fe54fcdc73b08b0f117fa8441faa3adf",
-    "rhc/constant": "f7728e3117e111ae5e67dcbf566e3db0020e6e05f66794763639416659fff1bc",
+    "rhc/navigation": "99ec7b99d5c3e89d23c91abb80dfecfa6ff82858adc11e7db6e41967aaf744c3",
+    "rhc/constant": "33572b7f47e2b271bd82a7fb2b6e539dfb1a208983c2f10ac647cc4acdb0b96f",
     "passivity/navigation": "3cc98a922f82573b58bdeb970ece8b2fdcfda3f9f0725861774ab3c49e1c3bb0",
     "passivity/constant": "635608bd5580a24cab87263d97b6a60dd35dca300baa9cdf08fe20f051918c91",
 }
