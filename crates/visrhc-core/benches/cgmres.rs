@@ -88,5 +88,36 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// One evaluation of `F(U, x, t)` (forward pass, costate sweep, `H_u`) on the seed
+/// problem, N = 10, at the prediction states of the closed loop: the unit an update
+/// spends `kmax + 3 = 8` of (the anchor times autogenu's the same way).
+fn bench_residual(c: &mut Criterion) {
+    use visrhc_core::control::rhc_problem::{prediction_state, RhcProblem};
+    use visrhc_core::control::CostWeights;
+    use visrhc_core::solver::{OcpProblem, Sweep};
+    let zs: Vec<_> = closed_loop_states().iter().map(prediction_state).collect();
+    let p = RhcProblem::new(CostWeights::uniform(10.0, 1.0, 6.5));
+    let u: Vec<f64> = (0..120)
+        .map(|i| 0.1 * ((i * 7 % 13) as f64 - 6.0))
+        .collect();
+    let mut out = vec![0.0; 120];
+    let mut sweep = Sweep::new(10, RhcProblem::SWEEP_SCRATCH);
+    let mut k = 0;
+    c.bench_function("rhc_residual_seed_states", |b| {
+        b.iter(|| {
+            k = (k + 1) % zs.len();
+            p.residual(
+                &mut sweep,
+                0.0,
+                0.002,
+                black_box(&zs[k]),
+                black_box(&u),
+                &mut out,
+            );
+            black_box(out[0])
+        })
+    });
+}
+
+criterion_group!(benches, bench, bench_residual);
 criterion_main!(benches);

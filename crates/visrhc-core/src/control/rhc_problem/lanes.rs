@@ -12,18 +12,32 @@ use super::{
 use crate::lie::Twist;
 use crate::solver::{Stage, StageCache};
 use std::ops::{Add, Index, IndexMut, Mul, Neg, Sub};
+use wide::f64x2;
 
+/// A pair `[c, e]`, one lane per subsystem: one SSE2 register (`wide::f64x2`), so every
+/// operation is one packed instruction and none is left to the auto-vectorizer (which
+/// split about half of them into two scalar ones). The same IEEE operations lane by lane.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct L2(pub [f64; 2]);
+pub struct L2(f64x2);
 
 impl L2 {
     #[inline(always)]
+    pub fn new(lanes: [f64; 2]) -> Self {
+        Self(f64x2::new(lanes))
+    }
+    #[inline(always)]
     pub fn splat(v: f64) -> Self {
-        Self([v, v])
+        Self(f64x2::splat(v))
+    }
+    /// `[c, e]`.
+    #[inline(always)]
+    pub fn lanes(self) -> [f64; 2] {
+        self.0.to_array()
     }
     #[inline(always)]
     fn max(self) -> f64 {
-        self.0[0].max(self.0[1])
+        let [c, e] = self.lanes();
+        c.max(e)
     }
 }
 
@@ -33,7 +47,7 @@ macro_rules! lanewise {
             type Output = L2;
             #[inline(always)]
             fn $f(self, o: L2) -> L2 {
-                L2([self.0[0] $op o.0[0], self.0[1] $op o.0[1]])
+                L2(self.0 $op o.0)
             }
         }
     };
@@ -46,7 +60,7 @@ impl Neg for L2 {
     type Output = L2;
     #[inline(always)]
     fn neg(self) -> L2 {
-        L2([-self.0[0], -self.0[1]])
+        L2(-self.0)
     }
 }
 
@@ -64,19 +78,19 @@ impl V3 {
     #[inline(always)]
     pub fn load<S: Index<usize, Output = f64> + ?Sized>(v: &S, o: usize) -> Self {
         Self {
-            x: L2([v[o], v[o + 6]]),
-            y: L2([v[o + 1], v[o + 7]]),
-            z: L2([v[o + 2], v[o + 8]]),
+            x: L2::new([v[o], v[o + 6]]),
+            y: L2::new([v[o + 1], v[o + 7]]),
+            z: L2::new([v[o + 2], v[o + 8]]),
         }
     }
     #[inline(always)]
     pub fn store<S: IndexMut<usize, Output = f64> + ?Sized>(&self, v: &mut S, o: usize) {
-        v[o] = self.x.0[0];
-        v[o + 1] = self.y.0[0];
-        v[o + 2] = self.z.0[0];
-        v[o + 6] = self.x.0[1];
-        v[o + 7] = self.y.0[1];
-        v[o + 8] = self.z.0[1];
+        v[o] = self.x.lanes()[0];
+        v[o + 1] = self.y.lanes()[0];
+        v[o + 2] = self.z.lanes()[0];
+        v[o + 6] = self.x.lanes()[1];
+        v[o + 7] = self.y.lanes()[1];
+        v[o + 8] = self.z.lanes()[1];
     }
     #[inline(always)]
     fn dot(&self, o: &V3) -> L2 {
@@ -167,23 +181,23 @@ impl Angle {
     #[inline(always)]
     pub fn from_cache(c: &StageCache) -> Self {
         Self {
-            th2: L2([c[0], c[1]]),
-            b: L2([c[2], c[3]]),
-            g: L2([c[4], c[5]]),
-            s: L2([c[6], c[7]]),
+            th2: L2::new([c[0], c[1]]),
+            b: L2::new([c[2], c[3]]),
+            g: L2::new([c[4], c[5]]),
+            s: L2::new([c[6], c[7]]),
         }
     }
     #[inline(always)]
     fn to_cache(self, c: &mut StageCache) {
         c[..8].copy_from_slice(&[
-            self.th2.0[0],
-            self.th2.0[1],
-            self.b.0[0],
-            self.b.0[1],
-            self.g.0[0],
-            self.g.0[1],
-            self.s.0[0],
-            self.s.0[1],
+            self.th2.lanes()[0],
+            self.th2.lanes()[1],
+            self.b.lanes()[0],
+            self.b.lanes()[1],
+            self.g.lanes()[0],
+            self.g.lanes()[1],
+            self.s.lanes()[0],
+            self.s.lanes()[1],
         ]);
     }
 }
@@ -234,14 +248,14 @@ pub fn angle_terms(r: &V3) -> Angle {
     } else if m < SERIES_SWITCH_THETA2 {
         series2::<30>(th2)
     } else {
-        let (bc, gc) = beta_gamma(th2.0[0]);
-        let (be, ge) = beta_gamma(th2.0[1]);
-        (L2([bc, be]), L2([gc, ge]))
+        let (bc, gc) = beta_gamma(th2.lanes()[0]);
+        let (be, ge) = beta_gamma(th2.lanes()[1]);
+        (L2::new([bc, be]), L2::new([gc, ge]))
     };
     let s = if m < 0.25 {
         estrin::<8>(&SINC_SERIES, th2)
     } else {
-        L2([sinc(th2.0[0]), sinc(th2.0[1])])
+        L2::new([sinc(th2.lanes()[0]), sinc(th2.lanes()[1])])
     };
     Angle { th2, b, g, s }
 }
@@ -354,13 +368,13 @@ impl Step {
             self.v.z, self.w.x, self.w.y, self.w.z, a.th2, a.b, a.g, a.s,
         ];
         for (o, l) in out.chunks_exact_mut(2).zip(pairs) {
-            o.copy_from_slice(&l.0);
+            o.copy_from_slice(&l.lanes());
         }
     }
 
     #[inline(always)]
     fn load(s: &[f64]) -> Self {
-        let l = |k: usize| L2([s[2 * k], s[2 * k + 1]]);
+        let l = |k: usize| L2::new([s[2 * k], s[2 * k + 1]]);
         let v3 = |k: usize| V3 {
             x: l(k),
             y: l(k + 1),
@@ -412,7 +426,9 @@ pub fn residual(
     let th2 = r.dot(&r);
     let rho = L2::splat(rho);
     let mut lp = p.scale(rho);
-    let mut lr = r.scale(L2([sinc(th2.0[0]), sinc(th2.0[1])])).scale(rho);
+    let mut lr = r
+        .scale(L2::new([sinc(th2.lanes()[0]), sinc(th2.lanes()[1])]))
+        .scale(rho);
     for (oi, si) in out
         .chunks_exact_mut(12)
         .zip(scratch.chunks_exact(STEP_SCRATCH))
@@ -456,9 +472,9 @@ impl Target {
 /// `(c₂, c₃)` of [`super::exp_coefficients`] in both lanes.
 #[inline(always)]
 fn exp_terms(th2: L2) -> (L2, L2) {
-    let (c2c, c3c) = exp_coefficients(th2.0[0]);
-    let (c2e, c3e) = exp_coefficients(th2.0[1]);
-    (L2([c2c, c2e]), L2([c3c, c3e]))
+    let (c2c, c3c) = exp_coefficients(th2.lanes()[0]);
+    let (c2e, c3e) = exp_coefficients(th2.lanes()[1]);
+    (L2::new([c2c, c2e]), L2::new([c3c, c3e]))
 }
 
 /// `ż` of both subsystems with the held target (module doc of [`super`]):

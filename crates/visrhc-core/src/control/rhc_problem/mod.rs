@@ -308,8 +308,8 @@ impl RhcProblem {
         Self {
             weights,
             lanes: lanes::Weights {
-                q_p2: lanes::L2([2.0 * w.q_pc, 2.0 * w.q_pe]),
-                q_r: lanes::L2([w.q_rc, w.q_re]),
+                q_p2: lanes::L2::new([2.0 * w.q_pc, 2.0 * w.q_pe]),
+                q_r: lanes::L2::new([w.q_rc, w.q_re]),
                 r2_v: lanes::V3::load(&r2, 0),
                 r2_w: lanes::V3::load(&r2, 3),
             },

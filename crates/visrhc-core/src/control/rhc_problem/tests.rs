@@ -98,12 +98,12 @@ fn two_lane_angle_terms_match_high_precision_values() {
         // bracket too (both lanes use the larger one's).
         for other in [1e-3, th] {
             let r = V3 {
-                x: L2([th, 0.0]),
-                y: L2([0.0, other * 0.6]),
-                z: L2([0.0, other * 0.8]),
+                x: L2::new([th, 0.0]),
+                y: L2::new([0.0, other * 0.6]),
+                z: L2::new([0.0, other * 0.8]),
             };
             let a = angle_terms(&r);
-            let (bb, gg, ss) = (a.b.0[0], a.g.0[0], a.s.0[0]);
+            let (bb, gg, ss) = (a.b.lanes()[0], a.g.lanes()[0], a.s.lanes()[0]);
             assert!(((bb - b) / b).abs() < 2e-15, "β({th}) = {bb}, want {b}");
             assert!(((gg - g) / g).abs() < 3e-15, "γ({th}) = {gg}, want {g}");
             assert!((ss - th.sin() / th).abs() < 2e-16, "sinc({th}) = {ss}");
