@@ -77,3 +77,14 @@ def test_unwritable_output_is_one_line_with_exit_code_2(tmp_path):
     r = run_cli("run", str(SEED), "--out", str(blocker / "out"), "--controller", "passivity", "--quiet")
     line = one_error_line(r)
     assert line.startswith("visrhc: error: ")
+
+
+def test_a_misspelt_simd_knob_is_one_line_with_exit_code_2(tmp_path, monkeypatch, capsys):
+    """``VISRHC_SIMD`` takes ``auto`` or ``portable``; anything else is refused before any
+    work (the core alone would quietly detect the CPU instead)."""
+    monkeypatch.setenv("VISRHC_SIMD", "avx512")
+    assert main(["validate", str(SEED)]) == 2
+    err = capsys.readouterr().err
+    assert err == "visrhc: error: VISRHC_SIMD: must be one of auto, portable, got 'avx512'\n"
+    monkeypatch.setenv("VISRHC_SIMD", " Portable ")
+    assert main(["validate", str(SEED)]) == 0

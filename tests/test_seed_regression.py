@@ -8,17 +8,23 @@ that is meant to alter the numbers updates the pin in the same commit and says w
 The two RHC pins were updated once, for issue 12 (speed): the angle series of the hot path
 by Estrin's scheme and the Givens radius without libm's hypot, which round differently.
 Against the pins before: |Δu| ≤ 7.1e-12 (rhc/constant, max |u| 3.3), |Δx| ≤ 4.0e-14. The
-passivity pins are untouched.
+passivity pins are untouched. The AVX2/FMA build of the sweep has pins of its own.
 """
 
 from __future__ import annotations
 
 import hashlib
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import visrhc
+from visrhc import _core
 
 #: Channels pinned: every logged array of a run (the list as it stood when pinned), each
 #: hashed under its name at pinning time: the navigation function's ``phi`` is now
@@ -36,6 +42,13 @@ PINNED = {
     "passivity/navigation": "3cc98a922f82573b58bdeb970ece8b2fdcfda3f9f0725861774ab3c49e1c3bb0",
     "passivity/constant": "635608bd5580a24cab87263d97b6a60dd35dca300baa9cdf08fe20f051918c91",
 }
+#: The RHC runs on the AVX2/FMA build of the seed problem's sweep (``_core.simd_path()``
+#: is ``"fma"``), which rounds ``a b + c`` once: |Δu| ≤ 1.9e-11 against the portable pins.
+PINNED_FMA = PINNED | {
+    "rhc/navigation": "14684331da6c6059e355f7b067b5512fc1996d070e86a60918380744add74ae6",
+    "rhc/constant": "f4baf947fa80b591e09825192d34696cd8d731ed47514b09d087d4c551dbdc20",
+}
+PINS = {"portable": PINNED, "fma": PINNED_FMA}
 
 
 def trajectory_digest(result: visrhc.SimulationResult) -> str:
@@ -52,7 +65,30 @@ def trajectory_digest(result: visrhc.SimulationResult) -> str:
 
 @pytest.mark.parametrize("key", sorted(PINNED))
 def test_seed_reproduction_trajectories_are_bitwise_pinned(key: str) -> None:
+    """This process's arithmetic (the FMA build where the CPU has it) against its pin."""
     controller, desired = key.split("/")
     result = visrhc.simulate(visrhc.Scenario.seed(), controller=controller, desired=desired)
     assert result.status == "ok"
-    assert trajectory_digest(result) == PINNED[key], key
+    assert trajectory_digest(result) == PINS[_core.simd_path()][key], key
+
+
+def test_portable_arithmetic_is_pinned_too() -> None:
+    """``VISRHC_SIMD=portable`` (a fresh process: the core reads it once) reproduces the
+    portable pins, the numbers of a CPU without FMA, on any machine."""
+    script = (
+        "import json, sys; sys.path.insert(0, sys.argv[1]); import visrhc; "
+        "from visrhc import _core; from test_seed_regression import trajectory_digest; "
+        "out = {'path': _core.simd_path()}; "
+        "[out.__setitem__(k, trajectory_digest(visrhc.simulate(visrhc.Scenario.seed(), "
+        "controller=k.split('/')[0], desired=k.split('/')[1]))) for k in sys.argv[2:]]; "
+        "print(json.dumps(out))"
+    )
+    env = dict(os.environ, VISRHC_SIMD="portable")
+    keys = sorted(PINNED)
+    done = subprocess.run(
+        [sys.executable, "-c", script, str(Path(__file__).parent), *keys],
+        env=env, capture_output=True, text=True, check=True, timeout=300,
+    )
+    got = json.loads(done.stdout.strip().splitlines()[-1])
+    assert got.pop("path") == "portable"
+    assert got == PINNED

@@ -40,7 +40,13 @@ def machine() -> dict[str, Any]:
                     break
     except OSError:
         pass
-    return {"cpu": cpu, "cores": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version()}
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "simd": _core.simd_path(),
+    }
 
 
 def ipopt_warm_started(scenario: Scenario, states: int = 150) -> dict[str, Any] | None:
@@ -204,7 +210,8 @@ def table(r: dict[str, Any]) -> str:
 
     m = r["machine"]
     lines = [
-        f"machine: {m['cpu']}, {m['cores']} cores; deadline {r['deadline_us']:.0f} us (control period)",
+        f"machine: {m['cpu']}, {m['cores']} cores, arithmetic {m.get('simd', '?')} (VISRHC_SIMD); "
+        f"deadline {r['deadline_us']:.0f} us (control period)",
         row("C/GMRES update (N=10, kmax=5)", r["rhc_update"]),
         f"{'':<34} updates over the deadline: {r['rhc_update_over_deadline']} of {r['rhc_update']['n']}",
         row("VPC update (N=10, kmax=10)", r["vpc_update"]),

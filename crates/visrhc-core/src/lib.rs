@@ -29,6 +29,7 @@ pub mod scenario;
 pub mod servo;
 mod settings;
 pub mod sim;
+pub mod simd;
 pub mod solver;
 pub mod target_estimator;
 #[cfg(test)]

@@ -110,9 +110,17 @@ fn rhc_benchmark_states<'py>(py: Python<'py>, scenario: &PyScenario) -> PyResult
     Ok((t.into_pyarray(py), crate::mat_out(py, z, states.len(), 12)?))
 }
 
+/// The hot path's arithmetic in this process: `"fma"` (the AVX2/FMA build, where the
+/// CPU has both) or `"portable"` (SSE2; also forced by `VISRHC_SIMD=portable`).
+#[pyfunction]
+fn simd_path() -> &'static str {
+    visrhc_core::simd::path().name()
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     add_functions!(
         m,
+        simd_path,
         rhc_benchmark_states,
         bench_bounded_rhc_updates,
         bench_rhc_updates,

@@ -64,6 +64,64 @@ impl Neg for L2 {
     }
 }
 
+/// How the hot path rounds `a b + c`: twice, as written ([`Plain`], every target), or
+/// once ([`Fused`], the FMA instruction, chosen at run time by [`crate::simd`]). The
+/// sweep is written once over this choice; with [`Plain`] it is, bit for bit, the
+/// arithmetic of the generic stage functions.
+pub trait Madd: Copy {
+    /// `a b + c`.
+    fn madd(a: L2, b: L2, c: L2) -> L2;
+    /// `a b − c`.
+    #[inline(always)]
+    fn msub(a: L2, b: L2, c: L2) -> L2 {
+        Self::madd(a, b, -c)
+    }
+    /// `c − a b`.
+    #[inline(always)]
+    fn nmadd(a: L2, b: L2, c: L2) -> L2 {
+        Self::madd(-a, b, c)
+    }
+}
+
+/// Products and sums rounded separately (the written arithmetic).
+#[derive(Clone, Copy, Debug)]
+pub struct Plain;
+
+impl Madd for Plain {
+    #[inline(always)]
+    fn madd(a: L2, b: L2, c: L2) -> L2 {
+        a * b + c
+    }
+    // The written forms (the same numbers as `madd` of a negation: a sign flip is exact).
+    #[inline(always)]
+    fn msub(a: L2, b: L2, c: L2) -> L2 {
+        a * b - c
+    }
+    #[inline(always)]
+    fn nmadd(a: L2, b: L2, c: L2) -> L2 {
+        c - a * b
+    }
+}
+
+/// Fused multiply-add, one rounding: private to this module, used only by
+/// [`residual_fma`], which is compiled with FMA and called only where the CPU has it.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy, Debug)]
+struct Fused;
+
+#[cfg(target_arch = "x86_64")]
+impl Madd for Fused {
+    #[inline(always)]
+    fn madd(a: L2, b: L2, c: L2) -> L2 {
+        use std::arch::x86_64::{__m128d, _mm_fmadd_pd};
+        let m = |x: L2| -> __m128d { bytemuck::cast(x.0) };
+        // SAFETY: `Fused` is private and used only inside `residual_fma`, which carries
+        // `#[target_feature(enable = "avx2,fma")]` and runs only where `crate::simd`
+        // detected both.
+        L2(bytemuck::cast(unsafe { _mm_fmadd_pd(m(a), m(b), m(c)) }))
+    }
+}
+
 /// A 3-vector of each subsystem.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct V3 {
@@ -94,14 +152,59 @@ impl V3 {
     }
     #[inline(always)]
     fn dot(&self, o: &V3) -> L2 {
-        self.x * o.x + self.y * o.y + self.z * o.z
+        self.dot_m::<Plain>(o)
+    }
+    /// `x₁x₂ + y₁y₂ + z₁z₂`, summed left to right.
+    #[inline(always)]
+    fn dot_m<M: Madd>(&self, o: &V3) -> L2 {
+        M::madd(self.z, o.z, M::madd(self.y, o.y, self.x * o.x))
     }
     #[inline(always)]
     fn cross(&self, o: &V3) -> V3 {
+        self.cross_m::<Plain>(o)
+    }
+    #[inline(always)]
+    fn cross_m<M: Madd>(&self, o: &V3) -> V3 {
         V3 {
-            x: self.y * o.z - self.z * o.y,
-            y: self.z * o.x - self.x * o.z,
-            z: self.x * o.y - self.y * o.x,
+            x: M::msub(self.y, o.z, self.z * o.y),
+            y: M::msub(self.z, o.x, self.x * o.z),
+            z: M::msub(self.x, o.y, self.y * o.x),
+        }
+    }
+    /// `self s + c`.
+    #[inline(always)]
+    fn scale_add<M: Madd>(&self, s: L2, c: &V3) -> V3 {
+        V3 {
+            x: M::madd(self.x, s, c.x),
+            y: M::madd(self.y, s, c.y),
+            z: M::madd(self.z, s, c.z),
+        }
+    }
+    /// `c − self s`.
+    #[inline(always)]
+    fn scale_sub_from<M: Madd>(&self, s: L2, c: &V3) -> V3 {
+        V3 {
+            x: M::nmadd(self.x, s, c.x),
+            y: M::nmadd(self.y, s, c.y),
+            z: M::nmadd(self.z, s, c.z),
+        }
+    }
+    /// `self ∘ o + c` (entrywise product).
+    #[inline(always)]
+    fn mul_add<M: Madd>(&self, o: &V3, c: &V3) -> V3 {
+        V3 {
+            x: M::madd(self.x, o.x, c.x),
+            y: M::madd(self.y, o.y, c.y),
+            z: M::madd(self.z, o.z, c.z),
+        }
+    }
+    /// `self ∘ o − c`.
+    #[inline(always)]
+    fn mul_sub<M: Madd>(&self, o: &V3, c: &V3) -> V3 {
+        V3 {
+            x: M::msub(self.x, o.x, c.x),
+            y: M::msub(self.y, o.y, c.y),
+            z: M::msub(self.z, o.z, c.z),
         }
     }
     #[inline(always)]
@@ -110,14 +213,6 @@ impl V3 {
             x: self.x * s,
             y: self.y * s,
             z: self.z * s,
-        }
-    }
-    #[inline(always)]
-    fn mul(&self, o: &V3) -> V3 {
-        V3 {
-            x: self.x * o.x,
-            y: self.y * o.y,
-            z: self.z * o.z,
         }
     }
 }
@@ -209,14 +304,17 @@ impl Angle {
 /// Same accuracy here (tested against 40-digit values): the coefficients fall by
 /// about `4π² ≈ 39.5×` per power of `z`, and `z < 9`.
 #[inline(always)]
-fn estrin<const N: usize>(c: &[f64], z: L2) -> L2 {
-    let mut t: [L2; N] = std::array::from_fn(|k| L2::splat(c[k]));
+fn estrin<M: Madd, const N: usize>(c: &[f64], z: L2) -> L2 {
+    let mut t = [L2::splat(0.0); N];
+    for (t, c) in t.iter_mut().zip(c) {
+        *t = L2::splat(*c);
+    }
     let mut len = N;
     let mut p = z;
     while len > 1 {
         let half = len / 2;
         for k in 0..half {
-            t[k] = t[2 * k] + t[2 * k + 1] * p;
+            t[k] = M::madd(t[2 * k + 1], p, t[2 * k]);
         }
         if len % 2 == 1 {
             t[half] = t[len - 1];
@@ -229,31 +327,40 @@ fn estrin<const N: usize>(c: &[f64], z: L2) -> L2 {
 
 /// The first `N` terms of the series of `β` and `γ` in both lanes.
 #[inline(always)]
-fn series2<const N: usize>(z: L2) -> (L2, L2) {
-    (estrin::<N>(&BETA_SERIES, z), estrin::<N>(&GAMMA_SERIES, z))
+fn series2<M: Madd, const N: usize>(z: L2) -> (L2, L2) {
+    (
+        estrin::<M, N>(&BETA_SERIES, z),
+        estrin::<M, N>(&GAMMA_SERIES, z),
+    )
 }
 
 /// [`super::beta_gamma`] and [`super::sinc`] of both lanes; the series length is
 /// chosen by the larger `θ²` (the brackets of `beta_gamma`).
 #[inline(always)]
 pub fn angle_terms(r: &V3) -> Angle {
-    let th2 = r.dot(r);
+    angle_terms_m::<Plain>(r)
+}
+
+/// [`angle_terms`] rounded as `M` says.
+#[inline(always)]
+fn angle_terms_m<M: Madd>(r: &V3) -> Angle {
+    let th2 = r.dot_m::<M>(r);
     let m = th2.max();
     let (b, g) = if m < 0.25 {
-        series2::<8>(th2)
+        series2::<M, 8>(th2)
     } else if m < 2.25 {
-        series2::<14>(th2)
+        series2::<M, 14>(th2)
     } else if m < 5.0625 {
-        series2::<19>(th2)
+        series2::<M, 19>(th2)
     } else if m < SERIES_SWITCH_THETA2 {
-        series2::<30>(th2)
+        series2::<M, 30>(th2)
     } else {
         let (bc, gc) = beta_gamma(th2.lanes()[0]);
         let (be, ge) = beta_gamma(th2.lanes()[1]);
         (L2::new([bc, be]), L2::new([gc, ge]))
     };
     let s = if m < 0.25 {
-        estrin::<8>(&SINC_SERIES, th2)
+        estrin::<M, 8>(&SINC_SERIES, th2)
     } else {
         L2::new([sinc(th2.lanes()[0]), sinc(th2.lanes()[1])])
     };
@@ -263,11 +370,12 @@ pub fn angle_terms(r: &V3) -> Angle {
 /// `(ṗ, ṙ)` of both subsystems (module doc of [`super`]):
 /// `ṗ = p × ω − v`, `ṙ = −J_l⁻¹(r) ω = −(ω − ½ r × ω + β r × (r × ω))`.
 #[inline(always)]
-fn flow(p: &V3, r: &V3, v: &V3, w: &V3, b: L2) -> (V3, V3) {
-    let rw = r.cross(w);
+fn flow<M: Madd>(p: &V3, r: &V3, v: &V3, w: &V3, b: L2) -> (V3, V3) {
+    let rw = r.cross_m::<M>(w);
+    let w_half = *w - rw.scale(L2::splat(0.5));
     (
-        p.cross(w) - *v,
-        -(*w - rw.scale(L2::splat(0.5)) + r.cross(&rw).scale(b)),
+        p.cross_m::<M>(w) - *v,
+        -r.cross_m::<M>(&rw).scale_add::<M>(b, &w_half),
     )
 }
 
@@ -278,7 +386,7 @@ pub fn state_eq(z: &Vector12, u: &Vector12, out: &mut Vector12, cache: &mut Stag
     let (v, w) = (V3::load(u, 0), V3::load(u, 3));
     let a = angle_terms(&r);
     a.to_cache(cache);
-    let (pd, rd) = flow(&p, &r, &v, &w, a.b);
+    let (pd, rd) = flow::<Plain>(&p, &r, &v, &w, a.b);
     pd.store(out, 0);
     rd.store(out, 3);
 }
@@ -308,7 +416,7 @@ fn hx_hu_with(
         a,
     };
     let [hp, hr, hv, hw] =
-        step.derivatives(k, w_dyn, &V3::load(s.lambda, 0), &V3::load(s.lambda, 3));
+        step.derivatives::<Plain>(k, w_dyn, &V3::load(s.lambda, 0), &V3::load(s.lambda, 3));
     hp.store(hx, 0);
     hr.store(hx, 3);
     hv.store(hu, 0);
@@ -333,7 +441,7 @@ impl Step {
     /// `[H_p, H_r, H_v, H_ω]` with the costate `(λ_p, λ_r)`, and `w_dyn` the angular
     /// velocity of the dynamics (module doc of [`super`]).
     #[inline(always)]
-    fn derivatives(&self, k: &Weights, w_dyn: V3, lp: &V3, lr: &V3) -> [V3; 4] {
+    fn derivatives<M: Madd>(&self, k: &Weights, w_dyn: V3, lp: &V3, lr: &V3) -> [V3; 4] {
         let Self {
             p,
             r,
@@ -344,18 +452,23 @@ impl Step {
         let w = w_dyn;
         let Angle { th2, b, g, s: sc } = *a;
         let half = L2::splat(0.5);
-        let r_w = r.dot(&w);
-        let r_l = r.dot(lr);
-        let l_w = lr.dot(&w);
-        let wxl = w.cross(lr);
-        let coef = k.q_r * sc + L2::splat(2.0) * b * l_w - g * (r_l * r_w - th2 * l_w);
-        let rxl = r.cross(lr);
-        let jt_l = *lr + rxl.scale(half) + r.cross(&rxl).scale(b);
+        let r_w = r.dot_m::<M>(&w);
+        let r_l = r.dot_m::<M>(lr);
+        let l_w = lr.dot_m::<M>(&w);
+        let wxl = w.cross_m::<M>(lr);
+        // q_R s + 2 β (λ·ω) − γ ((r·λ)(r·ω) − θ² (λ·ω)), summed left to right.
+        let inner = M::msub(r_l, r_w, th2 * l_w);
+        let coef = M::nmadd(g, inner, M::madd(L2::splat(2.0) * b, l_w, k.q_r * sc));
+        let rxl = r.cross_m::<M>(lr);
+        let jt_l = r
+            .cross_m::<M>(&rxl)
+            .scale_add::<M>(b, &rxl.scale_add::<M>(half, lr));
+        let mixed = lr.scale_add::<M>(r_w, &w.scale(r_l));
         [
-            p.scale(k.q_p2) + w.cross(lp),
-            r.scale(coef) + wxl.scale(half) - (lr.scale(r_w) + w.scale(r_l)).scale(b),
-            k.r2_v.mul(v) - *lp,
-            k.r2_w.mul(w_in) + lp.cross(p) - jt_l,
+            p.scale_add::<M>(k.q_p2, &w.cross_m::<M>(lp)),
+            mixed.scale_sub_from::<M>(b, &r.scale_add::<M>(coef, &wxl.scale(half))),
+            k.r2_v.mul_sub::<M>(v, lp),
+            k.r2_w.mul_add::<M>(w_in, &lp.cross_m::<M>(p)) - jt_l,
         ]
     }
 
@@ -374,22 +487,29 @@ impl Step {
 
     #[inline(always)]
     fn load(s: &[f64]) -> Self {
-        let l = |k: usize| L2::new([s[2 * k], s[2 * k + 1]]);
-        let v3 = |k: usize| V3 {
-            x: l(k),
-            y: l(k + 1),
-            z: l(k + 2),
-        };
+        // Functions, not closures: a closure is not inlined into the AVX2/FMA build.
+        #[inline(always)]
+        fn l(s: &[f64], k: usize) -> L2 {
+            L2::new([s[2 * k], s[2 * k + 1]])
+        }
+        #[inline(always)]
+        fn v3(s: &[f64], k: usize) -> V3 {
+            V3 {
+                x: l(s, k),
+                y: l(s, k + 1),
+                z: l(s, k + 2),
+            }
+        }
         Self {
-            p: v3(0),
-            r: v3(3),
-            v: v3(6),
-            w: v3(9),
+            p: v3(s, 0),
+            r: v3(s, 3),
+            v: v3(s, 6),
+            w: v3(s, 9),
             a: Angle {
-                th2: l(12),
-                b: l(13),
-                g: l(14),
-                s: l(15),
+                th2: l(s, 12),
+                b: l(s, 13),
+                g: l(s, 14),
+                s: l(s, 15),
             },
         }
     }
@@ -398,10 +518,10 @@ impl Step {
 /// `F(U, z₀, ·)` of the static-target problem ([`crate::solver::Sweep::generic`] over
 /// [`state_eq`], the terminal gradient `ρ [p, (sin θ/θ) r]` and [`hx_hu`]) fused on
 /// lanes: the state, costate and [`Step`]s stay in lane pairs, so only `U` and `F`
-/// are split into subsystems. The same operations in the same order, so the same
-/// numbers bit for bit (tested). `scratch` holds [`STEP_SCRATCH`] per step.
+/// are split into subsystems. With [`Plain`] the same operations in the same order, so
+/// the same numbers bit for bit (tested); with `Fused` one rounding per `a b + c`. `scratch` holds [`STEP_SCRATCH`] per step.
 #[inline(always)]
-pub fn residual(
+pub fn residual<M: Madd>(
     k: &Weights,
     rho: f64,
     scratch: &mut [f64],
@@ -417,13 +537,13 @@ pub fn residual(
         .zip(scratch.chunks_exact_mut(STEP_SCRATCH))
     {
         let (v, w) = (V3::load(ui, 0), V3::load(ui, 3));
-        let a = angle_terms(&r);
-        let (pd, rd) = flow(&p, &r, &v, &w, a.b);
+        let a = angle_terms_m::<M>(&r);
+        let (pd, rd) = flow::<M>(&p, &r, &v, &w, a.b);
         Step { p, r, v, w, a }.store(si);
-        p = p + pd.scale(dt);
-        r = r + rd.scale(dt);
+        p = pd.scale_add::<M>(dt, &p);
+        r = rd.scale_add::<M>(dt, &r);
     }
-    let th2 = r.dot(&r);
+    let th2 = r.dot_m::<M>(&r);
     let rho = L2::splat(rho);
     let mut lp = p.scale(rho);
     let mut lr = r
@@ -435,12 +555,31 @@ pub fn residual(
         .rev()
     {
         let step = Step::load(si);
-        let [hp, hr, hv, hw] = step.derivatives(k, step.w, &lp, &lr);
+        let [hp, hr, hv, hw] = step.derivatives::<M>(k, step.w, &lp, &lr);
         hv.store(oi, 0);
         hw.store(oi, 3);
-        lp = lp + hp.scale(dt);
-        lr = lr + hr.scale(dt);
+        lp = hp.scale_add::<M>(dt, &lp);
+        lr = hr.scale_add::<M>(dt, &lr);
     }
+}
+
+/// [`residual`] with fused multiply-adds, compiled for CPUs with AVX2 and FMA (the
+/// three-operand encoding spares the register copies of SSE2's two-operand one).
+///
+/// # Safety
+/// Only where the CPU has AVX2 and FMA ([`crate::simd::fused`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+pub unsafe fn residual_fma(
+    k: &Weights,
+    rho: f64,
+    scratch: &mut [f64],
+    dtau: f64,
+    z0: &Vector12,
+    u: &[f64],
+    out: &mut [f64],
+) {
+    residual::<Fused>(k, rho, scratch, dtau, z0, u, out);
 }
 
 /// The held target motion of [`super::HeldTarget`] as lanes: the feed-forward `a` of

@@ -371,8 +371,9 @@ impl OcpProblem<12, 12> for RhcProblem {
 
     const SWEEP_SCRATCH: usize = lanes::STEP_SCRATCH;
 
-    /// The static target's sweep fused on lanes (the private `lanes::residual`, bitwise the
-    /// generic one); with a held target, the generic sweep.
+    /// The static target's sweep fused on lanes (the private `lanes::residual`): with
+    /// fused multiply-adds where [`crate::simd::fused`] says so, else bitwise the generic
+    /// sweep. With a held target, the generic sweep.
     #[inline]
     fn residual(
         &self,
@@ -384,15 +385,15 @@ impl OcpProblem<12, 12> for RhcProblem {
         out: &mut [f64],
     ) {
         match &self.target {
-            None => lanes::residual(
-                &self.lanes,
-                self.weights.rho,
-                sweep.scratch(),
-                dtau,
-                z0,
-                u,
-                out,
-            ),
+            None => {
+                let (k, rho, scratch) = (&self.lanes, self.weights.rho, sweep.scratch());
+                #[cfg(target_arch = "x86_64")]
+                if crate::simd::fused() {
+                    // SAFETY: `fused()` is true only where the CPU has AVX2 and FMA.
+                    return unsafe { lanes::residual_fma(k, rho, scratch, dtau, z0, u, out) };
+                }
+                lanes::residual::<lanes::Plain>(k, rho, scratch, dtau, z0, u, out)
+            }
             Some(_) => sweep.generic::<Self, 12>(self, t, dtau, z0, u, out),
         }
     }

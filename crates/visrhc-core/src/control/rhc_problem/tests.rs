@@ -274,10 +274,11 @@ fn two_lane_stage_functions_match_the_per_subsystem_reference() {
 }
 
 /// The fused sweep of the static target ([`OcpProblem::residual`]) against the
-/// generic one over the problem's three functions: the same numbers, bit for bit, on
+/// generic one over the problem's three functions: the same numbers, bit for bit (the
+/// AVX2/FMA build to rounding), on
 /// horizons whose rotations cross every series bracket and the closed forms.
 #[test]
-fn fused_residual_is_the_generic_sweep_bit_for_bit() {
+fn fused_residual_is_the_generic_sweep_bit_for_bit_and_fma_to_rounding() {
     let p = RhcProblem::new(weights());
     let mut rng = ChaCha8Rng::seed_from_u64(31);
     let mut list = angles(&mut rng);
@@ -291,7 +292,8 @@ fn fused_residual_is_the_generic_sweep_bit_for_bit() {
         let mut fused = vec![f64::NAN; steps * 12];
         let mut generic = vec![f64::NAN; steps * 12];
         let mut sweep = Sweep::new(steps, RhcProblem::SWEEP_SCRATCH);
-        p.residual(&mut sweep, 0.3, dtau, &z, &u, &mut fused);
+        let (k, rho) = (&p.lanes, p.weights.rho);
+        lanes::residual::<lanes::Plain>(k, rho, sweep.scratch(), dtau, &z, &u, &mut fused);
         sweep.generic::<RhcProblem, 12>(&p, 0.3, dtau, &z, &u, &mut generic);
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(
@@ -300,6 +302,30 @@ fn fused_residual_is_the_generic_sweep_bit_for_bit() {
             "θ = ({tc}, {te}), N = {steps}"
         );
         assert!(fused.iter().all(|x| x.is_finite()));
+        // The AVX2/FMA build, where this CPU has one: the same F but for rounding.
+        let scale = generic.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let close = |v: &[f64]| {
+            v.iter()
+                .zip(&generic)
+                .all(|(a, b)| (a - b).abs() <= 1e-13 * scale)
+        };
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            let mut fma = vec![f64::NAN; steps * 12];
+            // SAFETY: AVX2 and FMA were just detected.
+            unsafe { lanes::residual_fma(k, rho, sweep.scratch(), dtau, &z, &u, &mut fma) };
+            assert!(close(&fma), "θ = ({tc}, {te}), N = {steps}");
+        }
+        // The problem's own `residual`, whichever build it runs: the portable one is the
+        // generic sweep to the bit.
+        let mut own = vec![f64::NAN; steps * 12];
+        p.residual(&mut sweep, 0.3, dtau, &z, &u, &mut own);
+        if crate::simd::fused() {
+            assert!(close(&own));
+        } else {
+            assert_eq!(bits(&own), bits(&generic));
+        }
     }
 }
 
