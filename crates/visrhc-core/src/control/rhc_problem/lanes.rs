@@ -519,7 +519,8 @@ impl Step {
 /// [`state_eq`], the terminal gradient `ρ [p, (sin θ/θ) r]` and [`hx_hu`]) fused on
 /// lanes: the state, costate and [`Step`]s stay in lane pairs, so only `U` and `F`
 /// are split into subsystems. With [`Plain`] the same operations in the same order, so
-/// the same numbers bit for bit (tested); with `Fused` one rounding per `a b + c`. `scratch` holds [`STEP_SCRATCH`] per step.
+/// the same numbers bit for bit (tested); with `Fused` one rounding per `a b + c`.
+/// `scratch` holds [`STEP_SCRATCH`] per step.
 #[inline(always)]
 pub fn residual<M: Madd>(
     k: &Weights,
