@@ -6,9 +6,11 @@
 //!
 //! `VISRHC_SIMD=portable` forces the portable path (the numbers of a CPU without FMA, on
 //! one with it); `auto` or unset: detect. Read once, at the first use; `visrhc` rejects
-//! any other value at start.
+//! any other value at start ([`forced_portable`]).
 
 use std::sync::OnceLock;
+
+use crate::error::FieldError;
 
 /// The arithmetic the hot path runs with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -32,11 +34,31 @@ impl Path {
 /// The environment variable that can force the portable path.
 pub const ENV: &str = "VISRHC_SIMD";
 
+/// The values [`ENV`] takes (any case, surrounding spaces ignored).
+pub const CHOICES: [&str; 2] = ["auto", "portable"];
+
 static PATH: OnceLock<Path> = OnceLock::new();
 
-/// What the CPU offers, unless `VISRHC_SIMD=portable`.
+/// Whether [`ENV`] forces the portable path: `false` when it is unset or `auto`, `true`
+/// for `portable`, an error naming it for any other value.
+pub fn forced_portable() -> Result<bool, FieldError> {
+    let Ok(value) = std::env::var(ENV) else {
+        return Ok(false);
+    };
+    match value.trim().to_ascii_lowercase().as_str() {
+        "auto" => Ok(false),
+        "portable" => Ok(true),
+        _ => Err(FieldError::new(
+            ENV,
+            format!("must be one of {}, got '{value}'", CHOICES.join(", ")),
+        )),
+    }
+}
+
+/// What the CPU offers, unless [`ENV`] forces the portable path. A bad value detects
+/// (the hot path cannot report it; `visrhc` refuses it at start).
 fn detect() -> Path {
-    if std::env::var(ENV).is_ok_and(|v| v.trim().eq_ignore_ascii_case("portable")) {
+    if forced_portable().unwrap_or(false) {
         return Path::Portable;
     }
     #[cfg(target_arch = "x86_64")]

@@ -117,10 +117,20 @@ fn simd_path() -> &'static str {
     visrhc_core::simd::path().name()
 }
 
+/// `ValueError` naming `VISRHC_SIMD` when it holds anything but `auto` or `portable`
+/// (the core alone would quietly detect the CPU instead).
+#[pyfunction]
+fn check_simd_env() -> PyResult<()> {
+    visrhc_core::simd::forced_portable()
+        .map(|_| ())
+        .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     add_functions!(
         m,
         simd_path,
+        check_simd_env,
         rhc_benchmark_states,
         bench_bounded_rhc_updates,
         bench_rhc_updates,

@@ -12,12 +12,12 @@ inside their ``cmd`` functions, so ``visrhc run --help`` loads no plotting stack
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import warnings
 from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
 
+from visrhc import _core
 from visrhc._core import ScenarioError
 from visrhc.cli import bench, campaign, reproduce, run, sweep, validate
 from visrhc.cli.common import EXIT_INTERRUPTED, EXIT_USAGE, Parser, UserError
@@ -50,22 +50,11 @@ def _version() -> str:
         return "unknown"
 
 
-#: The values ``VISRHC_SIMD`` takes (the core reads it once; see ``visrhc_core::simd``).
-SIMD_CHOICES = ("auto", "portable")
-
-
-def _check_simd_env() -> None:
-    """Rejects a misspelt ``VISRHC_SIMD``: the core would quietly detect instead."""
-    value = os.environ.get("VISRHC_SIMD")
-    if value is not None and value.strip().lower() not in SIMD_CHOICES:
-        raise UserError(f"VISRHC_SIMD: must be one of {', '.join(SIMD_CHOICES)}, got {value!r}")
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        _check_simd_env()
+        _core.check_simd_env()  # a misspelt VISRHC_SIMD, before any work
         with warnings.catch_warnings():
             # A faulted run's non-finite samples make numpy and matplotlib warn while the
             # summary and figures are drawn; the status already says what happened.
