@@ -63,25 +63,27 @@ def trajectory_digest(result: visrhc.SimulationResult) -> str:
     return h.hexdigest()
 
 
+def run_digest(key: str) -> str:
+    """The digest of the seed run ``key`` (``controller/desired``), asserted to end ok."""
+    controller, desired = key.split("/")
+    result = visrhc.simulate(visrhc.Scenario.seed(), controller=controller, desired=desired)
+    assert result.status == "ok", key
+    return trajectory_digest(result)
+
+
 @pytest.mark.parametrize("key", sorted(PINNED))
 def test_seed_reproduction_trajectories_are_bitwise_pinned(key: str) -> None:
     """This process's arithmetic (the FMA build where the CPU has it) against its pin."""
-    controller, desired = key.split("/")
-    result = visrhc.simulate(visrhc.Scenario.seed(), controller=controller, desired=desired)
-    assert result.status == "ok"
-    assert trajectory_digest(result) == PINS[_core.simd_path()][key], key
+    assert run_digest(key) == PINS[_core.simd_path()][key], key
 
 
 def test_portable_arithmetic_is_pinned_too() -> None:
     """``VISRHC_SIMD=portable`` (a fresh process: the core reads it once) reproduces the
     portable pins, the numbers of a CPU without FMA, on any machine."""
     script = (
-        "import json, sys; sys.path.insert(0, sys.argv[1]); import visrhc; "
-        "from visrhc import _core; from test_seed_regression import trajectory_digest; "
-        "out = {'path': _core.simd_path()}; "
-        "[out.__setitem__(k, trajectory_digest(visrhc.simulate(visrhc.Scenario.seed(), "
-        "controller=k.split('/')[0], desired=k.split('/')[1]))) for k in sys.argv[2:]]; "
-        "print(json.dumps(out))"
+        "import json, sys; sys.path.insert(0, sys.argv[1]); from visrhc import _core; "
+        "from test_seed_regression import run_digest; "
+        "print(json.dumps({'path': _core.simd_path(), **{k: run_digest(k) for k in sys.argv[2:]}}))"
     )
     env = dict(os.environ, VISRHC_SIMD="portable")
     keys = sorted(PINNED)

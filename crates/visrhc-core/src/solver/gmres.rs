@@ -3,6 +3,8 @@
 //! Arnoldi, Givens rotations on the Hessenberg matrix. All workspaces are allocated
 //! by [`Gmres::new`]; [`Gmres::solve_from_residual`] allocates nothing.
 
+use wide::f64x2;
+
 /// What one GMRES solve did.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct GmresReport {
@@ -31,8 +33,6 @@ pub struct Gmres {
     g: Vec<f64>,
     y: Vec<f64>,
 }
-
-use wide::f64x2;
 
 /// `h_{k+1,k} ≤ BREAKDOWN ‖A v_k‖` counts as an exact breakdown: what is left of
 /// `A v_k` after orthogonalization is rounding noise.

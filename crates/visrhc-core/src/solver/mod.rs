@@ -105,7 +105,8 @@ pub trait OcpProblem<const NX: usize, const NU: usize> {
     /// The optimality residual `F(U, x₀, t)` into `out`, `N · NU` entries, over the
     /// `N = sweep.steps()` steps of `Δτ = dtau` (module doc of [`sweep`]). The default is
     /// [`Sweep::generic`], from the three functions above; a problem may fuse the sweep
-    /// for speed, and must then give the same numbers.
+    /// for speed, and must then give the same numbers up to rounding (the seed problem's
+    /// portable build gives them to the bit; its FMA build rounds `a b + c` once).
     #[inline]
     fn residual(
         &self,

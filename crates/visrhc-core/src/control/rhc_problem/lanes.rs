@@ -39,6 +39,24 @@ impl L2 {
         let [c, e] = self.lanes();
         c.max(e)
     }
+    /// `f` of each lane (a scalar function without a two-lane form).
+    #[inline(always)]
+    fn map(self, f: fn(f64) -> f64) -> Self {
+        let [c, e] = self.lanes();
+        Self::new([f(c), f(e)])
+    }
+    /// Pair `k` of a run of consecutive pairs (entries `2k`, `2k + 1`).
+    #[inline(always)]
+    fn read(s: &[f64], k: usize) -> Self {
+        Self::new([s[2 * k], s[2 * k + 1]])
+    }
+    /// `pairs` into consecutive entries of `out`.
+    #[inline(always)]
+    fn write(out: &mut [f64], pairs: &[L2]) {
+        for (o, l) in out.chunks_exact_mut(2).zip(pairs) {
+            o.copy_from_slice(&l.lanes());
+        }
+    }
 }
 
 macro_rules! lanewise {
@@ -143,12 +161,13 @@ impl V3 {
     }
     #[inline(always)]
     pub fn store<S: IndexMut<usize, Output = f64> + ?Sized>(&self, v: &mut S, o: usize) {
-        v[o] = self.x.lanes()[0];
-        v[o + 1] = self.y.lanes()[0];
-        v[o + 2] = self.z.lanes()[0];
-        v[o + 6] = self.x.lanes()[1];
-        v[o + 7] = self.y.lanes()[1];
-        v[o + 8] = self.z.lanes()[1];
+        let ([xc, xe], [yc, ye], [zc, ze]) = (self.x.lanes(), self.y.lanes(), self.z.lanes());
+        v[o] = xc;
+        v[o + 1] = yc;
+        v[o + 2] = zc;
+        v[o + 6] = xe;
+        v[o + 7] = ye;
+        v[o + 8] = ze;
     }
     #[inline(always)]
     fn dot(&self, o: &V3) -> L2 {
@@ -273,27 +292,20 @@ pub struct Angle {
 }
 
 impl Angle {
+    /// The angle as the forward pass left it (`cache[..8]`, or a [`Step`]'s last four
+    /// pairs).
     #[inline(always)]
-    pub fn from_cache(c: &StageCache) -> Self {
+    pub fn from_cache(c: &[f64]) -> Self {
         Self {
-            th2: L2::new([c[0], c[1]]),
-            b: L2::new([c[2], c[3]]),
-            g: L2::new([c[4], c[5]]),
-            s: L2::new([c[6], c[7]]),
+            th2: L2::read(c, 0),
+            b: L2::read(c, 1),
+            g: L2::read(c, 2),
+            s: L2::read(c, 3),
         }
     }
     #[inline(always)]
-    fn to_cache(self, c: &mut StageCache) {
-        c[..8].copy_from_slice(&[
-            self.th2.lanes()[0],
-            self.th2.lanes()[1],
-            self.b.lanes()[0],
-            self.b.lanes()[1],
-            self.g.lanes()[0],
-            self.g.lanes()[1],
-            self.s.lanes()[0],
-            self.s.lanes()[1],
-        ]);
+    fn to_cache(self, c: &mut [f64]) {
+        L2::write(c, &[self.th2, self.b, self.g, self.s]);
     }
 }
 
@@ -362,7 +374,7 @@ fn angle_terms_m<M: Madd>(r: &V3) -> Angle {
     let s = if m < 0.25 {
         estrin::<M, 8>(&SINC_SERIES, th2)
     } else {
-        L2::new([sinc(th2.lanes()[0]), sinc(th2.lanes()[1])])
+        th2.map(sinc)
     };
     Angle { th2, b, g, s }
 }
@@ -475,29 +487,23 @@ impl Step {
     /// The step as 16 consecutive lane pairs.
     #[inline(always)]
     fn store(&self, out: &mut [f64]) {
-        let a = &self.a;
-        let pairs = [
-            self.p.x, self.p.y, self.p.z, self.r.x, self.r.y, self.r.z, self.v.x, self.v.y,
-            self.v.z, self.w.x, self.w.y, self.w.z, a.th2, a.b, a.g, a.s,
-        ];
-        for (o, l) in out.chunks_exact_mut(2).zip(pairs) {
-            o.copy_from_slice(&l.lanes());
-        }
+        let Self { p, r, v, w, a } = self;
+        L2::write(
+            out,
+            &[p.x, p.y, p.z, r.x, r.y, r.z, v.x, v.y, v.z, w.x, w.y, w.z],
+        );
+        a.to_cache(&mut out[24..]);
     }
 
     #[inline(always)]
     fn load(s: &[f64]) -> Self {
-        // Functions, not closures: a closure is not inlined into the AVX2/FMA build.
-        #[inline(always)]
-        fn l(s: &[f64], k: usize) -> L2 {
-            L2::new([s[2 * k], s[2 * k + 1]])
-        }
+        // A function, not a closure: a closure is not inlined into the AVX2/FMA build.
         #[inline(always)]
         fn v3(s: &[f64], k: usize) -> V3 {
             V3 {
-                x: l(s, k),
-                y: l(s, k + 1),
-                z: l(s, k + 2),
+                x: L2::read(s, k),
+                y: L2::read(s, k + 1),
+                z: L2::read(s, k + 2),
             }
         }
         Self {
@@ -505,12 +511,7 @@ impl Step {
             r: v3(s, 3),
             v: v3(s, 6),
             w: v3(s, 9),
-            a: Angle {
-                th2: l(s, 12),
-                b: l(s, 13),
-                g: l(s, 14),
-                s: l(s, 15),
-            },
+            a: Angle::from_cache(&s[24..]),
         }
     }
 }
@@ -547,9 +548,7 @@ pub fn residual<M: Madd>(
     let th2 = r.dot_m::<M>(&r);
     let rho = L2::splat(rho);
     let mut lp = p.scale(rho);
-    let mut lr = r
-        .scale(L2::new([sinc(th2.lanes()[0]), sinc(th2.lanes()[1])]))
-        .scale(rho);
+    let mut lr = r.scale(th2.map(sinc)).scale(rho);
     for (oi, si) in out
         .chunks_exact_mut(12)
         .zip(scratch.chunks_exact(STEP_SCRATCH))

@@ -275,8 +275,8 @@ fn two_lane_stage_functions_match_the_per_subsystem_reference() {
 
 /// The fused sweep of the static target ([`OcpProblem::residual`]) against the
 /// generic one over the problem's three functions: the same numbers, bit for bit (the
-/// AVX2/FMA build to rounding), on
-/// horizons whose rotations cross every series bracket and the closed forms.
+/// AVX2/FMA build to rounding), on horizons whose rotations cross every series bracket
+/// and the closed forms.
 #[test]
 fn fused_residual_is_the_generic_sweep_bit_for_bit_and_fma_to_rounding() {
     let p = RhcProblem::new(weights());
