@@ -79,7 +79,7 @@ def test_unwritable_output_is_one_line_with_exit_code_2(tmp_path):
     assert line.startswith("visrhc: error: ")
 
 
-def test_a_misspelt_simd_knob_is_one_line_with_exit_code_2(tmp_path, monkeypatch, capsys):
+def test_a_misspelt_simd_knob_is_one_line_with_exit_code_2(monkeypatch, capsys):
     """``VISRHC_SIMD`` takes ``auto`` or ``portable``; anything else is refused before any
     work (the core alone would quietly detect the CPU instead)."""
     monkeypatch.setenv("VISRHC_SIMD", "avx512")
