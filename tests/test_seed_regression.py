@@ -8,7 +8,12 @@ that is meant to alter the numbers updates the pin in the same commit and says w
 The two RHC pins were updated once, for issue 12 (speed): the angle series of the hot path
 by Estrin's scheme and the Givens radius without libm's hypot, which round differently.
 Against the pins before: |Δu| ≤ 7.1e-12 (rhc/constant, max |u| 3.3), |Δx| ≤ 4.0e-14. The
-passivity pins are untouched. The AVX2/FMA build of the sweep has pins of its own.
+passivity pins were untouched by that. The AVX2/FMA build of the sweep has pins of its own.
+
+The two navigation pins were updated once more, for issue 12: the navigation function's
+powers for κ = 1 by multiplication and ``sqrt`` instead of ``powf``, which round
+differently. Against the pins before, in both arithmetics: |Δg_cd| ≤ 5.3e-15,
+|Δg_co| ≤ 3.6e-15, |ΔV_wc| ≤ 5.2e-14 (max |V_wc| 1.3).
 """
 
 from __future__ import annotations
@@ -37,15 +42,15 @@ CHANNELS = (
 RENAMED = {"phi": "nav_phi"}
 
 PINNED = {
-    "rhc/navigation": "99ec7b99d5c3e89d23c91abb80dfecfa6ff82858adc11e7db6e41967aaf744c3",
+    "rhc/navigation": "151c76aefeb526439e36be40e2e0364e68a57d4ebcc06bec51467a0a036ab0e5",
     "rhc/constant": "33572b7f47e2b271bd82a7fb2b6e539dfb1a208983c2f10ac647cc4acdb0b96f",
-    "passivity/navigation": "3cc98a922f82573b58bdeb970ece8b2fdcfda3f9f0725861774ab3c49e1c3bb0",
+    "passivity/navigation": "e83b0abebbe0e045d3fc3c930a34441fdcda3bb14ece352ce14ebc889eb0b071",
     "passivity/constant": "635608bd5580a24cab87263d97b6a60dd35dca300baa9cdf08fe20f051918c91",
 }
 #: The RHC runs on the AVX2/FMA build of the seed problem's sweep (``_core.simd_path()``
 #: is ``"fma"``), which rounds ``a b + c`` once: |Δu| ≤ 1.9e-11 against the portable pins.
 PINNED_FMA = PINNED | {
-    "rhc/navigation": "14684331da6c6059e355f7b067b5512fc1996d070e86a60918380744add74ae6",
+    "rhc/navigation": "e36a20cf769b23c681da8ad5eca8d9743f4d25021fd721e5a5922a3f2d8f0017",
     "rhc/constant": "f4baf947fa80b591e09825192d34696cd8d731ed47514b09d087d4c551dbdc20",
 }
 PINS = {"portable": PINNED, "fma": PINNED_FMA}

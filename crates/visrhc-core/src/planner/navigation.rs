@@ -66,12 +66,69 @@ pub struct NavigationFunction {
     fov_x: (f64, f64),
     fov_y: (f64, f64),
     kappa: f64,
+    /// The powers of `|η|` and `q` that eqs. 37 and 41 take, for this `κ`.
+    powers: Powers,
     /// `η_f = η(f_cdf)` (eq. 36), `2m` entries.
     eta_goal: Vec<f64>,
     /// `K_s`, symmetrised, `2m × 2m`.
     k_s: DMatrix<f64>,
     /// The lower Cholesky factor `L` of `K_s = L Lᵀ`.
     chol: DMatrix<f64>,
+}
+
+/// `|η|^{2κ}`, `|η|^{2κ−1}` and `q^{1/(2κ)}` (eqs. 37 and 41), by multiplication and
+/// square roots when `2κ` is a small integer (the seed's `κ = 1`: `η²`, `|η|`, `√q`)
+/// and by `powf` otherwise. `powf` was 40 calls per evaluation and a fifth of a whole
+/// passivity run with the planner; the two forms agree to a few ulp (tested).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Powers {
+    two_k: f64,
+    /// `2κ` when it is an integer in `1..=MAX_INTEGER_POWER`.
+    integer: Option<i32>,
+}
+
+/// The largest `2κ` taken by repeated multiplication (`powi` rounds once per factor).
+const MAX_INTEGER_POWER: i32 = 8;
+
+impl Powers {
+    fn new(kappa: f64) -> Self {
+        let two_k = 2.0 * kappa;
+        let integer = (two_k.fract() == 0.0
+            && (1.0..=f64::from(MAX_INTEGER_POWER)).contains(&two_k))
+        .then_some(two_k as i32);
+        Self { two_k, integer }
+    }
+
+    /// `a^{2κ}`, `a ≥ 0`.
+    #[inline]
+    fn even(self, a: f64) -> f64 {
+        match self.integer {
+            Some(2) => a * a,
+            Some(n) => a.powi(n),
+            None => a.powf(self.two_k),
+        }
+    }
+
+    /// `a^{2κ−1}`, `a > 0`.
+    #[inline]
+    fn odd(self, a: f64) -> f64 {
+        match self.integer {
+            Some(2) => a,
+            Some(n) => a.powi(n - 1),
+            None => a.powf(self.two_k - 1.0),
+        }
+    }
+
+    /// `q^{1/(2κ)}`, `q > 0`.
+    #[inline]
+    fn root(self, q: f64) -> f64 {
+        match self.integer {
+            Some(1) => q,
+            Some(2) => q.sqrt(),
+            Some(4) => q.sqrt().sqrt(),
+            _ => q.powf(1.0 / self.two_k),
+        }
+    }
 }
 
 /// Checks `κ` (finite, `≥ ½`; see the module documentation).
@@ -191,6 +248,7 @@ impl NavigationFunction {
             fov_x: camera.fov_x,
             fov_y: camera.fov_y,
             kappa,
+            powers: Powers::new(kappa),
             eta_goal: vec![0.0; n],
             k_s,
             chol,
@@ -260,11 +318,11 @@ impl NavigationFunction {
         if !(a < 1.0) {
             return Err(Domain::Outside { coordinate: j });
         }
-        let q = 1.0 - a.powf(2.0 * self.kappa);
+        let q = 1.0 - self.powers.even(a);
         if !(q > 0.0) {
             return Err(Domain::Outside { coordinate: j });
         }
-        let s = (eta - self.eta_goal[j]) / q.powf(0.5 / self.kappa);
+        let s = (eta - self.eta_goal[j]) / self.powers.root(q);
         if !s.is_finite() {
             return Err(Domain::Outside { coordinate: j });
         }
@@ -384,19 +442,19 @@ impl NavigationFunction {
         }
         // 4. The chain rule of eq. 41.
         let c = 1.0 / ((1.0 + phibar) * (1.0 + phibar));
-        let two_k = 2.0 * self.kappa;
+        let pw = self.powers;
         for j in 0..n {
             let (lo, hi) = self.bounds(j);
             let eta = self.eta(j, f[j / 2][j % 2]);
             let a = eta.abs();
-            let q = 1.0 - a.powf(two_k);
+            let q = 1.0 - pw.even(a);
             // sign(0) = 0: for κ = ½ this is the mean of the one-sided derivatives.
             let odd = if eta == 0.0 {
                 0.0
             } else {
-                eta.signum() * a.powf(two_k - 1.0)
+                eta.signum() * pw.odd(a)
             };
-            let ds = (1.0 - odd * self.eta_goal[j]) / (q * q.powf(1.0 / two_k));
+            let ds = (1.0 - odd * self.eta_goal[j]) / (q * pw.root(q));
             out[j / 2][j % 2] *= c * ds * 2.0 / (hi - lo);
         }
         if !out.iter().all(|g| g.x.is_finite() && g.y.is_finite()) {
@@ -469,6 +527,26 @@ mod tests {
             g[j / 2][j % 2] = (nav.phi(&fp) - nav.phi(&fm)) / (2.0 * h);
         }
         g
+    }
+
+    #[test]
+    fn powers_agree_with_powf_to_a_few_ulp() {
+        for kappa in [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 4.5, 0.75, 1.3] {
+            let pw = Powers::new(kappa);
+            let two_k = 2.0 * kappa;
+            let integer = two_k.fract() == 0.0 && two_k <= f64::from(MAX_INTEGER_POWER);
+            assert_eq!(pw.integer.is_some(), integer, "kappa {kappa}");
+            for i in 1..2000 {
+                let a = f64::from(i) / 2000.0;
+                let close = |fast: f64, slow: f64, what: &str| {
+                    let ulps = (fast - slow).abs() / (slow.abs() * f64::EPSILON);
+                    assert!(ulps <= 4.0, "kappa {kappa}, {what}({a}): {fast} vs {slow}");
+                };
+                close(pw.even(a), a.powf(two_k), "even");
+                close(pw.odd(a), a.powf(two_k - 1.0), "odd");
+                close(pw.root(a), a.powf(1.0 / two_k), "root");
+            }
+        }
     }
 
     #[test]
