@@ -108,13 +108,9 @@ impl std::fmt::Debug for Channel {
     }
 }
 
+/// The 4×4 matrix of `g`, row-major: the transpose's column-major storage, in one copy.
 fn push_pose(v: &mut Vec<f64>, g: &Pose) {
-    let m = g.to_matrix();
-    for r in 0..4 {
-        for c in 0..4 {
-            v.push(m[(r, c)]);
-        }
-    }
+    v.extend_from_slice(g.to_matrix().transpose().as_slice());
 }
 
 fn push_features(v: &mut Vec<f64>, f: &[Vector2<f64>]) {
