@@ -124,9 +124,16 @@ impl Camera {
         let mut jtr = Vector6::zeros();
         for (p, ri) in points.iter().zip(r.iter()) {
             let j = self.point_jacobian(g, p);
-            jtj += j.transpose() * j;
+            // `jᵀj`, the lower triangle only (it is symmetric), each entry summed as
+            // the product `jᵀ * j` would.
+            for b in 0..6 {
+                for a in b..6 {
+                    jtj[(a, b)] += j[(0, a)] * j[(0, b)] + j[(1, a)] * j[(1, b)];
+                }
+            }
             jtr += j.transpose() * ri;
         }
+        jtj.fill_upper_triangle_with_lower_triangle();
         (jtj, jtr)
     }
 
