@@ -74,28 +74,47 @@ pub struct NavigationFunction {
     k_s: DMatrix<f64>,
     /// The lower Cholesky factor `L` of `K_s = L Lᵀ`.
     chol: DMatrix<f64>,
+    /// `Lᵀ`: its columns are the rows of `L`, contiguous.
+    chol_t: DMatrix<f64>,
 }
 
 /// `|η|^{2κ}`, `|η|^{2κ−1}` and `q^{1/(2κ)}` (eqs. 37 and 41), by multiplication and
-/// square roots when `2κ` is a small integer (the seed's `κ = 1`: `η²`, `|η|`, `√q`)
-/// and by `powf` otherwise. `powf` was 40 calls per evaluation and a fifth of a whole
-/// passivity run with the planner; the two forms agree to a few ulp (tested).
+/// square roots when `2κ` is 1, 2, 3 or 4 (the seed's `κ = 1`: `η²`, `|η|`, `√q`) and
+/// by `powf` otherwise. `powf` was 40 calls per evaluation and a fifth of a whole
+/// passivity run with the planner; the two forms agree to a few ulp (tested). The
+/// products are written out: with `powi` and a run-time exponent, LLVM folds the
+/// special cases back into a call of `__powidf2`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Powers {
     two_k: f64,
-    /// `2κ` when it is an integer in `1..=MAX_INTEGER_POWER`.
-    integer: Option<i32>,
+    /// `2κ` when it is one of `1..=MAX_INTEGER_POWER`.
+    integer: Option<u8>,
 }
 
-/// The largest `2κ` taken by repeated multiplication (`powi` rounds once per factor).
-const MAX_INTEGER_POWER: i32 = 8;
+/// The largest integer `2κ` taken by multiplication.
+const MAX_INTEGER_POWER: u8 = 4;
+
+/// `a^n` for `n ≤ MAX_INTEGER_POWER`, as products.
+#[inline]
+fn small_power(a: f64, n: u8) -> f64 {
+    match n {
+        0 => 1.0,
+        1 => a,
+        2 => a * a,
+        3 => a * a * a,
+        _ => {
+            let s = a * a;
+            s * s
+        }
+    }
+}
 
 impl Powers {
     fn new(kappa: f64) -> Self {
         let two_k = 2.0 * kappa;
         let integer = (two_k.fract() == 0.0
             && (1.0..=f64::from(MAX_INTEGER_POWER)).contains(&two_k))
-        .then_some(two_k as i32);
+        .then_some(two_k as u8);
         Self { two_k, integer }
     }
 
@@ -103,8 +122,7 @@ impl Powers {
     #[inline]
     fn even(self, a: f64) -> f64 {
         match self.integer {
-            Some(2) => a * a,
-            Some(n) => a.powi(n),
+            Some(n) => small_power(a, n),
             None => a.powf(self.two_k),
         }
     }
@@ -113,8 +131,7 @@ impl Powers {
     #[inline]
     fn odd(self, a: f64) -> f64 {
         match self.integer {
-            Some(2) => a,
-            Some(n) => a.powi(n - 1),
+            Some(n) => small_power(a, n - 1),
             None => a.powf(self.two_k - 1.0),
         }
     }
@@ -129,6 +146,12 @@ impl Powers {
             _ => q.powf(1.0 / self.two_k),
         }
     }
+}
+
+/// `aᵀb` summed in order from the first entry (the order of the loops it replaced).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).fold(0.0, |s, (a, b)| s + a * b)
 }
 
 /// Checks `κ` (finite, `≥ ½`; see the module documentation).
@@ -251,6 +274,7 @@ impl NavigationFunction {
             powers: Powers::new(kappa),
             eta_goal: vec![0.0; n],
             k_s,
+            chol_t: chol.transpose(),
             chol,
         };
         for j in 0..n {
@@ -413,15 +437,15 @@ impl NavigationFunction {
                 Err(d) => return fail(out, d),
             }
         }
-        let l = &self.chol;
         // 2. t = Lᵀ s in place (ascending j reads only s_k, k ≥ j); ϕ̄ = ½ ‖t‖².
+        // Column j of L (entries j..n) and of Lᵀ (entries 0..=j) are contiguous, and so
+        // is the stacked image `[f_x1, f_y1, …]` that `out` holds.
+        let (l, l_t) = (self.chol.as_slice(), self.chol_t.as_slice());
+        let st: &mut [f64] = bytemuck::cast_slice_mut(out);
         let mut phibar = 0.0;
         for j in 0..n {
-            let mut t = 0.0;
-            for k in j..n {
-                t += l[(k, j)] * out[k / 2][k % 2];
-            }
-            out[j / 2][j % 2] = t;
+            let t = dot(&l[j * n + j..(j + 1) * n], &st[j..]);
+            st[j] = t;
             phibar += 0.5 * t * t;
         }
         let Some(phi) = Self::squash(phibar) else {
@@ -434,11 +458,7 @@ impl NavigationFunction {
         };
         // 3. K_s s = L t in place (descending j reads only t_k, k ≤ j).
         for j in (0..n).rev() {
-            let mut u = 0.0;
-            for k in 0..=j {
-                u += l[(j, k)] * out[k / 2][k % 2];
-            }
-            out[j / 2][j % 2] = u;
+            st[j] = dot(&l_t[j * n..j * n + j + 1], &st[..=j]);
         }
         // 4. The chain rule of eq. 41.
         let c = 1.0 / ((1.0 + phibar) * (1.0 + phibar));
