@@ -58,14 +58,23 @@ pub fn forced_portable() -> Result<bool, FieldError> {
 /// What the CPU offers, unless [`ENV`] forces the portable path. A bad value detects
 /// (the hot path cannot report it; `visrhc` refuses it at start).
 fn detect() -> Path {
-    if forced_portable().unwrap_or(false) {
-        return Path::Portable;
+    if !forced_portable().unwrap_or(false) && cpu_has_fma() {
+        Path::Fma
+    } else {
+        Path::Portable
     }
+}
+
+/// Whether this CPU has AVX2 and FMA, what the FMA build needs, whatever [`ENV`] says.
+pub fn cpu_has_fma() -> bool {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-        return Path::Fma;
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
     }
-    Path::Portable
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }
 
 /// The path in use (detected once per process).

@@ -310,8 +310,7 @@ fn fused_residual_is_the_generic_sweep_bit_for_bit_and_fma_to_rounding() {
                 .all(|(a, b)| (a - b).abs() <= 1e-13 * scale)
         };
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
+        if crate::simd::cpu_has_fma() {
             let mut fma = vec![f64::NAN; steps * 12];
             // SAFETY: AVX2 and FMA were just detected.
             unsafe { lanes::residual_fma(k, rho, sweep.scratch(), dtau, &z, &u, &mut fma) };
