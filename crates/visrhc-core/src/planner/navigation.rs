@@ -280,7 +280,7 @@ impl NavigationFunction {
         for j in 0..n {
             let v = goal[j / 2][j % 2];
             let eta = nav.eta(j, v);
-            if !v.is_finite() || !(eta.abs() < 1.0) || !(1.0 - eta.abs().powf(2.0 * kappa) > 0.0) {
+            if !v.is_finite() || !(eta.abs() < 1.0) || !(1.0 - nav.powers.even(eta.abs()) > 0.0) {
                 return Err(FieldError::new(
                     "goal",
                     format!(
