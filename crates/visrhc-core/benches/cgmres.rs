@@ -93,15 +93,17 @@ fn bench(c: &mut Criterion) {
 /// spends `kmax + 3 = 8` of (the anchor times autogenu's the same way).
 fn bench_residual(c: &mut Criterion) {
     use visrhc_core::control::rhc_problem::{prediction_state, RhcProblem};
-    use visrhc_core::control::CostWeights;
     use visrhc_core::solver::{OcpProblem, Sweep};
     let zs: Vec<_> = closed_loop_states().iter().map(prediction_state).collect();
-    let p = RhcProblem::new(CostWeights::uniform(10.0, 1.0, 6.5));
-    let u: Vec<f64> = (0..120)
-        .map(|i| 0.1 * ((i * 7 % 13) as f64 - 6.0))
-        .collect();
-    let mut out = vec![0.0; 120];
-    let mut sweep = Sweep::new(10, RhcProblem::SWEEP_SCRATCH);
+    // The seed's weights and horizon (the full one, `T_f / N`), as its controller has them.
+    let seed = controller();
+    let solver = seed.settings().solver;
+    let dtau = solver.horizon.t_f / solver.steps as f64;
+    let p = RhcProblem::new(*seed.weights());
+    let n = solver.steps * 12;
+    let u: Vec<f64> = (0..n).map(|i| 0.1 * ((i * 7 % 13) as f64 - 6.0)).collect();
+    let mut out = vec![0.0; n];
+    let mut sweep = Sweep::new(solver.steps, RhcProblem::SWEEP_SCRATCH);
     let mut k = 0;
     c.bench_function("rhc_residual_seed_states", |b| {
         b.iter(|| {
@@ -109,7 +111,7 @@ fn bench_residual(c: &mut Criterion) {
             p.residual(
                 &mut sweep,
                 0.0,
-                0.002,
+                dtau,
                 black_box(&zs[k]),
                 black_box(&u),
                 &mut out,
