@@ -88,3 +88,15 @@ pub fn path() -> Path {
 pub fn fused() -> bool {
     path() == Path::Fma
 }
+
+/// Runs `f`, a test body compiled for AVX2 and FMA, where the CPU has both; elsewhere says
+/// that it skipped.
+#[cfg(all(test, target_arch = "x86_64"))]
+pub(crate) fn run_where_fma(f: unsafe fn()) {
+    if !cpu_has_fma() {
+        eprintln!("skipped: this CPU has no AVX2 and FMA");
+        return;
+    }
+    // SAFETY: the CPU has AVX2 and FMA (checked above), all that `f` requires.
+    unsafe { f() }
+}

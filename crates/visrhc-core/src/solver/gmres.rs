@@ -3,7 +3,7 @@
 //! Arnoldi, Givens rotations on the Hessenberg matrix. All workspaces are allocated
 //! by [`Gmres::new`]; [`Gmres::solve_from_residual`] allocates nothing.
 
-use wide::f64x2;
+use super::kernels::{Kernels, Portable};
 
 /// What one GMRES solve did.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -37,133 +37,6 @@ pub struct Gmres {
 /// `h_{k+1,k} ≤ BREAKDOWN ‖A v_k‖` counts as an exact breakdown: what is left of
 /// `A v_k` after orthogonalization is rounding noise.
 const BREAKDOWN: f64 = 1e-13;
-
-/// Lanes of [`dot`]: independent partial sums, so the reduction is not one long chain
-/// of dependent additions (and vectorizes).
-const DOT_LANES: usize = 8;
-
-/// The [`DOT_LANES`] partial sums of a dot product, held as four pairs: lane `k` is
-/// lane `k mod 2` of pair `k / 2`, one two-wide SIMD register each.
-#[derive(Clone, Copy, Default)]
-struct DotAcc([f64x2; 4]);
-
-/// Entries `2q`, `2q + 1` of a chunk of [`DOT_LANES`].
-#[inline(always)]
-fn pair(x: &[f64], q: usize) -> f64x2 {
-    f64x2::new([x[2 * q], x[2 * q + 1]])
-}
-
-impl DotAcc {
-    /// Adds `x[k] y[k]` to lane `k` of one chunk of [`DOT_LANES`].
-    #[inline(always)]
-    fn add(&mut self, x: &[f64], y: &[f64]) {
-        for (q, acc) in self.0.iter_mut().enumerate() {
-            *acc += pair(x, q) * pair(y, q);
-        }
-    }
-
-    /// Adds `x[k] y[k]` of one chunk given as pairs.
-    #[inline(always)]
-    fn add_pairs(&mut self, x: &[f64x2; 4], y: &[f64x2; 4]) {
-        for ((acc, x), y) in self.0.iter_mut().zip(x).zip(y) {
-            *acc += *x * *y;
-        }
-    }
-
-    /// The sum in a fixed order, `((s₀ + s₄) + (s₁ + s₅)) + ((s₂ + s₆) + (s₃ + s₇))`,
-    /// plus the products of the remainders `x`, `y` in turn.
-    #[inline(always)]
-    fn sum(self, x: &[f64], y: &[f64]) -> f64 {
-        let [p0, p1, p2, p3] = self.0;
-        let a = (p0 + p2).to_array();
-        let b = (p1 + p3).to_array();
-        let mut s = (a[0] + a[1]) + (b[0] + b[1]);
-        for (x, y) in x.iter().zip(y) {
-            s += x * y;
-        }
-        s
-    }
-}
-
-/// `aᵀb` over the common length, summed in [`DOT_LANES`] interleaved partial sums
-/// (a fixed order: deterministic).
-#[inline]
-pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let (ca, cb) = (a.chunks_exact(DOT_LANES), b.chunks_exact(DOT_LANES));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    let mut acc = DotAcc::default();
-    for (x, y) in ca.zip(cb) {
-        acc.add(x, y);
-    }
-    acc.sum(ra, rb)
-}
-
-/// `w ← w − α v`, then `wᵀu` of the new `w`, in one pass: the same numbers as the
-/// update followed by [`dot`] (the modified Gram–Schmidt step and the next
-/// projection, or the norm when `u` is `None`).
-#[inline]
-fn axpy_dot(w: &mut [f64], alpha: f64, v: &[f64], u: Option<&[f64]>) -> f64 {
-    let n = w.len();
-    let v = &v[..n];
-    let split = n - n % DOT_LANES;
-    let (wh, wr) = w.split_at_mut(split);
-    let (vh, vr) = v.split_at(split);
-    for (wi, vi) in wr.iter_mut().zip(vr) {
-        *wi -= alpha * vi;
-    }
-    let a = f64x2::splat(alpha);
-    let mut acc = DotAcc::default();
-    // The chunk `w − α v` as pairs, stored back.
-    let step = |wc: &mut [f64], vc: &[f64]| {
-        let new: [f64x2; 4] = std::array::from_fn(|q| pair(wc, q) - a * pair(vc, q));
-        for (o, p) in wc.chunks_exact_mut(2).zip(&new) {
-            o.copy_from_slice(p.as_array_ref());
-        }
-        new
-    };
-    let chunks = wh
-        .chunks_exact_mut(DOT_LANES)
-        .zip(vh.chunks_exact(DOT_LANES));
-    match u {
-        Some(u) => {
-            let (uh, ur) = u[..n].split_at(split);
-            for ((wc, vc), uc) in chunks.zip(uh.chunks_exact(DOT_LANES)) {
-                let new = step(wc, vc);
-                acc.add_pairs(&new, &std::array::from_fn(|q| pair(uc, q)));
-            }
-            acc.sum(wr, ur)
-        }
-        None => {
-            for (wc, vc) in chunks {
-                let new = step(wc, vc);
-                acc.add_pairs(&new, &new);
-            }
-            acc.sum(wr, wr)
-        }
-    }
-}
-
-/// `(wᵀw, wᵀv)` in one pass: the same numbers as two calls of [`dot`].
-#[inline]
-fn dot2(w: &[f64], v: &[f64]) -> (f64, f64) {
-    let n = w.len().min(v.len());
-    let (w, v) = (&w[..n], &v[..n]);
-    let (cw, cv) = (w.chunks_exact(DOT_LANES), v.chunks_exact(DOT_LANES));
-    let (rw, rv) = (cw.remainder(), cv.remainder());
-    let (mut ww, mut wv) = (DotAcc::default(), DotAcc::default());
-    for (x, y) in cw.zip(cv) {
-        ww.add(x, x);
-        wv.add(x, y);
-    }
-    (ww.sum(rw, rw), wv.sum(rw, rv))
-}
-
-#[inline]
-pub(crate) fn norm(a: &[f64]) -> f64 {
-    dot(a, a).sqrt()
-}
 
 /// The rotation `(c, s)` with `[c s; −s c] [a; b] = [r; 0]`.
 #[inline]
@@ -209,7 +82,24 @@ impl Gmres {
     /// The GMRES correction: given `r0 = b − A x` for the current `x`, adds the
     /// minimiser of `‖r0 − A d‖` over the Krylov space `K_k(A, r0)` to `x`
     /// (C/GMRES computes `r0` directly from function values, saving one `apply`).
+    ///
+    /// The vector passes run in the [`Portable`] arithmetic (the crate's `solve_with` takes
+    /// the arithmetic as a parameter).
     pub fn solve_from_residual<A: FnMut(&[f64], &mut [f64])>(
+        &mut self,
+        kmax: usize,
+        apply: A,
+        r0: &[f64],
+        x: &mut [f64],
+    ) -> GmresReport {
+        self.solve_with::<Portable, A>(kmax, apply, r0, x)
+    }
+
+    /// [`Gmres::solve_from_residual`] with the vector passes in the arithmetic `K`.
+    /// Always inlined, so that a caller compiled for AVX2 and FMA (the fused build of
+    /// [`super::cgmres::Cgmres::update`]) compiles the passes that way too.
+    #[inline(always)]
+    pub(crate) fn solve_with<K: Kernels, A: FnMut(&[f64], &mut [f64])>(
         &mut self,
         kmax: usize,
         mut apply: A,
@@ -219,7 +109,7 @@ impl Gmres {
         let n = x.len().min(self.n_max).min(r0.len());
         let kmax = kmax.min(self.kmax_max).min(n);
         let ld = self.kmax_max + 1; // leading dimension of `hess`
-        let beta = norm(&r0[..n]);
+        let beta = K::norm(&r0[..n]);
         let mut report = GmresReport {
             iterations: 0,
             initial_residual: beta,
@@ -229,9 +119,7 @@ impl Gmres {
             return report;
         }
         let inv_beta = 1.0 / beta;
-        for (v, r) in self.basis[..n].iter_mut().zip(&r0[..n]) {
-            *v = r * inv_beta;
-        }
+        K::scaled(&mut self.basis[..n], &r0[..n], inv_beta);
         self.g[..=kmax].fill(0.0);
         self.g[0] = beta;
         let mut m = 0;
@@ -246,12 +134,12 @@ impl Gmres {
             let (done, rest) = self.basis.split_at_mut((k + 1) * n);
             let w = &mut rest[..n];
             let col = &mut self.hess[k * ld..(k + 1) * ld];
-            let (w_norm2, mut hjk) = dot2(w, &done[..n]);
+            let (w_norm2, mut hjk) = K::dot2(w, &done[..n]);
             let w_norm = w_norm2.sqrt();
             for j in 0..=k {
                 col[j] = hjk;
                 let next = (j < k).then(|| &done[(j + 1) * n..(j + 2) * n]);
-                hjk = axpy_dot(w, col[j], &done[j * n..(j + 1) * n], next);
+                hjk = K::axpy_dot(w, col[j], &done[j * n..(j + 1) * n], next);
             }
             let h_next = hjk.sqrt();
             col[k + 1] = h_next;
@@ -277,10 +165,7 @@ impl Gmres {
                 break;
             }
             if k + 1 < kmax {
-                let inv = 1.0 / h_next;
-                for wi in w.iter_mut() {
-                    *wi *= inv;
-                }
+                K::scale(w, 1.0 / h_next);
             }
         }
         report.iterations = m;
@@ -293,12 +178,7 @@ impl Gmres {
             let d = self.hess[i * ld + i];
             self.y[i] = if d != 0.0 { s / d } else { 0.0 };
         }
-        for (j, vj) in self.basis.chunks_exact(n).take(m).enumerate() {
-            let yj = self.y[j];
-            for (xi, vi) in x[..n].iter_mut().zip(vj) {
-                *xi += yj * vi;
-            }
-        }
+        K::add_combination(&mut x[..n], &self.basis[..m * n], &self.y[..m]);
         report
     }
 }
@@ -345,45 +225,42 @@ mod tests {
         }
     }
 
-    /// The fused passes of the Gram–Schmidt step give the numbers of the separate
-    /// operations bit for bit, for every remainder length of the lanes.
-    #[test]
-    fn fused_passes_are_the_separate_operations_bit_for_bit() {
-        let mut rng = ChaCha8Rng::seed_from_u64(5);
-        for n in 0..40 {
-            let mut vec = || {
-                (0..n)
-                    .map(|_| rng.random_range(-2.0..2.0))
-                    .collect::<Vec<f64>>()
-            };
-            let (w, v, u) = (vec(), vec(), vec());
-            let alpha = 0.37;
-            assert_eq!(dot2(&w, &v), (dot(&w, &w), dot(&w, &v)), "n = {n}");
-            let mut separate = w.clone();
-            for (wi, vi) in separate.iter_mut().zip(&v) {
-                *wi -= alpha * vi;
+    /// Full GMRES (`kmax = n`) in the arithmetic `K` against an LU solve, on sizes
+    /// with every remainder of the fused passes' quadruples.
+    #[inline(always)]
+    fn check_full_gmres<K: Kernels>() {
+        for n in [24, 25, 26, 27, 40] {
+            let (a, b) = random_system(n, 7 + n as u64);
+            let exact = a.clone().lu().solve(&b).unwrap();
+            let mut g = Gmres::new(n, n);
+            let mut x = vec![0.3; n];
+            let mut r0 = vec![0.0; n];
+            matvec(&a)(&x, &mut r0);
+            for (r, bi) in r0.iter_mut().zip(b.iter()) {
+                *r = bi - *r;
             }
-            for next in [Some(u.as_slice()), None] {
-                let mut fused = w.clone();
-                let d = axpy_dot(&mut fused, alpha, &v, next);
-                assert_eq!(fused, separate, "n = {n}");
-                let expected = dot(&separate, next.unwrap_or(&separate));
-                assert_eq!(d.to_bits(), expected.to_bits(), "n = {n}");
-            }
+            let rep = g.solve_with::<K, _>(n, matvec(&a), &r0, &mut x);
+            let err = (DVector::from_column_slice(&x) - &exact).norm() / exact.norm();
+            assert!(err < 1e-12, "n = {n}: relative error {err:e}");
+            assert!(rep.residual < 1e-10 * rep.initial_residual, "n = {n}");
         }
     }
 
     #[test]
     fn full_gmres_matches_a_direct_solve() {
-        let n = 24;
-        let (a, b) = random_system(n, 7);
-        let exact = a.clone().lu().solve(&b).unwrap();
-        let mut g = Gmres::new(n, n);
-        let mut x = vec![0.3; n];
-        let rep = solve(&mut g, n, matvec(&a), b.as_slice(), &mut x);
-        let err = (DVector::from_column_slice(&x) - &exact).norm() / exact.norm();
-        assert!(err < 1e-12, "relative error {err:e}");
-        assert!(rep.residual < 1e-10 * rep.initial_residual);
+        check_full_gmres::<Portable>();
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn check_full_gmres_fused() {
+        check_full_gmres::<crate::solver::kernels::Fused>();
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn full_gmres_with_fused_passes_matches_a_direct_solve() {
+        crate::simd::run_where_fma(check_full_gmres_fused);
     }
 
     #[test]

@@ -11,6 +11,7 @@
 pub mod cgmres;
 pub mod gmres;
 pub mod guarded;
+pub mod kernels;
 pub mod sweep;
 
 use nalgebra::SVector;

@@ -22,7 +22,8 @@
 
 use nalgebra::SVector;
 
-use super::gmres::{norm, Gmres, GmresReport};
+use super::gmres::{Gmres, GmresReport};
+use super::kernels::{Kernels, Portable};
 use super::{OcpProblem, Stage, StageCache, Sweep};
 use crate::error::{require_positive, FieldError};
 
@@ -262,7 +263,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
         let dtau = self.horizon_at(t) / self.settings.steps as f64;
         self.problem
             .residual(&mut self.xs, t, dtau, x, &self.u, &mut self.f);
-        norm(&self.f)
+        Portable::norm(&self.f)
     }
 
     /// Initialization from the zero-horizon problem: solves
@@ -418,7 +419,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
                 *ut = ui + di;
             }
             problem.residual(xs, t0, dtau, x0, u_tmp, f_tmp);
-            let cres = norm(f_tmp);
+            let cres = Portable::norm(f_tmp);
             if cres >= res || cres.is_nan() {
                 break;
             }
@@ -467,7 +468,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
         } = self;
 
         problem.residual(xs, t, dtau, x, u, f);
-        let residual_now = norm(f);
+        let residual_now = Portable::norm(f);
         let mut dx = SVector::<f64, NX>::zeros();
         let u0 = SVector::<f64, NU>::from_column_slice(&u[..NU]);
         problem.state_eq(t, x, &u0, &mut dx, &mut StageCache::default());
