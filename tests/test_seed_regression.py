@@ -14,6 +14,12 @@ The two navigation pins were updated once more, for issue 12: the navigation fun
 powers for κ = 1 by multiplication and ``sqrt`` instead of ``powf``, which round
 differently. Against the pins before, in both arithmetics: |Δg_cd| ≤ 5.3e-15,
 |Δg_co| ≤ 3.6e-15, |ΔV_wc| ≤ 5.2e-14 (max |V_wc| 1.3).
+
+The two FMA RHC pins were updated again, for issue 12: the C/GMRES update of the FMA build
+runs GMRES's vector passes in AVX2 with fused multiply-adds (``solver/kernels.rs``), which
+round and sum in another order. Against the FMA pins before: |Δu| ≤ 5.1e-12 (rhc/constant,
+max |u| 3.3), |Δx| ≤ 3.1e-14, |Δg_co| ≤ 3.2e-14; rhc/navigation |Δu| ≤ 2.9e-26 (its u is
+itself ~1e-14). The portable pins did not move.
 """
 
 from __future__ import annotations
@@ -50,8 +56,8 @@ PINNED = {
 #: The RHC runs on the AVX2/FMA build of the seed problem's sweep (``_core.simd_path()``
 #: is ``"fma"``), which rounds ``a b + c`` once: |Δu| ≤ 1.9e-11 against the portable pins.
 PINNED_FMA = PINNED | {
-    "rhc/navigation": "e36a20cf769b23c681da8ad5eca8d9743f4d25021fd721e5a5922a3f2d8f0017",
-    "rhc/constant": "f4baf947fa80b591e09825192d34696cd8d731ed47514b09d087d4c551dbdc20",
+    "rhc/navigation": "2aea8e6bd7b0f2c17b01b680ef46d07b183b2d49bd7debd6bea380c436c574b3",
+    "rhc/constant": "fb2e0ead53ca9c276c3df236c2a775b527d43dc152e2d71697379a28bc933c08",
 }
 PINS = {"portable": PINNED, "fma": PINNED_FMA}
 

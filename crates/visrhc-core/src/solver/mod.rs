@@ -121,6 +121,16 @@ pub trait OcpProblem<const NX: usize, const NU: usize> {
         sweep.generic::<Self, NU>(self, t, dtau, x0, u, out);
     }
 
+    /// Whether [`OcpProblem::residual`] runs in the fused arithmetic of
+    /// [`crate::simd::Path::Fma`]. When it does (and the CPU has it),
+    /// [`cgmres::Cgmres::update`] runs its own vector passes that way too; otherwise in the
+    /// portable one. So a problem's numbers depend on the CPU only when its residual's
+    /// do. Default `false`.
+    #[inline]
+    fn fused(&self) -> bool {
+        false
+    }
+
     /// The zero-horizon solution at `(t, x)` (`H_u = 0` with `λ = ∂φ_T/∂x`) when the
     /// problem computes it itself; `None` (the default): [`cgmres::Cgmres::init`]'s
     /// Newton–GMRES from `u = 0` (exact for an affine `H_u`, as the unconstrained RHC's).

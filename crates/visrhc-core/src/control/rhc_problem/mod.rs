@@ -372,7 +372,7 @@ impl OcpProblem<12, 12> for RhcProblem {
     const SWEEP_SCRATCH: usize = lanes::STEP_SCRATCH;
 
     /// The static target's sweep fused on lanes (the private `lanes::residual`): with
-    /// fused multiply-adds where [`crate::simd::fused`] says so, else bitwise the generic
+    /// fused multiply-adds where [`OcpProblem::fused`] says so, else bitwise the generic
     /// sweep. With a held target, the generic sweep.
     #[inline]
     fn residual(
@@ -384,18 +384,25 @@ impl OcpProblem<12, 12> for RhcProblem {
         u: &[f64],
         out: &mut [f64],
     ) {
+        let (k, rho) = (&self.lanes, self.weights.rho);
+        #[cfg(target_arch = "x86_64")]
+        if self.fused() {
+            // SAFETY: `fused()` holds only where `simd::fused()` does: the CPU has AVX2
+            // and FMA.
+            return unsafe { lanes::residual_fma(k, rho, sweep.scratch(), dtau, z0, u, out) };
+        }
         match &self.target {
-            None => {
-                let (k, rho, scratch) = (&self.lanes, self.weights.rho, sweep.scratch());
-                #[cfg(target_arch = "x86_64")]
-                if crate::simd::fused() {
-                    // SAFETY: `fused()` is true only where the CPU has AVX2 and FMA.
-                    return unsafe { lanes::residual_fma(k, rho, scratch, dtau, z0, u, out) };
-                }
-                lanes::residual::<lanes::Plain>(k, rho, scratch, dtau, z0, u, out)
-            }
+            None => lanes::residual::<lanes::Plain>(k, rho, sweep.scratch(), dtau, z0, u, out),
             Some(_) => sweep.generic::<Self, 12>(self, t, dtau, z0, u, out),
         }
+    }
+
+    /// The one answer to which arithmetic [`OcpProblem::residual`] takes, so that the
+    /// solver's passes follow it: fused for the static target where
+    /// [`crate::simd::fused`] says so.
+    #[inline]
+    fn fused(&self) -> bool {
+        self.target.is_none() && crate::simd::fused()
     }
 
     #[inline]

@@ -445,7 +445,32 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
     /// Allocates nothing,
     /// never panics; a non-finite `x` gives a non-finite residual (and leaves `U`
     /// non-finite: call [`Cgmres::init`] again).
+    ///
+    /// When the problem's residual is fused ([`OcpProblem::fused`]), the update is the
+    /// build of itself compiled for AVX2 and FMA, with GMRES's vector passes in the
+    /// fused arithmetic ([`super::kernels`]); otherwise the portable one.
     pub fn update(&mut self, t: f64, x: &SVector<f64, NX>) -> CgmresReport {
+        #[cfg(target_arch = "x86_64")]
+        if self.problem.fused() && crate::simd::fused() {
+            // SAFETY: `simd::fused()` is true only where the CPU has AVX2 and FMA.
+            return unsafe { self.update_fused(t, x) };
+        }
+        self.update_with::<Portable>(t, x)
+    }
+
+    /// [`Cgmres::update`] compiled for AVX2 and FMA, with the fused vector passes.
+    ///
+    /// # Safety
+    /// Only where the CPU has AVX2 and FMA ([`crate::simd::fused`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn update_fused(&mut self, t: f64, x: &SVector<f64, NX>) -> CgmresReport {
+        self.update_with::<super::kernels::Fused>(t, x)
+    }
+
+    /// The update with the vector passes in the arithmetic `K`.
+    #[inline(always)]
+    fn update_with<K: Kernels>(&mut self, t: f64, x: &SVector<f64, NX>) -> CgmresReport {
         let s = self.settings;
         let h = s.fd_step;
         let n = s.steps as f64;
@@ -468,7 +493,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
         } = self;
 
         problem.residual(xs, t, dtau, x, u, f);
-        let residual_now = Portable::norm(f);
+        let residual_now = K::norm(f);
         let mut dx = SVector::<f64, NX>::zeros();
         let u0 = SVector::<f64, NU>::from_column_slice(&u[..NU]);
         problem.state_eq(t, x, &u0, &mut dx, &mut StageCache::default());
@@ -482,7 +507,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
         for ((r, fi), fti) in r0.iter_mut().zip(f.iter()).zip(f_tmp.iter()) {
             *r = (inv_h - s.zeta) * fi - fti * inv_h;
         }
-        let g: GmresReport = gmres.solve_from_residual(
+        let g: GmresReport = gmres.solve_with::<K, _>(
             s.kmax,
             |v, out| {
                 for ((ut, ui), vi) in u_tmp.iter_mut().zip(u.iter()).zip(v) {
