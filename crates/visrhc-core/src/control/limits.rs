@@ -95,7 +95,7 @@ pub struct TwistLimits {
 }
 
 /// `ψ(s) = s/√(1 − s²)`, continued linearly past `|s| = S0`; and `ψ'(s)`.
-#[inline]
+#[inline(always)]
 fn psi(s: f64) -> (f64, f64) {
     let a = s.abs();
     if a <= S0 {
@@ -125,7 +125,7 @@ fn unit_barrier(a: f64) -> f64 {
 }
 
 /// `(ψ(s)/s, ψ'(s))` for `s ≥ 0` (`ψ(s)/s = 1/√(1 − s²)` inside, 1 at `s = 0`).
-#[inline]
+#[inline(always)]
 fn psi_over_s(s: f64) -> (f64, f64) {
     if s <= S0 {
         let w = 1.0 - s * s;
@@ -138,7 +138,7 @@ fn psi_over_s(s: f64) -> (f64, f64) {
 }
 
 /// `v` (`block = 0`) or `ω` (`block = 1`) of a twist.
-#[inline]
+#[inline(always)]
 fn block(y: &Twist, b: usize) -> Vector3<f64> {
     Vector3::new(y[3 * b], y[3 * b + 1], y[3 * b + 2])
 }
@@ -270,7 +270,7 @@ impl TwistLimits {
     }
 
     /// `∇P(y)` alone (the hot path of `H_u`): what [`Self::barrier_derivatives`] gives first.
-    #[inline]
+    #[inline(always)]
     pub fn barrier_gradient(&self, y: &Twist) -> Twist {
         let r = self.dummy_weight;
         let mut g = Twist::zeros();

@@ -53,11 +53,11 @@
 
 use nalgebra::{Matrix6, SVector, Vector6};
 
-use super::{HeldTarget, RhcProblem, Vector12};
+use super::{lanes, HeldTarget, RhcProblem, Vector12};
 use crate::control::limits::TwistLimits;
 use crate::control::CostWeights;
 use crate::lie::{Pose, Twist};
-use crate::solver::{OcpProblem, Stage, StageCache};
+use crate::solver::{OcpProblem, Stage, StageCache, Sweep};
 
 /// The affine map `V_wc = A u_c + b` of eq. 28 at the present sample (module doc).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -78,14 +78,14 @@ struct DriftingMap {
 }
 
 impl DriftingMap {
-    #[inline]
+    #[inline(always)]
     fn apply(&self, t: f64, u: &Vector12) -> Twist {
         let dt = t - self.t0;
         let uc = u.fixed_rows::<6>(0);
         self.at.a * uc + self.at.b + (self.a_dot * uc + self.b_dot) * dt
     }
 
-    #[inline]
+    #[inline(always)]
     fn a(&self, t: f64) -> Matrix6<f64> {
         self.at.a + self.a_dot * (t - self.t0)
     }
@@ -215,13 +215,29 @@ impl BoundedRhcProblem {
         self.inner.stage_cost(z, u) + self.limits.barrier(&self.map.apply(t, u))
     }
 
-    /// `H_u += [A(t)ᵀ ∇P(y); 0]`.
-    #[inline]
+    /// `H_u += [A(t)ᵀ ∇P(y); 0]`. Always inlined, as the functions it calls, into the
+    /// sweep's loop over the stages (out of line they took ~13 % more instructions).
+    #[inline(always)]
     fn add_bound_terms(&self, t: f64, u: &Vector12, hu: &mut Vector12) {
         let g = self.limits.barrier_gradient(&self.map.apply(t, u));
         let atg = self.map.a(t).tr_mul(&g);
         for k in 0..6 {
             hu[k] += atg[k];
+        }
+    }
+
+    /// `F_i += [A(t_i)ᵀ ∇P; 0]` for each stage `i` of `F` (`out`), `t_i = t + i Δτ`: the
+    /// bound terms of [`OcpProblem::residual`], as [`Self::hx_hu`] adds them.
+    #[inline(always)]
+    fn add_stage_bound_terms(&self, t: f64, dtau: f64, u: &[f64], out: &mut [f64]) {
+        for (i, (ui, oi)) in u.chunks_exact(12).zip(out.chunks_exact_mut(12)).enumerate() {
+            let mut hu = Vector12::from_column_slice(oi);
+            self.add_bound_terms(
+                t + i as f64 * dtau,
+                &Vector12::from_column_slice(ui),
+                &mut hu,
+            );
+            oi.copy_from_slice(hu.as_slice());
         }
     }
 
@@ -307,6 +323,34 @@ impl BoundedRhcProblem {
 }
 
 impl OcpProblem<12, 12> for BoundedRhcProblem {
+    const SWEEP_SCRATCH: usize = RhcProblem::SWEEP_SCRATCH;
+
+    /// With a static target, the unconstrained problem's sweep fused on lanes in the
+    /// portable arithmetic, plus each stage's bound terms, `F_i = H_u⁰ + [A(t_i)ᵀ ∇P; 0]`:
+    /// the bounds do not enter `H_x` (module doc), so the costates are the unconstrained
+    /// ones, and this is the generic sweep over [`Self::hx_hu`] to the bit (tested). Not
+    /// the fused multiply-adds of the unconstrained problem's own residual: near an active
+    /// bound the closed loop amplifies a change of rounding (1e-16) to 1e-2 in `u` within
+    /// 0.15 s (`seed_bounded`, constant desired motion), so the bounded RHC keeps one set
+    /// of numbers on every CPU. With a held target, the generic sweep.
+    #[inline(always)]
+    fn residual(
+        &self,
+        sweep: &mut Sweep<12>,
+        t: f64,
+        dtau: f64,
+        z0: &Vector12,
+        u: &[f64],
+        out: &mut [f64],
+    ) {
+        if self.inner.target.is_some() {
+            return sweep.generic::<Self, 12>(self, t, dtau, z0, u, out);
+        }
+        let (k, rho) = (&self.inner.lanes, self.inner.weights.rho);
+        lanes::residual::<lanes::Plain>(k, rho, sweep.scratch(), dtau, z0, u, out);
+        self.add_stage_bound_terms(t, dtau, u, out);
+    }
+
     #[inline]
     fn state_eq(
         &self,

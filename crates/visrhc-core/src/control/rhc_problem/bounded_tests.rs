@@ -414,3 +414,45 @@ fn norm_bound_zero_horizon_matches_the_one_dimensional_closed_form() {
         assert!(u[k].abs() < 1e-15, "u[{k}] = {}", u[k]);
     }
 }
+
+/// The bounded problem's residual (the unconstrained sweep fused on lanes plus each
+/// stage's bound terms) against the generic sweep over its `hx_hu`: the same numbers bit
+/// for bit on every CPU (the portable lanes, whatever `simd::fused` says), static target
+/// or held, on a drifting command map, so that `A(t_i)` differs stage by stage.
+#[test]
+fn residual_is_the_generic_sweep_bit_for_bit() {
+    use crate::solver::Sweep;
+    let mut rng = ChaCha8Rng::seed_from_u64(17);
+    for case in 0..24 {
+        let mut p = problem(&mut rng, case % 4 == 3);
+        let g_cd = Pose::from_parts(v3(&mut rng, 0.5), v3(&mut rng, 1.5));
+        let (at, bt) = (p.command_map().a, p.command_map().b);
+        let next = CommandMap::new(&g_cd, &twist(&mut rng, 0.05), &twist(&mut rng, 0.05));
+        // A map 5 % of the way to another one, 0.1 s later: rates of order 0.5 1/s.
+        p.set_command_map(
+            0.1,
+            CommandMap {
+                a: at + (next.a - at) * 0.05,
+                b: bt + (next.b - bt) * 0.05,
+            },
+        );
+        let steps = 1 + case % 10;
+        let dtau = rng.random_range(1e-3..0.02);
+        let u: Vec<f64> = (0..steps)
+            .flat_map(|_| input_inside(&mut rng, &p, 0.6).as_slice().to_vec())
+            .collect();
+        let z = state(&mut rng);
+        let (own, generic) = {
+            let n = steps * 12;
+            let mut sweep = Sweep::new(steps, BoundedRhcProblem::SWEEP_SCRATCH);
+            let (mut own, mut generic) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+            sweep.generic::<BoundedRhcProblem, 12>(&p, 0.1, dtau, &z, &u, &mut generic);
+            p.residual(&mut sweep, 0.1, dtau, &z, &u, &mut own);
+            (own, generic)
+        };
+        assert!(generic.iter().all(|x| x.is_finite()), "case {case}");
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&own), bits(&generic), "case {case}");
+        assert!(!p.fused());
+    }
+}
