@@ -291,7 +291,9 @@ mod fused {
 
     /// A pass over `nq` quadruples that accumulates `M` dot products
     /// at once, each into its own [`Acc`]: `step(q)` gives the `M` products to add for
-    /// quadruple `q`. Written out by chunks of four quadruples so that the accumulators
+    /// quadruple `q`, called once for each `q < nq` (the callers' `get_unchecked` rely
+    /// on it: with checked indexing LLVM kept a bounds check per quadruple, a third of
+    /// a pass's instructions). Written out by chunks of four quadruples so that the accumulators
     /// stay in registers (indexed by `q mod 4` they were kept in memory: one
     /// store-to-load chain per pass).
     #[inline(always)]
@@ -351,7 +353,11 @@ mod fused {
             let n = a.len().min(b.len());
             let ((aq, ar), (bq, br)) = (quads(&a[..n]), quads(&b[..n]));
             let bq = &bq[..aq.len()];
-            let [acc] = accumulate(aq.len(), |q| [(load(&aq[q]), load(&bq[q]))]);
+            let [acc] = accumulate(aq.len(), |q| {
+                // SAFETY: `accumulate` passes `q < aq.len() = bq.len()`.
+                let (x, y) = unsafe { (aq.get_unchecked(q), bq.get_unchecked(q)) };
+                [(load(x), load(y))]
+            });
             acc.sum(ar, br)
         }
 
@@ -361,8 +367,9 @@ mod fused {
             let ((wq, wr), (vq, vr)) = (quads(&w[..n]), quads(&v[..n]));
             let vq = &vq[..wq.len()];
             let [ww, wv] = accumulate(wq.len(), |q| {
-                let x = load(&wq[q]);
-                [(x, x), (x, load(&vq[q]))]
+                // SAFETY: `accumulate` passes `q < wq.len() = vq.len()`.
+                let (x, y) = unsafe { (load(wq.get_unchecked(q)), vq.get_unchecked(q)) };
+                [(x, x), (x, load(y))]
             });
             (ww.sum(wr, wr), wv.sum(wr, vr))
         }
@@ -378,16 +385,23 @@ mod fused {
             }
             let a = splat(alpha);
             let nq = wq.len();
+            // Called by `accumulate` only, which passes `q < nq = wq.len() = vq.len()`.
             let mut step = |q: usize| {
-                let new = fnmadd(a, load(&vq[q]), load(&wq[q]));
-                store(&mut wq[q], new);
+                // SAFETY: `q < nq` (above).
+                let (vi, wi) = unsafe { (vq.get_unchecked(q), wq.get_unchecked_mut(q)) };
+                let new = fnmadd(a, load(vi), load(wi));
+                store(wi, new);
                 new
             };
             match u {
                 Some(u) => {
                     let (uq, ur) = quads(&u[..n]);
                     let uq = &uq[..nq];
-                    let [acc] = accumulate(nq, |q| [(step(q), load(&uq[q]))]);
+                    let [acc] = accumulate(nq, |q| {
+                        // SAFETY: `q < nq = uq.len()` (above).
+                        let ui = unsafe { uq.get_unchecked(q) };
+                        [(step(q), load(ui))]
+                    });
                     acc.sum(wr, ur)
                 }
                 None => {
