@@ -104,19 +104,101 @@ def test_a_worker_killed_mid_study_loses_nothing(tmp_path) -> None:
     with lc, distributed.Client(lc, set_as_default=False) as client:
 
         def kill_one(done: int, total: int, index: int) -> None:
+            """Kills a worker with a chunk to lose, running or finished and not yet taken; at
+            the next chunk when at this moment none has one."""
             if killed:
                 return
             busy = [w for w, keys in client.processing().items() if keys]
-            assert busy, "no worker had a chunk to lose"
-            pid = client.run(os.getpid, workers=[busy[0]])[busy[0]]
+            holding = [w for w, keys in client.has_what().items() if keys]
+            if not busy + holding:
+                return
+            target = (busy + holding)[0]
+            pid = client.run(os.getpid, workers=[target])[target]
             os.kill(pid, signal.SIGKILL)
             killed.append(pid)
 
-        report = engine.run_study(spec.study(3), tmp_path / "s", scheduler=lc.scheduler_address, on_chunk=kill_one,
+        # Chunks of one run: twelve chances for the callback to find a chunk to lose.
+        report = engine.run_study(spec.study(1), tmp_path / "s", scheduler=lc.scheduler_address, on_chunk=kill_one,
                                   echo=None)
     assert len(killed) == 1 and not psutil.pid_exists(killed[0])
-    assert report.computed == 4
+    assert report.computed == 12
     assert canonical(report.records()) == direct(spec)
+
+
+class _Future:
+    """A stand-in for a ``distributed.Future`` whose status runs through ``statuses``: the
+    next one each time it is added back to ``as_completed``."""
+
+    def __init__(self, i: int, statuses: list[str]):
+        self.i, self.statuses, self.added = i, statuses, 0
+
+    @property
+    def status(self) -> str:
+        return self.statuses[min(self.added - 1, len(self.statuses) - 1)]
+
+    def result(self) -> int:
+        assert self.status == "finished"
+        return 10 * self.i
+
+    def exception(self) -> None:
+        return None
+
+    def release(self) -> None:
+        pass
+
+
+class _AsCompleted:
+    def __init__(self, loop=None):
+        self.queue: list[_Future] = []
+
+    def add(self, f: _Future) -> None:
+        f.added += 1
+        self.queue.append(f)
+
+    def __iter__(self):
+        while self.queue:
+            yield self.queue.pop(0)
+
+
+class _Conn:
+    def __init__(self, statuses: dict[int, list[str]]):
+        self.statuses, self.submitted, self.cancelled = statuses, [], []
+        self.client = self
+        self.loop = None
+
+    def submit(self, fn, i, key, pure, retries):
+        self.submitted.append(i)
+        return _Future(i, self.statuses.get(i, ["finished"]))
+
+    def cancel(self, futures, force):
+        self.cancelled += [f.i for f in futures]
+
+    def threads(self) -> int:
+        return 1
+
+
+def _drive(conn: _Conn, monkeypatch) -> dict[int, int]:
+    monkeypatch.setattr(engine, "_distributed", lambda: type("D", (), {"as_completed": _AsCompleted}))
+    got: dict[int, int] = {}
+    engine._drive(conn, None, lambda i: (i,), range(6), "campaign", got.__setitem__, 2, lambda i: f"chunk {i}")
+    return got
+
+
+def test_a_chunk_whose_result_was_lost_after_it_finished_is_awaited_again_not_failed(monkeypatch) -> None:
+    """The race behind a killed worker: ``as_completed`` yields a finished chunk whose result
+    the scheduler has just lost with its worker (status ``lost``, then ``pending`` while it is
+    computed again). The engine waits for it again; it is submitted once and kept once."""
+    conn = _Conn({1: ["lost", "finished"], 4: ["pending", "lost", "finished"]})
+    assert _drive(conn, monkeypatch) == {i: 10 * i for i in range(6)}
+    assert sorted(conn.submitted) == list(range(6)) and conn.cancelled == []
+
+
+@pytest.mark.parametrize("status", ["error", "cancelled"])
+def test_a_chunk_that_errs_or_is_cancelled_still_stops_the_study(monkeypatch, status: str) -> None:
+    conn = _Conn({2: [status]})
+    with pytest.raises(engine.ChunkFailed, match="chunk 2 failed"):
+        _drive(conn, monkeypatch)
+    assert 2 not in conn.cancelled and conn.cancelled  # the rest in flight was cancelled
 
 
 def _free_port() -> int:

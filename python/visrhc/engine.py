@@ -404,6 +404,13 @@ def _drive(
         refill()
         for fut in completed:
             i = in_flight.pop(fut)
+            if fut.status in ("lost", "pending"):
+                # Finished, then its result was lost with the worker that held it before we
+                # took it (a worker killed mid study): the scheduler computes it again for
+                # this future, so wait for it again rather than report a failure.
+                in_flight[fut] = i
+                completed.add(fut)
+                continue
             if fut.status != "finished":
                 try:
                     exc = fut.exception()
