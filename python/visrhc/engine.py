@@ -29,11 +29,12 @@ which chunks finish; records are always read back in run order.
 arrives (:mod:`visrhc.store`, atomic), so a rerun of the same study resumes with the missing
 chunks only. A worker process that dies (SIGKILL, out of memory) loses nothing: the
 scheduler reruns its task on another worker (the nanny of a LocalCluster also restarts the
-process). A task that *raises* is a bug or a bad input, not bad luck: the study stops with
-:class:`ChunkFailed` (an :class:`EngineError`) naming the chunk, keeping the finished
-chunks. Ctrl-C (SIGINT) stops promptly: queued chunks are cancelled, the LocalCluster's
-processes are ended, finished chunks stay, and :class:`StudyInterrupted` (a
-``KeyboardInterrupt``) is raised.
+process), and a finished result that it held before the driver took it is computed again
+(its future turns ``lost``, and the driver waits for it again). A task that *raises* is a
+bug or a bad input, not bad luck: the study stops with :class:`ChunkFailed` (an
+:class:`EngineError`) naming the chunk, keeping the finished chunks. Ctrl-C (SIGINT) stops
+promptly: queued chunks are cancelled, the LocalCluster's processes are ended, finished
+chunks stay, and :class:`StudyInterrupted` (a ``KeyboardInterrupt``) is raised.
 
 *Flow control.* At most ``max_in_flight`` chunks (default: two per worker thread, at least
 four) are submitted at a time and more follow as results arrive: the scheduler's memory and
