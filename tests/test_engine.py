@@ -110,9 +110,10 @@ def test_a_worker_killed_mid_study_loses_nothing(tmp_path) -> None:
                 return
             busy = [w for w, keys in client.processing().items() if keys]
             holding = [w for w, keys in client.has_what().items() if keys]
-            if not busy + holding:
+            candidates = busy + holding
+            if not candidates:
                 return
-            target = (busy + holding)[0]
+            target = candidates[0]
             pid = client.run(os.getpid, workers=[target])[target]
             os.kill(pid, signal.SIGKILL)
             killed.append(pid)

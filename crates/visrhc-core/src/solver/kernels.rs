@@ -10,8 +10,9 @@
 //! Each pass sums in a fixed order that depends only on the length, so either
 //! arithmetic is deterministic. Over the 120 unknowns of the seed problem an update runs
 //! about 30 of these passes: on the seed's closed loop the fused ones took the
-//! instructions of an update outside its evaluations of `F` from 20.6k to 12.3k
-//! (callgrind), and its p50 from 4.55 µs to 3.95 µs (README, "Speed").
+//! instructions of an update outside its evaluations of `F` from 20.6k to 12.3k, and
+//! 10.1k once their quadruples were indexed unchecked (callgrind), and its p50 from
+//! 4.55 µs to 3.95 µs (README, "Speed").
 
 use wide::f64x2;
 

@@ -215,14 +215,15 @@ impl BoundedRhcProblem {
         self.inner.stage_cost(z, u) + self.limits.barrier(&self.map.apply(t, u))
     }
 
-    /// `H_u += [A(t)ᵀ ∇P(y); 0]`. Always inlined, as the functions it calls, into the
-    /// sweep's loop over the stages (out of line they took ~13 % more instructions).
+    /// `H_u += [A(t)ᵀ ∇P(y); 0]` (`hu` one stage's 12 entries). Always inlined, as the
+    /// functions it calls, into the sweep's loop over the stages (out of line they took
+    /// ~13 % more instructions).
     #[inline(always)]
-    fn add_bound_terms(&self, t: f64, u: &Vector12, hu: &mut Vector12) {
+    fn add_bound_terms(&self, t: f64, u: &Vector12, hu: &mut [f64]) {
         let g = self.limits.barrier_gradient(&self.map.apply(t, u));
         let atg = self.map.a(t).tr_mul(&g);
-        for k in 0..6 {
-            hu[k] += atg[k];
+        for (h, a) in hu.iter_mut().zip(atg.iter()) {
+            *h += a;
         }
     }
 
@@ -231,13 +232,7 @@ impl BoundedRhcProblem {
     #[inline(always)]
     fn add_stage_bound_terms(&self, t: f64, dtau: f64, u: &[f64], out: &mut [f64]) {
         for (i, (ui, oi)) in u.chunks_exact(12).zip(out.chunks_exact_mut(12)).enumerate() {
-            let mut hu = Vector12::from_column_slice(oi);
-            self.add_bound_terms(
-                t + i as f64 * dtau,
-                &Vector12::from_column_slice(ui),
-                &mut hu,
-            );
-            oi.copy_from_slice(hu.as_slice());
+            self.add_bound_terms(t + i as f64 * dtau, &Vector12::from_column_slice(ui), oi);
         }
     }
 
@@ -373,7 +368,7 @@ impl OcpProblem<12, 12> for BoundedRhcProblem {
     #[inline(always)]
     fn hx_hu(&self, s: &Stage<12, 12>, hx: &mut Vector12, hu: &mut Vector12) {
         self.inner.hx_hu(s, hx, hu);
-        self.add_bound_terms(s.t, s.u, hu);
+        self.add_bound_terms(s.t, s.u, hu.as_mut_slice());
     }
 
     /// The bounded zero-horizon optimum ([`BoundedRhcProblem::zero_horizon`]), which
