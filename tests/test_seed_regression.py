@@ -20,6 +20,13 @@ runs GMRES's vector passes in AVX2 with fused multiply-adds (``solver/kernels.rs
 round and sum in another order. Against the FMA pins before: |Δu| ≤ 5.1e-12 (rhc/constant,
 max |u| 3.3), |Δx| ≤ 3.1e-14, |Δg_co| ≤ 3.2e-14; rhc/navigation |Δu| ≤ 2.9e-26 (its u is
 itself ~1e-14). The portable pins did not move.
+
+The four RHC pins were updated again, for issue 12: the RHC's C/GMRES update differences its
+products with F_U from the right-hand side's base point F(U + h U̇, x_h, t_h) instead of a
+third one (``OcpProblem::shared_base_point``, kmax + 2 evaluations of F instead of
+kmax + 3). Against the pins before: |Δu| ≤ 1.8e-11 (FMA) and 2.4e-11 (portable) on
+rhc/constant (max |u| 3.3), where halving h moves u by 5.5e-7; |Δx| ≤ 1.2e-13,
+|Δg_co| ≤ 1.2e-13; rhc/navigation |Δu| ≤ 3.3e-26, its x and g_co unchanged to the bit.
 """
 
 from __future__ import annotations
@@ -48,16 +55,16 @@ CHANNELS = (
 RENAMED = {"phi": "nav_phi"}
 
 PINNED = {
-    "rhc/navigation": "151c76aefeb526439e36be40e2e0364e68a57d4ebcc06bec51467a0a036ab0e5",
-    "rhc/constant": "33572b7f47e2b271bd82a7fb2b6e539dfb1a208983c2f10ac647cc4acdb0b96f",
+    "rhc/navigation": "f97b068c024d87fc70cf2cd89cb283dd067bf373ec8af9006bc6d9c2f56827eb",
+    "rhc/constant": "c1e30e0f4ccdbfa5e0e7ae22ebab609397f48dd65c9b190d8ec323f56ec20ea1",
     "passivity/navigation": "e83b0abebbe0e045d3fc3c930a34441fdcda3bb14ece352ce14ebc889eb0b071",
     "passivity/constant": "635608bd5580a24cab87263d97b6a60dd35dca300baa9cdf08fe20f051918c91",
 }
 #: The RHC runs on the AVX2/FMA build of the seed problem's sweep (``_core.simd_path()``
 #: is ``"fma"``), which rounds ``a b + c`` once: |Δu| ≤ 1.9e-11 against the portable pins.
 PINNED_FMA = PINNED | {
-    "rhc/navigation": "2aea8e6bd7b0f2c17b01b680ef46d07b183b2d49bd7debd6bea380c436c574b3",
-    "rhc/constant": "fb2e0ead53ca9c276c3df236c2a775b527d43dc152e2d71697379a28bc933c08",
+    "rhc/navigation": "7049fff12e5fae13e4be60b803a2882b25187e65571345914908aa93a20470a4",
+    "rhc/constant": "1d541b478c842d3f037f0df330ae4e40f982e55e5640eb8917ec8c55b4cb67ea",
 }
 PINS = {"portable": PINNED, "fma": PINNED_FMA}
 

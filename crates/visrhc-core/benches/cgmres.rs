@@ -90,7 +90,8 @@ fn bench(c: &mut Criterion) {
 
 /// One evaluation of `F(U, x, t)` (forward pass, costate sweep, `H_u`) on the seed
 /// problem, N = 10, at the prediction states of the closed loop: the unit an update
-/// spends `kmax + 3 = 8` of (the anchor times autogenu's the same way).
+/// spends `kmax + 2 = 7` of (`OcpProblem::shared_base_point`; autogenu's spends
+/// `kmax + 3 = 8`, and the anchor times its F the same way).
 fn bench_residual(c: &mut Criterion) {
     use visrhc_core::control::rhc_problem::{prediction_state, RhcProblem};
     use visrhc_core::solver::{OcpProblem, Sweep};

@@ -1,12 +1,14 @@
-//! The seed paper's camera and feature points, and cost weights with every entry
-//! distinct, shared by the unit tests
+//! The seed paper's camera and feature points, cost weights with every entry
+//! distinct, and a problem wrapper that picks C/GMRES's base point, shared by the unit
+//! tests
 //! (integration tests and benches cannot see `cfg(test)` items and keep their own).
 
-use nalgebra::Vector3;
+use nalgebra::{SVector, Vector3};
 
 use crate::camera::{Camera, FeatureModel};
 use crate::control::CostWeights;
 use crate::error_system::Vector12;
+use crate::solver::{OcpProblem, Stage, StageCache, Sweep};
 
 /// The seed camera: focal length λ = 8 mm, image plane ±2.3 mm × ±2.6 mm.
 pub(crate) fn seed_camera() -> Camera {
@@ -44,5 +46,64 @@ pub(crate) fn uneven_weights() -> CostWeights {
             1.0, 0.5, 2.0, 1.5, 0.8, 1.2, 0.9, 1.1, 3.0, 0.7, 1.3, 2.5,
         ]),
         rho: 7.5,
+    }
+}
+
+/// A problem `P` with the base point of C/GMRES's products with `F_U` chosen by the test
+/// (`shared`: [`OcpProblem::shared_base_point`]), counting its evaluations of `F`.
+pub(crate) struct BasePoint<P> {
+    pub inner: P,
+    pub shared: bool,
+    pub evaluations: std::cell::Cell<usize>,
+}
+
+impl<P> BasePoint<P> {
+    pub fn new(inner: P, shared: bool) -> Self {
+        Self {
+            inner,
+            shared,
+            evaluations: std::cell::Cell::new(0),
+        }
+    }
+}
+
+impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> OcpProblem<NX, NU> for BasePoint<P> {
+    fn state_eq(
+        &self,
+        t: f64,
+        x: &SVector<f64, NX>,
+        u: &SVector<f64, NU>,
+        out: &mut SVector<f64, NX>,
+        cache: &mut StageCache,
+    ) {
+        self.inner.state_eq(t, x, u, out, cache);
+    }
+    fn terminal_grad(&self, t: f64, x: &SVector<f64, NX>, out: &mut SVector<f64, NX>) {
+        self.inner.terminal_grad(t, x, out);
+    }
+    fn hx_hu(&self, s: &Stage<NX, NU>, hx: &mut SVector<f64, NX>, hu: &mut SVector<f64, NU>) {
+        self.inner.hx_hu(s, hx, hu);
+    }
+    const SWEEP_SCRATCH: usize = P::SWEEP_SCRATCH;
+    fn residual(
+        &self,
+        sweep: &mut Sweep<NX>,
+        t: f64,
+        dtau: f64,
+        x0: &SVector<f64, NX>,
+        u: &[f64],
+        out: &mut [f64],
+    ) {
+        self.evaluations.set(self.evaluations.get() + 1);
+        self.inner.residual(sweep, t, dtau, x0, u, out);
+    }
+    fn fused(&self) -> bool {
+        self.inner.fused()
+    }
+    fn shared_base_point(&self) -> bool {
+        self.shared
+    }
+    fn zero_horizon(&self, t: f64, x: &SVector<f64, NX>) -> Option<SVector<f64, NU>> {
+        self.inner.zero_horizon(t, x)
     }
 }

@@ -131,6 +131,19 @@ pub trait OcpProblem<const NX: usize, const NU: usize> {
         false
     }
 
+    /// Whether [`cgmres::Cgmres::update`] may difference its products with `F_U` from
+    /// `F(U + h U̇, x_h, t_h)`, the evaluation its right-hand side needs anyway, instead
+    /// of from a third one, `F(U, x_h, t_h)`: `kmax + 2` evaluations of `F` per update
+    /// instead of `kmax + 3`. The operator is then `F_U` at `U + h U̇` instead of at `U`,
+    /// a shift of `h U̇`; the warm start's residual keeps the three-point cancellation,
+    /// so the shift reaches `U̇` only through GMRES's correction `U̇ − U̇_prev`, as a term
+    /// of order `h ‖U̇‖ ‖U̇ − U̇_prev‖`. Default `false`: a problem with a stiff term
+    /// (the bounded RHC's barrier) loses agreement with its exact optimum that way.
+    #[inline]
+    fn shared_base_point(&self) -> bool {
+        false
+    }
+
     /// The zero-horizon solution at `(t, x)` (`H_u = 0` with `λ = ∂φ_T/∂x`) when the
     /// problem computes it itself; `None` (the default): [`cgmres::Cgmres::init`]'s
     /// Newton–GMRES from `u = 0` (exact for an affine `H_u`, as the unconstrained RHC's).

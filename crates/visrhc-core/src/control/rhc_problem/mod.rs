@@ -405,6 +405,14 @@ impl OcpProblem<12, 12> for RhcProblem {
         self.target.is_none() && crate::simd::fused()
     }
 
+    /// The products with `F_U` difference from the right-hand side's base point
+    /// (`kmax + 2` evaluations of `F`): the problem is smooth, and on the seed runs `u`
+    /// moves by less than halving or doubling `h` moves it (README, Speed).
+    #[inline]
+    fn shared_base_point(&self) -> bool {
+        true
+    }
+
     #[inline]
     fn terminal_grad(&self, _t: f64, z: &Vector12, out: &mut Vector12) {
         *out = error_vector_of(z) * self.weights.rho;

@@ -500,3 +500,54 @@ fn zero_horizon_solution_with_a_moving_target_is_the_clf_law() {
     let d = (c.first_input() - uk).norm();
     assert!(d < 1e-12 * (1.0 + uk.norm()), "{d:e}");
 }
+
+/// The RHC's products with `F_U` from the right-hand side's base point (`kmax + 2`
+/// evaluations of `F`) against Ohtsuka's third one (`kmax + 3`), over 2 s of a closed
+/// loop (the model as the plant) from large rotation errors, with a static and a held
+/// target: `u` moves far less than halving the forward-difference step `h` moves it,
+/// the scale of the forward differences' own error.
+#[test]
+fn the_shared_base_point_moves_u_far_less_than_halving_h() {
+    use crate::test_fixtures::BasePoint;
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    let settings = CgmresSettings::default();
+    let half_h = CgmresSettings {
+        fd_step: settings.fd_step / 2.0,
+        ..settings
+    };
+    let z0 = state(&mut rng, 1.5, 0.9);
+    for problem in [RhcProblem::new(weights()), moving(&mut rng)] {
+        assert!(problem.shared_base_point());
+        let run = |shared: bool, s: CgmresSettings| -> Vec<f64> {
+            let mut c = Cgmres::new(BasePoint::new(problem, shared), s).unwrap();
+            let mut z = z0;
+            c.init(0.0, &z);
+            let mut us = Vec::new();
+            for k in 0..1000 {
+                let u = c.first_input();
+                us.extend_from_slice(u.as_slice());
+                c.update(k as f64 * s.sampling_period, &z);
+                let mut f = Vector12::zeros();
+                problem.state_eq(0.0, &z, &u, &mut f, &mut StageCache::default());
+                z += f * s.sampling_period;
+            }
+            us
+        };
+        let three = run(false, settings);
+        let max_diff = |a: &[f64]| {
+            a.iter()
+                .zip(&three)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max)
+        };
+        let (shared, halved) = (
+            max_diff(&run(true, settings)),
+            max_diff(&run(false, half_h)),
+        );
+        let scale = three.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(
+            shared < 1e-2 * halved && halved < 1e-4 * scale,
+            "|Δu| {shared:e} (shared base point) against {halved:e} (h/2), max |u| {scale}"
+        );
+    }
+}

@@ -191,6 +191,9 @@ pub struct Cgmres<P, const NX: usize, const NU: usize> {
     f_xh: Vec<f64>,
     f_tmp: Vec<f64>,
     u_tmp: Vec<f64>,
+    /// The point the products with `F_U` difference from, when it is not `U`
+    /// ([`OcpProblem::shared_base_point`]).
+    u_base: Vec<f64>,
     r0: Vec<f64>,
     /// The workspace of the evaluations of `F`.
     xs: Sweep<NX>,
@@ -215,6 +218,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
             f_xh: vec![0.0; dim],
             f_tmp: vec![0.0; dim],
             u_tmp: vec![0.0; dim],
+            u_base: vec![0.0; dim],
             r0: vec![0.0; dim],
             xs: Sweep::new(n, P::SWEEP_SCRATCH),
             gmres: Gmres::new(dim, krylov),
@@ -441,7 +445,11 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
     /// `A v = (F(U + h v, x_h, t_h) − F(U, x_h, t_h))/h`,
     ///
     /// then `U ← U + δ U̇`; reports `‖F(U, x, t)‖` of the incoming `U`
-    /// ([`CgmresReport::residual`]). Costs `kmax + 3` evaluations of `F`.
+    /// ([`CgmresReport::residual`]). Costs `kmax + 3` evaluations of `F` (Ohtsuka's and
+    /// autogenu's form), or `kmax + 2` where the problem allows the products to
+    /// difference from the right-hand side's `F(U + h U̇, x_h, t_h)`,
+    /// `A v = (F(U + h U̇ + h v, x_h, t_h) − F(U + h U̇, x_h, t_h))/h`
+    /// ([`OcpProblem::shared_base_point`]).
     /// Allocates nothing,
     /// never panics; a non-finite `x` gives a non-finite residual (and leaves `U`
     /// non-finite: call [`Cgmres::init`] again).
@@ -486,6 +494,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
             f_xh,
             f_tmp,
             u_tmp,
+            u_base,
             r0,
             xs,
             gmres,
@@ -498,7 +507,10 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
         let u0 = SVector::<f64, NU>::from_column_slice(&u[..NU]);
         problem.state_eq(t, x, &u0, &mut dx, &mut StageCache::default());
         let x_h = x + dx * h;
-        problem.residual(xs, t_h, dtau_h, &x_h, u, f_xh);
+        let shared = problem.shared_base_point();
+        if !shared {
+            problem.residual(xs, t_h, dtau_h, &x_h, u, f_xh);
+        }
         for ((ut, ui), di) in u_tmp.iter_mut().zip(u.iter()).zip(udot.iter()) {
             *ut = ui + h * di;
         }
@@ -507,14 +519,22 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
         for ((r, fi), fti) in r0.iter_mut().zip(f.iter()).zip(f_tmp.iter()) {
             *r = (inv_h - s.zeta) * fi - fti * inv_h;
         }
+        // The products' base point: `(U, F(U, x_h))`, or `(U + h U̇, F(U + h U̇, x_h))`
+        // (a swap of buffers: `u_tmp` holds `U + h U̇` and is rewritten by every product).
+        let (base_u, base_f): (&[f64], &[f64]) = if shared {
+            std::mem::swap(u_tmp, u_base);
+            (u_base, f_tmp)
+        } else {
+            (u, f_xh)
+        };
         let g: GmresReport = gmres.solve_with::<K, _>(
             s.kmax,
             |v, out| {
-                for ((ut, ui), vi) in u_tmp.iter_mut().zip(u.iter()).zip(v) {
+                for ((ut, ui), vi) in u_tmp.iter_mut().zip(base_u).zip(v) {
                     *ut = ui + h * vi;
                 }
                 problem.residual(xs, t_h, dtau_h, &x_h, u_tmp, out);
-                for (o, fi) in out.iter_mut().zip(f_xh.iter()) {
+                for (o, fi) in out.iter_mut().zip(base_f) {
                     *o = (*o - fi) * inv_h;
                 }
             },

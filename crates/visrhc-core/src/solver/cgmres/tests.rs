@@ -213,3 +213,39 @@ fn non_finite_state_gives_non_finite_residual_without_panic() {
     let rep = c.update(0.0, &SVector::<f64, 3>::new(f64::NAN, 0.0, 0.0));
     assert!(!rep.residual.is_finite());
 }
+
+/// `kmax + 3` evaluations of `F` per update with Ohtsuka's third base point, `kmax + 2`
+/// when the products share the right-hand side's ([`OcpProblem::shared_base_point`]).
+#[test]
+fn an_update_evaluates_f_kmax_plus_three_or_kmax_plus_two_times() {
+    use crate::test_fixtures::BasePoint;
+    let x = SVector::<f64, 3>::new(1.0, -0.5, 0.8);
+    for (shared, per_update) in [(false, 4 + 3), (true, 4 + 2)] {
+        let mut c = Cgmres::new(BasePoint::new(lq(), shared), fixed(8, 4)).unwrap();
+        c.init(0.0, &x);
+        let before = c.problem().evaluations.get();
+        let rep = c.update(0.0, &x);
+        assert_eq!(rep.gmres_iterations, 4);
+        assert_eq!(c.problem().evaluations.get() - before, per_update);
+    }
+}
+
+/// `F_U` of an LQ problem is one matrix, so from the shared base point the continuation
+/// is still exact: each update lands on the Riccati optimum of the next state.
+#[test]
+fn continuation_from_the_shared_base_point_tracks_the_riccati_optimum_exactly() {
+    use crate::test_fixtures::BasePoint;
+    let p = lq();
+    let n = 8;
+    let mut c = Cgmres::new(BasePoint::new(lq(), true), fixed(n, 2 * n)).unwrap();
+    let mut x = SVector::<f64, 3>::new(1.0, -0.5, 0.8);
+    c.init_newton(0.0, &x, 1e-12, 10);
+    let mut worst: f64 = 0.0;
+    for k in 0..100 {
+        let u0 = c.first_input();
+        c.update(k as f64 * 0.01, &x);
+        x += (p.a * x + p.b * u0) * 0.01;
+        worst = worst.max(dist(c.inputs(), &riccati(&p, &x, 1.0, n)));
+    }
+    assert!(worst < 1e-8, "worst ‖U − U*(x)‖ = {worst:e}");
+}
