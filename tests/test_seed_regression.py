@@ -61,7 +61,7 @@ PINNED = {
     "passivity/constant": "635608bd5580a24cab87263d97b6a60dd35dca300baa9cdf08fe20f051918c91",
 }
 #: The RHC runs on the AVX2/FMA build of the seed problem's sweep (``_core.simd_path()``
-#: is ``"fma"``), which rounds ``a b + c`` once: |Δu| ≤ 1.9e-11 against the portable pins.
+#: is ``"fma"``), which rounds ``a b + c`` once: |Δu| ≤ 2.0e-11 against the portable pins.
 PINNED_FMA = PINNED | {
     "rhc/navigation": "7049fff12e5fae13e4be60b803a2882b25187e65571345914908aa93a20470a4",
     "rhc/constant": "1d541b478c842d3f037f0df330ae4e40f982e55e5640eb8917ec8c55b4cb67ea",

@@ -407,7 +407,8 @@ impl OcpProblem<12, 12> for RhcProblem {
 
     /// The products with `F_U` difference from the right-hand side's base point
     /// (`kmax + 2` evaluations of `F`): the problem is smooth, and on the seed runs `u`
-    /// moves by less than halving or doubling `h` moves it (README, Speed).
+    /// moves by ≤ 2.4e-11 that way, where halving `h` moves it by 5.5e-7 (README, Speed;
+    /// tested over a closed loop in `tests.rs`).
     #[inline]
     fn shared_base_point(&self) -> bool {
         true
