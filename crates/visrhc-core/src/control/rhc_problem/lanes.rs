@@ -76,9 +76,12 @@ lanewise!(Mul, mul, *);
 
 impl Neg for L2 {
     type Output = L2;
+    /// IEEE negation, the sign bit flipped. (`wide`'s own `-x` is `0 − x`, which differs
+    /// at `x = +0`, so LLVM may not fold it into a fused multiply-subtract: each `a b − c`
+    /// of the FMA build took a subtraction from zero besides its FMA.)
     #[inline(always)]
     fn neg(self) -> L2 {
-        L2(-self.0)
+        L2(self.0 ^ f64x2::splat(-0.0))
     }
 }
 

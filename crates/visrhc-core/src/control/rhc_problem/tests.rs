@@ -551,3 +551,18 @@ fn the_shared_base_point_moves_u_far_less_than_halving_h() {
         );
     }
 }
+
+/// The lanes' negation is IEEE negation, the sign bit flipped (as nalgebra's, which the
+/// generic stage functions use), not `0 − x`: the two differ at `±0`.
+#[test]
+fn lane_negation_flips_the_sign_bit() {
+    use super::lanes::L2;
+    let bits = |l: L2| l.lanes().map(f64::to_bits);
+    for [a, b] in [
+        [0.0, -0.0],
+        [1.5, -2.25],
+        [f64::INFINITY, f64::MIN_POSITIVE],
+    ] {
+        assert_eq!(bits(-L2::new([a, b])), [(-a).to_bits(), (-b).to_bits()]);
+    }
+}
