@@ -84,6 +84,9 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> OcpProblem<NX, NU>
     fn hx_hu(&self, s: &Stage<NX, NU>, hx: &mut SVector<f64, NX>, hu: &mut SVector<f64, NU>) {
         self.inner.hx_hu(s, hx, hu);
     }
+    fn hu(&self, s: &Stage<NX, NU>, out: &mut SVector<f64, NU>) {
+        self.inner.hu(s, out);
+    }
     const SWEEP_SCRATCH: usize = P::SWEEP_SCRATCH;
     fn residual(
         &self,
