@@ -67,6 +67,20 @@ def test_fault_stops_the_run_and_keeps_what_it_has(seed):
     assert np.isfinite(m["integrated_cost"])
 
 
+def test_a_run_without_its_log_reports_the_same_metrics(seed):
+    noisy = seed.with_overrides({"simulation.image_noise_std": 2e-6, "simulation.seed": 5})
+    for controller, desired in (("rhc", "navigation"), ("passivity", "constant")):
+        full = visrhc.simulate(noisy, controller=controller, desired=desired)
+        bare = visrhc.simulate(noisy, controller=controller, desired=desired, log=False)
+        assert bare.arrays == {} and len(full.t) == 3001
+        assert json.dumps(bare.metrics, sort_keys=True) == json.dumps(full.metrics, sort_keys=True)
+        assert (bare.timings is None) == (full.timings is None) == (controller != "rhc")
+    with pytest.raises(AttributeError, match="^g_co: this run kept no log"):
+        _ = bare.g_co
+    with pytest.raises(TypeError, match="^log: expected True or False"):
+        visrhc.simulate(seed, log="no")
+
+
 def test_same_scenario_and_seed_give_identical_results(seed):
     s = seed.with_overrides({"simulation.image_noise_std": 2e-6, "simulation.seed": 5})
     a = visrhc.simulate(s, controller="passivity", desired="navigation")

@@ -628,7 +628,7 @@ def _simulate_all(scenarios: list[Scenario], controller: str, desired: str) -> l
     out = []
     for sc in scenarios:
         measure = RenderedMeasurement(sc._core) if is_rendered(sc._core) else None
-        raw = _core.simulate(sc._core, controller=controller, desired=desired, measure=measure)
+        raw = _core.simulate(sc._core, controller=controller, desired=desired, measure=measure, log=False)
         if status_text(raw["metrics"]["status"]) == "interrupted":
             raise KeyboardInterrupt
         out.append(raw)

@@ -95,6 +95,8 @@ class SimulationResult:
         arrays = self.__dict__.get("arrays", {})
         if name in arrays:
             return arrays[name]
+        if not arrays and name in ARRAYS:
+            raise AttributeError(f"{name}: this run kept no log (simulate(..., log=False)), only its metrics")
         raise AttributeError(name)
 
     @property

@@ -37,6 +37,7 @@ def simulate(
     cancel: CancelToken | None = None,
     on_interrupt: Literal["raise", "return"] = "raise",
     measure: MeasureCallback | None = None,
+    log: bool = True,
 ) -> SimulationResult:
     """Runs the closed loop in Rust and returns its history and metrics.
 
@@ -59,6 +60,9 @@ def simulate(
     ``camera`` extra); ``measure`` replaces that detector with another callable
     ``measure(t, points_cv, truth_px, predicted_px) -> (pixels, found)``. An exception in
     it ends the run with status ``measurement_error`` (the data so far kept).
+
+    ``log=False`` keeps the metrics and timings only (``result.arrays`` is empty), as a
+    study does: the same metrics to the bit, without the cost of filling the log.
     """
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario: expected visrhc.Scenario, got {type(scenario).__name__}")
@@ -66,10 +70,13 @@ def simulate(
         raise ValueError(f"on_interrupt: must be 'raise' or 'return', got {on_interrupt!r}")
     if cancel is not None and not isinstance(cancel, CancelToken):
         raise TypeError(f"cancel: expected visrhc.CancelToken, got {type(cancel).__name__}")
+    if not isinstance(log, bool):
+        raise TypeError(f"log: expected True or False, got {type(log).__name__}")
     if measure is None and is_rendered(scenario._core):
         measure = RenderedMeasurement(scenario._core)
     raw = _core.simulate(
-        scenario._core, controller=controller, desired=desired, progress=progress, cancel=cancel, measure=measure
+        scenario._core, controller=controller, desired=desired, progress=progress, cancel=cancel, measure=measure,
+        log=log,
     )
     result = SimulationResult.from_core(raw, RunSetup.of(scenario))
     if result.status is RunStatus.INTERRUPTED and on_interrupt == "raise":

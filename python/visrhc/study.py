@@ -107,7 +107,9 @@ def run_cell(cell: Cell, keep: bool = False, cancel: Any = None) -> Outcome:
     """Simulates one cell in this process, timing the ``simulate`` call alone. Ctrl-C, or
     ``cancel.cancel()`` from another thread, ends the run with status ``interrupted``."""
     t0 = time.perf_counter()
-    result = simulate(cell.scenario, controller=cell.controller, desired=cell.desired, **interrupt_options(cancel))
+    result = simulate(
+        cell.scenario, controller=cell.controller, desired=cell.desired, log=keep, **interrupt_options(cancel)
+    )
     elapsed = time.perf_counter() - t0
     return Outcome(cell, result.metrics, solver_timings(result), elapsed, result if keep else None)
 
@@ -218,16 +220,15 @@ def _run_on_dask(cells: Sequence[Cell], jobs: int, keep: bool, progress: Progres
 
 def grid_chunk(items: Sequence[tuple[dict[str, Any], str, str]], keep: bool) -> list[tuple[dict[str, Any], float]]:
     """A Dask task of :func:`run_grid`: each (scenario as a dict, controller, desired) simulated
-    in order; the core's raw result (its arrays only with ``keep``) and the time of the call."""
+    in order; the core's raw result (its log only with ``keep``) and the time of the call."""
     out = []
     for d, controller, desired in items:
         scenario = Scenario.from_dict(d)
         t0 = time.perf_counter()
         # A rendered scenario brings its renderer and detector (visrhc.measure).
         measure = RenderedMeasurement(scenario._core) if is_rendered(scenario._core) else None
-        raw = _core.simulate(scenario._core, controller=controller, desired=desired, measure=measure)
-        elapsed = time.perf_counter() - t0
-        out.append(({**raw, "arrays": raw["arrays"] if keep else {}}, elapsed))
+        raw = _core.simulate(scenario._core, controller=controller, desired=desired, measure=measure, log=keep)
+        out.append((raw, time.perf_counter() - t0))
     return out
 
 

@@ -168,6 +168,7 @@ pub fn plant_setup(s: &Scenario) -> PlantSetup<'_> {
         steps: s.num_steps(),
         period: sim.period,
         log_every: sim.log_every,
+        log: true,
         seed: sim.seed,
         features: &s.features,
         image_noise_xy: s.image_noise_xy(),
@@ -204,6 +205,51 @@ pub fn simulate_measured(
     progress: &mut dyn FnMut(usize, usize) -> Proceed,
     detector: Option<&mut dyn Measure>,
 ) -> Result<SimResult, FieldError> {
+    simulate_recording(s, choices, Record::Log, progress, detector)
+}
+
+/// What a run records beside its metrics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Record {
+    /// The metrics and the log of every `simulation.log_every`-th sample.
+    #[default]
+    Log,
+    /// The metrics (and solver timings) only, with an empty log: what a study keeps of
+    /// each run. The same metrics to the bit as with [`Record::Log`], at the cost of
+    /// the loop alone (no rows to fill, no fresh pages to fault in).
+    MetricsOnly,
+}
+
+impl Record {
+    /// [`Record::Log`] if `log`, else [`Record::MetricsOnly`] (the bindings' `log=` flag).
+    pub fn keeping_log(log: bool) -> Self {
+        if log {
+            Self::Log
+        } else {
+            Self::MetricsOnly
+        }
+    }
+}
+
+/// A scenario run to the end, keeping the metrics only ([`Record::MetricsOnly`]).
+pub fn simulate_metrics(s: &Scenario, choices: Choices) -> Result<SimResult, FieldError> {
+    simulate_recording(
+        s,
+        choices,
+        Record::MetricsOnly,
+        &mut |_, _| Proceed::Continue,
+        None,
+    )
+}
+
+/// [`simulate_measured`] recording what `record` says.
+pub fn simulate_recording(
+    s: &Scenario,
+    choices: Choices,
+    record: Record,
+    progress: &mut dyn FnMut(usize, usize) -> Proceed,
+    detector: Option<&mut dyn Measure>,
+) -> Result<SimResult, FieldError> {
     let controller = choices.controller_in(s);
     let labels = RunLabels {
         controller: controller.name(),
@@ -212,7 +258,11 @@ pub fn simulate_measured(
         warnings: s.warnings.clone(),
     };
     let servo = servo_loop(s, choices)?;
-    sim::run_measured(&plant_setup(s), labels, servo, progress, detector)
+    let setup = PlantSetup {
+        log: record == Record::Log,
+        ..plant_setup(s)
+    };
+    sim::run_measured(&setup, labels, servo, progress, detector)
 }
 
 /// Runs a scenario to the end.

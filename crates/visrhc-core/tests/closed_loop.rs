@@ -2,7 +2,7 @@
 
 mod fixtures;
 
-use visrhc_core::diagram::{simulate, Choices};
+use visrhc_core::diagram::{simulate, simulate_metrics, Choices};
 use visrhc_core::scenario::DesiredKind;
 use visrhc_core::scenario::{ControllerKind, Scenario};
 use visrhc_core::sim::{Metrics, RunStatus, SimResult};
@@ -175,6 +175,35 @@ fn log_every_keeps_every_kth_sample_and_the_last() {
     assert_eq!(r.log.len(), 3000 / 7 + 2);
     assert!((r.log.column("t").unwrap()[1] - 0.014).abs() < 1e-12);
     assert!((r.log.column("t").unwrap().last().unwrap() - 6.0).abs() < 1e-12);
+}
+
+/// A run that keeps its metrics only (what a study keeps) reports the same metrics,
+/// byte for byte in `metrics.json`, as the logged run, with an empty log: for the RHC
+/// with the planner (the solver's timings are wall-clock and not compared) and for a
+/// run that faults mid-way.
+#[test]
+fn a_metrics_only_run_reports_the_logged_runs_metrics() {
+    let json = |r: &SimResult| serde_json::to_string(&r.metrics).unwrap();
+    let rhc = Choices {
+        controller: Some(ControllerKind::Rhc),
+        desired: Some(DesiredKind::Navigation),
+    };
+    let thrown = seed_with(&[(
+        "[simulation]",
+        "[target.motion]\nkind = \"constant\"\ntwist = [0.0, 0.0, 100.0, 0.0, 0.0, 0.0]\n\n[simulation]",
+    )]);
+    let cases = [
+        (seed_with(&[]), rhc, RunStatus::Ok),
+        (thrown, PASSIVITY, RunStatus::ImagePlane),
+    ];
+    for (s, c, status) in cases {
+        let (logged, bare) = (simulate(&s, c).unwrap(), simulate_metrics(&s, c).unwrap());
+        assert_eq!(bare.metrics.status, status);
+        assert!(!logged.log.is_empty());
+        assert!(bare.log.is_empty() && bare.log.column("t").unwrap().is_empty());
+        assert_eq!(json(&logged), json(&bare));
+        assert_eq!(logged.timings.is_some(), bare.timings.is_some());
+    }
 }
 
 /// Soak (issue 8): one simulated hour (1.8 million steps) of the seed loop with the

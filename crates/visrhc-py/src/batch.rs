@@ -10,7 +10,8 @@ use crate::{guard, sim_options, to_python, PyScenario, ScenarioError};
 
 /// Runs every scenario of `scenarios` with the same `controller` and `desired` motion,
 /// in order, and returns one `{"metrics": dict, "timings": dict | None}` per scenario
-/// (the logged arrays are dropped: a study keeps the figures, not the trajectories).
+/// (no log is kept, [`diagram::Record::MetricsOnly`]: a study keeps the figures, not the
+/// trajectories).
 /// The GIL is released while the runs go; the first scenario that cannot run raises
 /// `ScenarioError` naming its index.
 #[pyfunction]
@@ -29,7 +30,7 @@ fn simulate_batch<'py>(
                 .iter()
                 .enumerate()
                 .map(|(i, s)| {
-                    diagram::simulate(s, opts).map_err(|e| format!("scenarios[{i}]: {e}"))
+                    diagram::simulate_metrics(s, opts).map_err(|e| format!("scenarios[{i}]: {e}"))
                 })
                 .collect::<Result<Vec<_>, String>>()
         })

@@ -10,7 +10,7 @@ use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use visrhc_core::diagram;
+use visrhc_core::diagram::{self, Record};
 use visrhc_core::sim::measure::Measure;
 use visrhc_core::sim::{self, Proceed, RunStatus};
 
@@ -53,9 +53,11 @@ impl CancelToken {
 /// (a `KeyboardInterrupt` from the signal handlers or from `progress`) or a cancelled
 /// token ends the run with status `interrupted`, and the results so far are returned;
 /// the Python wrapper then raises the `KeyboardInterrupt`. `measure` is the detector of
-/// a rendered scenario (`measure.rs`).
+/// a rendered scenario (`measure.rs`). `log=False` keeps the metrics and timings only
+/// (`arrays` is empty): what a study keeps of a run, without the cost of the log.
 #[pyfunction]
-#[pyo3(signature = (scenario, controller=None, desired=None, progress=None, cancel=None, measure=None))]
+#[pyo3(signature = (scenario, controller=None, desired=None, progress=None, cancel=None, measure=None, log=true))]
+#[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
@@ -64,8 +66,10 @@ fn simulate<'py>(
     progress: Option<Bound<'py, PyAny>>,
     cancel: Option<&CancelToken>,
     measure: Option<Bound<'py, PyAny>>,
+    log: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let opts = sim_options(controller, desired)?;
+    let record = Record::keeping_log(log);
     let mut detector = measure.map(crate::measure::PyMeasure::new);
     let mut callback_error: Option<PyErr> = None;
     let inner = &scenario.inner;
@@ -87,7 +91,7 @@ fn simulate<'py>(
                         }
                     };
                     let d = detector.as_mut().map(|d| d as &mut dyn Measure);
-                    diagram::simulate_measured(inner, opts, &mut hook, d)
+                    diagram::simulate_recording(inner, opts, record, &mut hook, d)
                 })
                 .map_err(|e| ScenarioError::new_err(e.to_string()));
         };
@@ -114,7 +118,7 @@ fn simulate<'py>(
             }
         };
         let d = detector.as_mut().map(|d| d as &mut dyn Measure);
-        diagram::simulate_measured(inner, opts, &mut cb, d)
+        diagram::simulate_recording(inner, opts, record, &mut cb, d)
             .map_err(|e| ScenarioError::new_err(e.to_string()))
     })?;
     if let Some(e) = callback_error {
@@ -126,7 +130,8 @@ fn simulate<'py>(
     let dof = result.log.dof;
     let n = result.log.len();
     let arrays = PyDict::new(py);
-    for (c, col) in result.log.into_columns() {
+    // Without the log, `arrays` stays empty rather than holding zero-row arrays.
+    for (c, col) in result.log.into_columns().filter(|_| log) {
         let mut dims = vec![n];
         dims.extend(c.shape.dims(m, dof));
         if c.flag {

@@ -117,6 +117,9 @@ pub struct PlantSetup<'a> {
     pub period: f64,
     /// Every how many samples the log keeps one.
     pub log_every: usize,
+    /// Keep the log; `false` keeps the metrics only (what a study keeps), and the run
+    /// skips the log's rows, their memory and the projection of `f_cd` they carry.
+    pub log: bool,
     /// The image noise's seed.
     pub seed: u64,
     pub features: &'a FeatureModel,
@@ -208,7 +211,7 @@ pub fn run_measured(
     let mut coasting_since: Option<f64> = None;
     let mut target_lost_time_s = None;
     let mut robot_fault = None;
-    let mut log = Log::with_capacity(m, dof, n / log_every + 2);
+    let mut log = Log::with_capacity(m, dof, if s.log { n / log_every + 2 } else { 0 });
     let mut acc = MetricsAccumulator::new(s.features.camera, s.g_cdf, n + 1);
     let mut f_cd = vec![Vector2::zeros(); m];
     let has_solver = labels.solver;
@@ -317,7 +320,7 @@ pub fn run_measured(
                 &out.v_wc,
             );
         }
-        if k % log_every == 0 || k == n {
+        if s.log && (k % log_every == 0 || k == n) {
             let have_cd = s.features.project_into(&out.g_cd, &mut f_cd).is_ok();
             if !have_cd {
                 f_cd.iter_mut().for_each(|p| *p = Vector2::repeat(f64::NAN));
