@@ -27,6 +27,7 @@ def test_bench_json_reports_every_distribution(capsys):
     for d in r["simulation"].values():
         _well_formed(d)
     _well_formed(r["reproduction"])
+    _well_formed(r["study_run"])
     assert 0 <= r["rhc_update_over_deadline"] <= r["rhc_update"]["n"]
     assert r["vpc_update"]["n"] == 3001  # one replay of the seed's VPC loop
     _well_formed(r["vpc_update"])

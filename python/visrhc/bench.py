@@ -106,6 +106,8 @@ def run_bench(scenario: Scenario, passes: int = 5, repeats: int = 7, with_ipopt:
             every.append(t)
     # The reproduction's ideal-sensor runs: every controller × desired motion, summed per repeat.
     out["reproduction"] = _dist(np.sum(every, axis=0), "ms")
+    # What a study's run costs: the same RHC run keeping its metrics only (no log).
+    out["study_run"] = _dist(_core.bench_simulations(core, "rhc", "navigation", repeats, log=False) * 1e3, "ms")
     if has_limits(scenario):
         out["rhc_bounded_update"] = _dist(_core.bench_bounded_rhc_updates(core, passes), "us")
         out["limits_comparison"] = limits_comparison(scenario)
@@ -221,6 +223,7 @@ def table(r: dict[str, Any]) -> str:
     for k, d in r["simulation"].items():
         lines.append(row(f"whole seed run {k}", d))
     lines.append(row("reproduction, every method (sum)", r["reproduction"]))
+    lines.append(row("study run rhc/navigation (no log)", r["study_run"]))
     if "rhc_bounded_update" in r:
         lines.append(row("bounded C/GMRES update ([limits])", r["rhc_bounded_update"]))
         for mode, c in r["limits_comparison"].items():

@@ -5,7 +5,7 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use visrhc_core::diagram::{self, simulate, Choices};
+use visrhc_core::diagram::{self, simulate, simulate_metrics, Choices};
 use visrhc_core::scenario::DesiredKind;
 use visrhc_core::scenario::{ControllerKind, Scenario};
 
@@ -44,6 +44,18 @@ fn whole_runs(c: &mut Criterion) {
             b.iter(|| black_box(simulate(&s, o).unwrap().metrics.integrated_cost))
         });
     }
+    // A study's run: the metrics only, no log.
+    let rhc_nav = opts(ControllerKind::Rhc, DesiredKind::Navigation);
+    g.bench_function("rhc_navigation_metrics_only", |b| {
+        b.iter(|| {
+            black_box(
+                simulate_metrics(&s, rhc_nav)
+                    .unwrap()
+                    .metrics
+                    .integrated_cost,
+            )
+        })
+    });
     g.finish();
 }
 

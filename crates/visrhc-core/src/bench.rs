@@ -8,12 +8,12 @@ use nalgebra::Matrix4;
 
 use crate::control::rhc::{RhcController, RhcOcp};
 use crate::control::rhc_problem::bounded::CommandMap;
-use crate::diagram::simulate;
-use crate::diagram::{self, Choices};
+use crate::diagram::{self, simulate, simulate_recording, Choices, Record};
 use crate::error::FieldError;
 use crate::error_system::ErrorState;
 use crate::lie::{Pose, Twist};
 use crate::scenario::{ControllerKind, DesiredKind, Scenario};
+use crate::sim::Proceed;
 
 fn pose_at(flat: &[f64], k: usize) -> Pose {
     Pose::from_matrix(&Matrix4::from_row_slice(&flat[16 * k..16 * k + 16]))
@@ -163,16 +163,18 @@ pub fn time_bounded_rhc_updates(
     }))
 }
 
-/// Wall-clock seconds of `repeats` whole simulations of `s` under `opts`.
+/// Wall-clock seconds of `repeats` whole simulations of `s` under `opts`, each
+/// recording what `record` says (a study's runs keep no log).
 pub fn time_simulations(
     s: &Scenario,
     opts: Choices,
+    record: Record,
     repeats: usize,
 ) -> Result<Vec<f64>, FieldError> {
     (0..repeats)
         .map(|_| {
             let start = Instant::now();
-            let r = simulate(s, opts)?;
+            let r = simulate_recording(s, opts, record, &mut |_, _| Proceed::Continue, None)?;
             std::hint::black_box(r.metrics.integrated_cost);
             Ok(start.elapsed().as_secs_f64())
         })

@@ -5,6 +5,7 @@ use numpy::IntoPyArray;
 use pyo3::prelude::*;
 
 use visrhc_core::bench;
+use visrhc_core::diagram::Record;
 
 use crate::args::{add_functions, Vector};
 use crate::{guard, sim_options, PyScenario, ScenarioError};
@@ -57,20 +58,23 @@ update_timings! {
     bench_bounded_rhc_updates => time_bounded_rhc_updates over rhc_benchmark_states;
 }
 
-/// Seconds of each of `repeats` whole simulations.
+/// Seconds of each of `repeats` whole simulations, with their log or (`log=False`) with
+/// the metrics only, as a study runs them.
 #[pyfunction]
-#[pyo3(signature = (scenario, controller=None, desired=None, repeats=5))]
+#[pyo3(signature = (scenario, controller=None, desired=None, repeats=5, log=true))]
 fn bench_simulations<'py>(
     py: Python<'py>,
     scenario: &PyScenario,
     controller: Option<&str>,
     desired: Option<&str>,
     repeats: usize,
+    log: bool,
 ) -> PyResult<Vector<'py>> {
     let opts = sim_options(controller, desired)?;
     let s = &scenario.inner;
+    let record = Record::keeping_log(log);
     timed(py, "bench_simulations", || {
-        bench::time_simulations(s, opts, repeats)
+        bench::time_simulations(s, opts, record, repeats)
     })
 }
 
