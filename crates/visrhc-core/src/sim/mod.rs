@@ -219,12 +219,17 @@ pub fn run_measured(
 
     let mut status = (RunStatus::Ok, String::new());
     let mut last_check = Instant::now();
+    // The clock as the last step's servo call left it: the interrupt check reads it
+    // instead of the clock, so a step reads the clock once (twice with a solver, whose
+    // update it times), and a slow step is still seen at the next one.
+    let mut clock = last_check;
     for k in 0..=n {
         let t = k as f64 * dt;
         if k > 0
-            && (k % PROGRESS_EVERY == 0 || last_check.elapsed().as_secs_f64() >= CHECK_INTERVAL_S)
+            && (k % PROGRESS_EVERY == 0
+                || clock.duration_since(last_check).as_secs_f64() >= CHECK_INTERVAL_S)
         {
-            last_check = Instant::now();
+            last_check = clock;
             match progress(k, n) {
                 Proceed::Continue => {}
                 Proceed::Cancel => {
@@ -295,8 +300,10 @@ pub fn run_measured(
                 break;
             }
         };
-        let micros = started.elapsed().as_secs_f64() * 1e6;
+        clock = started;
         if has_solver {
+            clock = Instant::now();
+            let micros = clock.duration_since(started).as_secs_f64() * 1e6;
             acc.solver_update(micros, out.control.residual, out.control.fallback);
         }
         let l = servo.weights().stage_cost(&out.error, &out.control.u);
