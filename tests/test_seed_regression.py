@@ -27,6 +27,13 @@ third one (``OcpProblem::shared_base_point``, kmax + 2 evaluations of F instead 
 kmax + 3). Against the pins before: |Δu| ≤ 1.8e-11 (FMA) and 2.4e-11 (portable) on
 rhc/constant (max |u| 3.3), where halving h moves u by 5.5e-7; |Δx| ≤ 1.2e-13,
 |Δg_co| ≤ 1.2e-13; rhc/navigation |Δu| ≤ 3.3e-26, its x and g_co unchanged to the bit.
+
+The four RHC pins were updated again, for issue 12: GMRES stops before kmax once its
+residual is 1e-8 of the warm start's (``gmres_rtol``; 3.26 iterations per update on
+rhc/constant, 3.0 on rhc/navigation, instead of 5). Against the pins before:
+|Δu| ≤ 2.6e-11 (FMA) and 2.2e-11 (portable) on rhc/constant (max |u| 3.3), where halving
+h moves u by 5.5e-7; |Δx|, |Δg_co| ≤ 1.4e-13; rhc/navigation |Δu| ≤ 3.7e-23 (its u is
+itself ~1e-14), its x, g_co and g_cd unchanged to the bit.
 """
 
 from __future__ import annotations
@@ -55,16 +62,16 @@ CHANNELS = (
 RENAMED = {"phi": "nav_phi"}
 
 PINNED = {
-    "rhc/navigation": "f97b068c024d87fc70cf2cd89cb283dd067bf373ec8af9006bc6d9c2f56827eb",
-    "rhc/constant": "c1e30e0f4ccdbfa5e0e7ae22ebab609397f48dd65c9b190d8ec323f56ec20ea1",
+    "rhc/navigation": "5947843eb831b1e6e0ce274cd887e92dcf9875e89fdde961103c51024826c90d",
+    "rhc/constant": "3b652cd119a21f3d7c8e8c4767f51ff822a54ef610f7e466ce954169bd72db88",
     "passivity/navigation": "e83b0abebbe0e045d3fc3c930a34441fdcda3bb14ece352ce14ebc889eb0b071",
     "passivity/constant": "635608bd5580a24cab87263d97b6a60dd35dca300baa9cdf08fe20f051918c91",
 }
 #: The RHC runs on the AVX2/FMA build of the seed problem's sweep (``_core.simd_path()``
 #: is ``"fma"``), which rounds ``a b + c`` once: |Δu| ≤ 2.0e-11 against the portable pins.
 PINNED_FMA = PINNED | {
-    "rhc/navigation": "7049fff12e5fae13e4be60b803a2882b25187e65571345914908aa93a20470a4",
-    "rhc/constant": "1d541b478c842d3f037f0df330ae4e40f982e55e5640eb8917ec8c55b4cb67ea",
+    "rhc/navigation": "99a95171fc637e82ffab989d5b04c6d42b815406642fa7d6a4d12584f99af909",
+    "rhc/constant": "78cbdc4e43c288ada82c142e7c73de6603957662826c45b545c916ec313ea0c3",
 }
 PINS = {"portable": PINNED, "fma": PINNED_FMA}
 

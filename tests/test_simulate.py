@@ -39,6 +39,21 @@ def test_logged_arrays_are_consistent(passivity_constant, seed):
     assert r.V[k] == pytest.approx(v, rel=1e-9)
 
 
+def test_gmres_iterations_are_logged_and_stop_at_the_tolerance(passivity_constant, seed):
+    """The RHC's log counts its GMRES iterations: at most kmax, fewer once the residual
+    reached ``rhc.gmres_rtol`` of the warm start's; ``gmres_rtol = 0`` takes kmax at every
+    update. A law without a solver logs NaN."""
+    assert np.isnan(passivity_constant.gmres_iterations).all()
+    early = visrhc.simulate(seed, controller="rhc", desired="constant")
+    fixed = visrhc.simulate(seed.with_overrides({"rhc.gmres_rtol": 0.0}), controller="rhc", desired="constant")
+    assert set(np.unique(early.gmres_iterations)) <= {1.0, 2.0, 3.0, 4.0, 5.0}
+    assert early.gmres_iterations.mean() < 3.5
+    assert (fixed.gmres_iterations == 5.0).all()
+    # The same problem solved: u apart by far less than the forward differences' own
+    # error (halving fd_step moves u by ~5e-7).
+    assert np.abs(early.u - fixed.u).max() < 1e-9 * np.abs(fixed.u).max()
+
+
 def test_energy_never_rises_with_a_static_target(passivity_constant):
     v = passivity_constant.V
     assert np.all(np.diff(v) <= 1e-9 * v[:-1] + 1e-15)

@@ -93,7 +93,8 @@ impl StepDict for VpcStep {
     fn fill(&self, py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<()> {
         d.set_item("v_wc", vec_out(py, self.v_wc.as_slice()))?;
         d.set_item("residual", self.residual)?;
-        d.set_item("fallback", self.fallback)
+        d.set_item("fallback", self.fallback)?;
+        d.set_item("gmres_iterations", self.gmres_iterations)
     }
 }
 

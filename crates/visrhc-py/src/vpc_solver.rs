@@ -53,7 +53,8 @@ solver_pymethods!(PyVpcSolver, "VpcSolver", {
         ocp::init("VpcSolver", &mut self.inner, t, &state(&x)?)
     }
 
-    /// One C/GMRES update at `t` from the state `x`; `{"v_wc", "residual", "fallback"}`.
+    /// One C/GMRES update at `t` from the state `x`; `{"v_wc", "residual", "fallback",
+    /// "gmres_iterations"}`.
     fn update<'py>(&mut self, py: Python<'py>, t: f64, x: Arr1) -> PyResult<Bound<'py, PyDict>> {
         ocp::update(py, "VpcSolver", &mut self.inner, t, &state(&x)?)
     }

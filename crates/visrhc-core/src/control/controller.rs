@@ -66,15 +66,18 @@ pub struct ControlStep {
     pub residual: f64,
     /// The step applied the CLF fallback instead of the solver's input.
     pub fallback: bool,
+    /// GMRES iterations of the solver's update (`None` for a law without a solver).
+    pub gmres_iterations: Option<usize>,
 }
 
 impl From<RhcStep> for ControlStep {
-    /// The loop's view of a receding horizon update (its GMRES count left out).
+    /// The loop's view of a receding horizon update.
     fn from(step: RhcStep) -> Self {
         Self {
             u: step.u,
             residual: step.residual,
             fallback: step.fallback,
+            gmres_iterations: Some(step.gmres_iterations),
         }
     }
 }
@@ -143,6 +146,7 @@ impl Controller {
                 u,
                 residual: f64::NAN,
                 fallback: false,
+                gmres_iterations: None,
             }
         };
         Some(match self {
@@ -150,6 +154,7 @@ impl Controller {
                 u: k.control(&err.x),
                 residual: f64::NAN,
                 fallback: false,
+                gmres_iterations: None,
             },
             Self::Rhc(c) => c.update(t, err).into(),
             Self::RhcBounded(c) => c.update(t, err).into(),
@@ -176,6 +181,7 @@ impl Controller {
                 ControlStep {
                     residual: step.residual,
                     fallback: step.fallback,
+                    gmres_iterations: Some(step.gmres_iterations),
                     ..baseline(step.v_wc, &c.observer_gains)
                 }
             }

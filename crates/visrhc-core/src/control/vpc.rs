@@ -25,7 +25,7 @@ use crate::camera::FeatureModel;
 use crate::error::{require_positive, FieldError};
 use crate::lie::{Pose, Twist};
 use crate::settings::settings;
-use crate::solver::cgmres::{Cgmres, CgmresSettings, Horizon};
+use crate::solver::cgmres::{Cgmres, CgmresSettings, Horizon, DEFAULT_GMRES_RTOL};
 use crate::solver::guarded::{GuardedCgmres, GuardedSettings, Outcome};
 
 /// Newton–GMRES initialization: at most this many Newton steps.
@@ -44,7 +44,7 @@ settings! {
     /// goal); `max_residual = 1`, no Newton initialization.
     #[derive(Clone, Copy, Debug, PartialEq)]
     pub struct VpcSettings {
-        /// `T(t)`, `N`, `ζ`, `h`, `kmax`, `δ` of the VPC's solver, the largest `‖F‖`
+        /// `T(t)`, `N`, `ζ`, `h`, `kmax`, `gmres_rtol`, `δ` of the VPC's solver, the largest `‖F‖`
         /// whose first input is applied and the Newton initialization (as the RHC's).
         pub guard: GuardedSettings = GuardedSettings {
             solver: CgmresSettings {
@@ -56,6 +56,7 @@ settings! {
                 zeta: 500.0,
                 fd_step: 1e-6,
                 kmax: 10,
+                gmres_rtol: DEFAULT_GMRES_RTOL,
                 sampling_period: 0.002,
             },
             max_residual: 1.0,
@@ -114,6 +115,8 @@ pub struct VpcStep {
     pub residual: f64,
     /// True when `v_wc` is the zero-horizon law because the residual was not trusted.
     pub fallback: bool,
+    /// GMRES iterations of the update.
+    pub gmres_iterations: usize,
 }
 
 /// The VPC: its solver, the object model it predicts with, and its fallback state.
@@ -213,6 +216,7 @@ impl VpcController {
             v_wc,
             residual: step.residual,
             fallback: step.fallback(),
+            gmres_iterations: step.gmres_iterations,
         }
     }
 

@@ -18,7 +18,7 @@ use crate::error::{num, FieldError};
 use crate::error_system::Vector12;
 use crate::lie::Twist;
 use crate::planner::NavigationSettings;
-use crate::solver::cgmres::{CgmresSettings, Horizon};
+use crate::solver::cgmres::{CgmresSettings, Horizon, DEFAULT_GMRES_RTOL};
 use crate::target_estimator::TargetEstimatorSettings;
 
 const INPUT_NAMES: [&str; 12] = [
@@ -104,6 +104,7 @@ pub(super) fn check_rhc(r: &RhcSpec, period: f64) -> Result<RhcSettings, FieldEr
             zeta: r.zeta,
             fd_step: r.fd_step,
             kmax: r.kmax,
+            gmres_rtol: r.gmres_rtol.unwrap_or(DEFAULT_GMRES_RTOL),
             sampling_period: period,
         },
         max_residual: r
@@ -111,7 +112,8 @@ pub(super) fn check_rhc(r: &RhcSpec, period: f64) -> Result<RhcSettings, FieldEr
             .unwrap_or(RhcSettings::default().max_residual),
         newton_init: r.newton_init,
     };
-    // The solver's own rules (N ≥ 1, 1 ≤ kmax ≤ 12N, ζ, h, T_f > 0, all finite) …
+    // The solver's own rules (N ≥ 1, 1 ≤ kmax ≤ 12N, 0 ≤ gmres_rtol < 1, ζ, h, T_f > 0,
+    // all finite) …
     // (12 inputs: u = [u_c; u_e])
     settings.validate(12).map_err(|e| e.within("rhc"))?;
     // … and a bound on the memory a horizon may take.
@@ -260,6 +262,7 @@ pub(super) fn check_vpc(spec: Option<&VpcSpec>, period: f64) -> Result<VpcSettin
     o.zeta = t.zeta.unwrap_or(o.zeta);
     o.fd_step = t.fd_step.unwrap_or(o.fd_step);
     o.kmax = t.kmax.unwrap_or(o.kmax);
+    o.gmres_rtol = t.gmres_rtol.unwrap_or(o.gmres_rtol);
     let w = &mut s.weights;
     w.q = t.q.unwrap_or(w.q);
     if let Some(r) = &t.r {

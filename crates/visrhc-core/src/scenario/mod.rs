@@ -593,6 +593,7 @@ impl Scenario {
         }
         if let Some(r) = &self.rhc {
             v["rhc"]["max_residual"] = json!(r.max_residual);
+            v["rhc"]["gmres_rtol"] = json!(r.solver.gmres_rtol);
         }
         v["robot"]["model"] = json!(self.spec.robot.as_ref().map_or(FREE_CAMERA, |r| &r.model));
         if let Some(r) = &self.robot {
@@ -640,6 +641,7 @@ impl Scenario {
             ("zeta", json!(vp.guard.solver.zeta)),
             ("fd_step", json!(vp.guard.solver.fd_step)),
             ("kmax", json!(vp.guard.solver.kmax)),
+            ("gmres_rtol", json!(vp.guard.solver.gmres_rtol)),
             ("q", json!(vp.weights.q)),
             ("r", json!(vp.weights.r.as_slice())),
             ("terminal_weight", json!(vp.weights.terminal)),

@@ -304,8 +304,11 @@ pub struct RhcSpec {
     pub zeta: f64,
     /// Forward-difference step `h`.
     pub fd_step: f64,
-    /// GMRES iterations per update.
+    /// GMRES iterations per update, at most.
     pub kmax: usize,
+    /// GMRES stops before `kmax` once its residual is this fraction of the warm start's
+    /// (`solver::cgmres::CgmresSettings::gmres_rtol`; 1e-8 when absent, 0: always `kmax`).
+    pub gmres_rtol: Option<f64>,
     /// Above this optimality residual ‖F‖ a step applies the CLF law instead.
     pub max_residual: Option<f64>,
     /// Start from a Newton–GMRES solve of the full horizon instead of the zero horizon.
@@ -365,6 +368,7 @@ pub struct VpcSpec {
     pub zeta: Option<f64>,
     pub fd_step: Option<f64>,
     pub kmax: Option<usize>,
+    pub gmres_rtol: Option<f64>,
     /// `Q = q I` on the normalised image error.
     pub q: Option<f64>,
     /// The six diagonal entries of `R` on the camera twist `[v; ω]`.

@@ -251,6 +251,21 @@ pub const CHANNELS: &[Channel] = &[
         fill: |s, v| v.push(s.out.control.residual),
     },
     Channel {
+        name: "gmres_iterations",
+        shape: Shape::Scalar,
+        flag: false,
+        unit: "",
+        description: "GMRES iterations of the solver's update, at most kmax (NaN without a solver)",
+        fill: |s, v| {
+            v.push(
+                s.out
+                    .control
+                    .gmres_iterations
+                    .map_or(f64::NAN, |k| k as f64),
+            )
+        },
+    },
+    Channel {
         name: "fallback",
         shape: Shape::Scalar,
         flag: true,
@@ -383,10 +398,13 @@ mod tests {
         names.dedup();
         assert_eq!(names.len(), CHANNELS.len());
         // 3 feature sets, 3 poses, x, u, two twists, six scalars (the pre-table count),
-        // the target twist and its estimate (V_wo, V_wo_est), and the arm's q and q̇
-        // with three scalars.
+        // the target twist and its estimate (V_wo, V_wo_est), the arm's q and q̇ with
+        // three scalars, and the solver's GMRES iterations.
         let m = 4;
-        assert_eq!(row_bytes(m, 0), 8 * (6 * m + 3 * 16 + 24 + 12 + 6 + 12 + 3));
+        assert_eq!(
+            row_bytes(m, 0),
+            8 * (6 * m + 3 * 16 + 24 + 12 + 6 + 12 + 3 + 1)
+        );
         assert_eq!(row_bytes(m, 6) - row_bytes(m, 0), 8 * 12);
         assert!(Log::with_capacity(m, 0, 3).column("nav_phi").is_some());
         assert!(Log::with_capacity(m, 0, 3).column("phi").is_none());

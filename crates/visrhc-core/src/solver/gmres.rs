@@ -8,8 +8,8 @@ use super::kernels::{Kernels, Portable};
 /// What one GMRES solve did.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct GmresReport {
-    /// Arnoldi iterations performed (≤ `kmax`; fewer only on an exact breakdown or a
-    /// zero or non-finite initial residual).
+    /// Arnoldi iterations performed (≤ `kmax`; fewer once the residual is down to
+    /// `rtol ‖r₀‖`, on an exact breakdown, or on a zero or non-finite initial residual).
     pub iterations: usize,
     /// `‖r₀‖`, the residual of the initial guess.
     pub initial_residual: f64,
@@ -82,17 +82,21 @@ impl Gmres {
     /// The GMRES correction: given `r0 = b − A x` for the current `x`, adds the
     /// minimiser of `‖r0 − A d‖` over the Krylov space `K_k(A, r0)` to `x`
     /// (C/GMRES computes `r0` directly from function values, saving one `apply`).
+    /// `k` is `kmax`, or the first `k` at which the residual `‖r0 − A d‖` (known from
+    /// the Givens rotations without an `apply`) is at most `rtol ‖r0‖`; `rtol = 0`
+    /// always takes `kmax` iterations (short of a breakdown).
     ///
     /// The vector passes run in the [`Portable`] arithmetic (the crate's `solve_with` takes
     /// the arithmetic as a parameter).
     pub fn solve_from_residual<A: FnMut(&[f64], &mut [f64])>(
         &mut self,
         kmax: usize,
+        rtol: f64,
         apply: A,
         r0: &[f64],
         x: &mut [f64],
     ) -> GmresReport {
-        self.solve_with::<Portable, A>(kmax, apply, r0, x)
+        self.solve_with::<Portable, A>(kmax, rtol, apply, r0, x)
     }
 
     /// [`Gmres::solve_from_residual`] with the vector passes in the arithmetic `K`.
@@ -102,6 +106,7 @@ impl Gmres {
     pub(crate) fn solve_with<K: Kernels, A: FnMut(&[f64], &mut [f64])>(
         &mut self,
         kmax: usize,
+        rtol: f64,
         mut apply: A,
         r0: &[f64],
         x: &mut [f64],
@@ -118,6 +123,7 @@ impl Gmres {
         if beta == 0.0 || !beta.is_finite() || kmax == 0 {
             return report;
         }
+        let tolerance = rtol * beta;
         let inv_beta = 1.0 / beta;
         K::scaled(&mut self.basis[..n], &r0[..n], inv_beta);
         self.g[..=kmax].fill(0.0);
@@ -162,6 +168,11 @@ impl Gmres {
             // Breakdown: A v_k lies (to working precision) in the Krylov space, so the
             // solution is in it too; or the operator gave non-finite values.
             if h_next <= BREAKDOWN * w_norm || !h_next.is_finite() || col[k] == 0.0 {
+                break;
+            }
+            // Converged to the tolerance: the next `apply` (one evaluation of F in
+            // C/GMRES) would buy accuracy nobody asked for.
+            if report.residual <= tolerance {
                 break;
             }
             if k + 1 < kmax {
@@ -214,7 +225,7 @@ mod tests {
         for (r, bi) in r0.iter_mut().zip(b) {
             *r = bi - *r;
         }
-        g.solve_from_residual(kmax, apply, &r0, x)
+        g.solve_from_residual(kmax, 0.0, apply, &r0, x)
     }
 
     /// The operator `v ↦ A v` of a dense `A`, as `Gmres::solve_from_residual` takes it.
@@ -239,7 +250,7 @@ mod tests {
             for (r, bi) in r0.iter_mut().zip(b.iter()) {
                 *r = bi - *r;
             }
-            let rep = g.solve_with::<K, _>(n, matvec(&a), &r0, &mut x);
+            let rep = g.solve_with::<K, _>(n, 0.0, matvec(&a), &r0, &mut x);
             let err = (DVector::from_column_slice(&x) - &exact).norm() / exact.norm();
             assert!(err < 1e-12, "n = {n}: relative error {err:e}");
             assert!(rep.residual < 1e-10 * rep.initial_residual, "n = {n}");
@@ -280,6 +291,46 @@ mod tests {
         }
     }
 
+    /// With a tolerance, GMRES stops at the first `k` whose residual is within
+    /// `rtol ‖r₀‖`: the same answer, to the bit, as `kmax = k` without one, and never
+    /// an `apply` more than that.
+    #[test]
+    fn a_tolerance_stops_at_the_first_iterate_within_it() {
+        let n = 30;
+        let (a, b) = random_system(n, 13);
+        let mut g = Gmres::new(n, 20);
+        let mut fixed = Vec::new();
+        for k in 1..=20 {
+            let mut x = vec![0.0; n];
+            let rep = solve(&mut g, k, matvec(&a), b.as_slice(), &mut x);
+            fixed.push((rep, x));
+        }
+        let beta = b.norm();
+        for rtol in [1e-1, 1e-3, 1e-6, 1e-9, 1e-12] {
+            let first = fixed
+                .iter()
+                .position(|(rep, _)| rep.residual <= rtol * beta)
+                .expect("20 iterations reach 1e-12 on this well-conditioned system");
+            let mut x = vec![0.0; n];
+            let mut applies = 0;
+            let rep = g.solve_from_residual(
+                20,
+                rtol,
+                |v, out| {
+                    applies += 1;
+                    matvec(&a)(v, out)
+                },
+                b.as_slice(),
+                &mut x,
+            );
+            assert_eq!(rep.iterations, first + 1, "rtol {rtol:e}");
+            assert_eq!(applies, first + 1, "rtol {rtol:e}");
+            assert_eq!(rep, fixed[first].0, "rtol {rtol:e}");
+            assert_eq!(x, fixed[first].1, "rtol {rtol:e}");
+            assert!(first == 0 || fixed[first - 1].0.residual > rtol * beta);
+        }
+    }
+
     #[test]
     fn lucky_breakdown_stops_early_with_the_exact_answer() {
         // A = diag(2, 2, 5, 5): the Krylov space of b = (1,1,1,1) has dimension 2.
@@ -316,7 +367,13 @@ mod tests {
             &mut x,
         );
         assert!(!rep.residual.is_finite() || rep.iterations <= 3);
-        let rep = g.solve_from_residual(3, |v, out| out.copy_from_slice(v), &[f64::NAN; 3], &mut x);
+        let rep = g.solve_from_residual(
+            3,
+            0.0,
+            |v, out| out.copy_from_slice(v),
+            &[f64::NAN; 3],
+            &mut x,
+        );
         assert_eq!(rep.iterations, 0);
         assert!(rep.residual.is_nan());
     }

@@ -82,6 +82,9 @@ impl Horizon {
     }
 }
 
+/// [`CgmresSettings::gmres_rtol`]'s default.
+pub const DEFAULT_GMRES_RTOL: f64 = 1e-8;
+
 /// The settings of [`Cgmres`], the one settings type of the solver (the controllers' guard
 /// wraps it with its own two: [`super::guarded::GuardedSettings`]). The defaults are the
 /// seed scenario's (SPEC.md).
@@ -95,8 +98,16 @@ pub struct CgmresSettings {
     pub zeta: f64,
     /// `h`, the forward-difference step; default 1e-6.
     pub fd_step: f64,
-    /// GMRES iterations per update; default 5. At most `N · NU` (the number of unknowns).
+    /// GMRES iterations per update, at most; default 5. At most `N · NU` (the number of
+    /// unknowns).
     pub kmax: usize,
+    /// GMRES stops before `kmax` once its residual is at most `gmres_rtol` times the warm
+    /// start's, `‖b − F_U U̇‖ ≤ rtol ‖b − F_U U̇_prev‖`, which saves an evaluation of `F`
+    /// for every iteration left out. Default 1e-8: a residual far below what the
+    /// forward differences themselves resolve (their operator is off by `O(h)`,
+    /// ~1e-6 relative). 0 always takes `kmax` iterations, Ohtsuka's (2004) and
+    /// autogenu's form. The worst case, and so the deadline, stays that of `kmax`.
+    pub gmres_rtol: f64,
     /// `δ` (s), the sampling period (the step of `U ← U + δ U̇`); default 0.002.
     pub sampling_period: f64,
 }
@@ -109,6 +120,7 @@ impl Default for CgmresSettings {
             zeta: 500.0,
             fd_step: 1e-6,
             kmax: 5,
+            gmres_rtol: DEFAULT_GMRES_RTOL,
             sampling_period: 0.002,
         }
     }
@@ -116,7 +128,8 @@ impl Default for CgmresSettings {
 
 impl CgmresSettings {
     /// Checks every field for a problem with `nu` inputs, naming the first bad one:
-    /// `N ≥ 1`, `1 ≤ kmax ≤ N·nu`, `ζ, h, T_f, δ > 0`, all values finite.
+    /// `N ≥ 1`, `1 ≤ kmax ≤ N·nu`, `0 ≤ gmres_rtol < 1`, `ζ, h, T_f, δ > 0`, all values
+    /// finite.
     pub fn validate(&self, nu: usize) -> Result<(), FieldError> {
         require_positive("horizon", self.horizon.t_f)?;
         if self.steps < 1 {
@@ -135,6 +148,15 @@ impl CgmresSettings {
                 format!(
                     "must be between 1 and {unknowns} (the number of unknowns), got {}",
                     self.kmax
+                ),
+            ));
+        }
+        if !(0.0..1.0).contains(&self.gmres_rtol) {
+            return Err(FieldError::new(
+                "gmres_rtol",
+                format!(
+                    "must be at least 0 and below 1 (0: always kmax iterations), got {}",
+                    self.gmres_rtol
                 ),
             ));
         }
@@ -158,7 +180,8 @@ pub struct CgmresReport {
     pub gmres_residual: f64,
     /// `‖b − F_U U̇_prev‖`, the residual of the warm start.
     pub gmres_initial_residual: f64,
-    /// GMRES iterations performed (`kmax` unless it broke down early).
+    /// GMRES iterations performed: `kmax`, or fewer once the residual reached
+    /// [`CgmresSettings::gmres_rtol`] (or on a breakdown).
     pub gmres_iterations: usize,
     /// The horizon length `T(t)` used.
     pub horizon: f64,
@@ -296,6 +319,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
             let mut hp = SVector::<f64, NU>::zeros();
             self.gmres.solve_from_residual(
                 NU,
+                0.0,
                 |v, out| {
                     for k in 0..NU {
                         up[k] = u[k] + h * v[k];
@@ -407,6 +431,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
             udot.fill(0.0); // the Newton step d
             gmres.solve_from_residual(
                 kmax,
+                0.0,
                 |v, out| {
                     for ((ut, ui), vi) in u_tmp.iter_mut().zip(u.iter()).zip(v) {
                         *ut = ui + h * vi;
@@ -529,6 +554,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
         };
         let g: GmresReport = gmres.solve_with::<K, _>(
             s.kmax,
+            s.gmres_rtol,
             |v, out| {
                 for ((ut, ui), vi) in u_tmp.iter_mut().zip(base_u).zip(v) {
                     *ut = ui + h * vi;

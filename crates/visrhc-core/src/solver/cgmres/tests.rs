@@ -86,6 +86,7 @@ fn fixed(n: usize, kmax: usize) -> CgmresSettings {
         zeta: 100.0,
         fd_step: 1e-6,
         kmax,
+        gmres_rtol: 0.0,
         sampling_period: 0.01,
     }
 }
@@ -187,6 +188,15 @@ fn settings_validation_names_the_field() {
     assert_eq!(field(|s| s.sampling_period = 0.0), "sampling_period");
     assert_eq!(field(|s| s.horizon.alpha = f64::NAN), "alpha");
     assert_eq!(field(|s| s.horizon.t_f = f64::INFINITY), "horizon");
+    assert_eq!(field(|s| s.gmres_rtol = -1e-9), "gmres_rtol");
+    assert_eq!(field(|s| s.gmres_rtol = 1.0), "gmres_rtol");
+    assert_eq!(field(|s| s.gmres_rtol = f64::NAN), "gmres_rtol");
+    assert!(CgmresSettings {
+        gmres_rtol: 0.0,
+        ..ok
+    }
+    .validate(12)
+    .is_ok());
     let mut s = ok;
     s.kmax = 0;
     assert_eq!(
@@ -247,5 +257,46 @@ fn continuation_from_the_shared_base_point_tracks_the_riccati_optimum_exactly() 
         x += (p.a * x + p.b * u0) * 0.01;
         worst = worst.max(dist(c.inputs(), &riccati(&p, &x, 1.0, n)));
     }
+    assert!(worst < 1e-8, "worst ‖U − U*(x)‖ = {worst:e}");
+}
+
+/// With `gmres_rtol`, an update stops GMRES at the first iterate within the tolerance of
+/// the warm start's residual and spends one evaluation of `F` per iteration it takes
+/// (`iterations + 2`), and the LQ continuation still lands on the Riccati optimum.
+#[test]
+fn a_relative_tolerance_stops_gmres_early_and_stays_on_the_optimum() {
+    use crate::test_fixtures::BasePoint;
+    let p = lq();
+    let n = 8;
+    let rtol = 1e-8;
+    let settings = CgmresSettings {
+        gmres_rtol: rtol,
+        ..fixed(n, 2 * n)
+    };
+    let mut c = Cgmres::new(BasePoint::new(lq(), true), settings).unwrap();
+    let mut x = SVector::<f64, 3>::new(1.0, -0.5, 0.8);
+    c.init_newton(0.0, &x, 1e-12, 10);
+    let (mut worst, mut early, mut iterations) = (0.0_f64, 0, 0);
+    for k in 0..100 {
+        let u0 = c.first_input();
+        let before = c.problem().evaluations.get();
+        let rep = c.update(k as f64 * 0.01, &x);
+        assert_eq!(
+            c.problem().evaluations.get() - before,
+            rep.gmres_iterations + 2
+        );
+        if rep.gmres_iterations < 2 * n {
+            early += 1;
+            assert!(
+                rep.gmres_residual <= rtol * rep.gmres_initial_residual,
+                "k = {k}: {rep:?}"
+            );
+        }
+        iterations += rep.gmres_iterations;
+        x += (p.a * x + p.b * u0) * 0.01;
+        worst = worst.max(dist(c.inputs(), &riccati(&p, &x, 1.0, n)));
+    }
+    assert!(early > 90, "{early} of 100 updates stopped early");
+    assert!(iterations < 100 * 2 * n, "{iterations} iterations");
     assert!(worst < 1e-8, "worst ‖U − U*(x)‖ = {worst:e}");
 }
