@@ -475,14 +475,20 @@ impl MetricsAccumulator {
             robot_fault,
         } = run;
         let n = self.update_us.len();
-        self.update_us.sort_by(f64::total_cmp);
+        // The element a sort would put at `n / 2`, without the sort (O(n), where the sort
+        // of a seed run's 3001 times cost about a fiftieth of the run).
+        let update_us_p50 = if n == 0 {
+            f64::NAN
+        } else {
+            *self
+                .update_us
+                .select_nth_unstable_by(n / 2, f64::total_cmp)
+                .1
+        };
+        let update_us_max = self.update_us.iter().copied().max_by(f64::total_cmp);
         let timings = solver.then(|| SolverTimings {
-            update_us_p50: if n == 0 {
-                f64::NAN
-            } else {
-                self.update_us[n / 2]
-            },
-            update_us_max: self.update_us.last().copied().unwrap_or(f64::NAN),
+            update_us_p50,
+            update_us_max: update_us_max.unwrap_or(f64::NAN),
         });
         let solver = solver.then_some(SolverMetrics {
             updates: n,
