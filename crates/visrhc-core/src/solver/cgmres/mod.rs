@@ -14,8 +14,9 @@
 //! `min Σ Δτ l(x_i, u_i) + φ_T(x_N)`. Instead of solving `F = 0` at every sample,
 //! C/GMRES imposes `Ḟ = −ζ F`, i.e. `F_U U̇ = −ζ F − F_x ẋ − F_t`, approximates the
 //! products with `F_U`, `F_x` and `F_t` by forward differences of step `h`, solves
-//! for `U̇` by `kmax` iterations of GMRES warm-started from the previous `U̇`, and
-//! moves `U ← U + δ U̇`.
+//! for `U̇` by at most `kmax` iterations of GMRES warm-started from the previous `U̇`
+//! (fewer once its residual is within `gmres_rtol` of the warm start's), and moves
+//! `U ← U + δ U̇`.
 //!
 //! Every buffer is allocated in [`Cgmres::new`]; [`Cgmres::update`] allocates nothing
 //! (tested with a counting global allocator in `tests/cgmres_no_alloc.rs`).
@@ -474,7 +475,8 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> Cgmres<P, NX, NU> 
     /// autogenu's form), or `kmax + 2` where the problem allows the products to
     /// difference from the right-hand side's `F(U + h U̇, x_h, t_h)`,
     /// `A v = (F(U + h U̇ + h v, x_h, t_h) − F(U + h U̇, x_h, t_h))/h`
-    /// ([`OcpProblem::shared_base_point`]).
+    /// ([`OcpProblem::shared_base_point`]); `k + 3` or `k + 2` when GMRES stops after
+    /// `k < kmax` iterations at [`CgmresSettings::gmres_rtol`].
     /// Allocates nothing,
     /// never panics; a non-finite `x` gives a non-finite residual (and leaves `U`
     /// non-finite: call [`Cgmres::init`] again).
