@@ -222,7 +222,12 @@ fn soak_one_simulated_hour() {
     assert_eq!(r.log.len(), 3600 * 500 / 100 + 1);
     let bytes = r.log.len() * visrhc_core::sim::log::row_bytes(s.num_points(), 0);
     assert!(bytes < 20 * 1024 * 1024, "log of {bytes} bytes");
-    for (_, col) in r.log.into_columns() {
-        assert!(col.iter().all(|v| !v.is_nan()));
+    // The channels a free camera under the passivity law fills (the arm's, the solver's
+    // and the planner's are NaN by definition there).
+    for name in [
+        "t", "f", "f_bar", "g_co", "g_co_est", "g_cd", "x", "u", "V_wc", "V",
+    ] {
+        let col = r.log.column(name).unwrap();
+        assert!(col.iter().all(|v| !v.is_nan()), "{name}");
     }
 }

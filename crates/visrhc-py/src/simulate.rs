@@ -131,14 +131,24 @@ fn simulate<'py>(
     let n = result.log.len();
     let arrays = PyDict::new(py);
     // Without the log, `arrays` stays empty rather than holding zero-row arrays.
-    for (c, col) in result.log.into_columns().filter(|_| log) {
-        let mut dims = vec![n];
-        dims.extend(c.shape.dims(m, dof));
-        if c.flag {
-            let v: Vec<bool> = col.iter().map(|x| *x != 0.0).collect();
-            arrays.set_item(c.name, v.into_pyarray(py).reshape(dims)?)?;
-        } else {
-            arrays.set_item(c.name, col.into_pyarray(py).reshape(dims)?)?;
+    if log {
+        // The log's one buffer becomes one numpy array without a copy; each channel is
+        // a contiguous view of its rows in it (a flag a boolean copy).
+        let (buffer, ranges) = result.log.into_buffer();
+        let base = buffer.into_pyarray(py);
+        for (c, range) in ranges {
+            let mut dims = vec![n];
+            dims.extend(c.shape.dims(m, dof));
+            if c.flag {
+                let col = base.readonly();
+                let v: Vec<bool> = col.as_slice()?[range].iter().map(|x| *x != 0.0).collect();
+                arrays.set_item(c.name, v.into_pyarray(py).reshape(dims)?)?;
+            } else {
+                let slice =
+                    pyo3::types::PySlice::new(py, range.start as isize, range.end as isize, 1);
+                let view = base.as_any().get_item(slice)?;
+                arrays.set_item(c.name, view.call_method1("reshape", (dims,))?)?;
+            }
         }
     }
     let out = PyDict::new(py);

@@ -96,7 +96,8 @@ pub struct Channel {
     pub unit: &'static str,
     pub description: &'static str,
     /// Appends the sample's row.
-    fill: fn(&Sample, &mut Vec<f64>),
+    /// Writes the sample's row of this channel: exactly `shape.width(m, dof)` numbers.
+    fill: fn(&Sample, &mut [f64]),
 }
 
 impl std::fmt::Debug for Channel {
@@ -108,15 +109,21 @@ impl std::fmt::Debug for Channel {
     }
 }
 
-/// The 4×4 matrix of `g`, row-major: the transpose's column-major storage, in one copy.
-fn push_pose(v: &mut Vec<f64>, g: &Pose) {
-    v.extend_from_slice(g.to_matrix().transpose().as_slice());
+/// `src` into the row `v` (their common length: a row never panics on a short source).
+fn put(v: &mut [f64], src: &[f64]) {
+    let n = v.len().min(src.len());
+    v[..n].copy_from_slice(&src[..n]);
 }
 
-fn push_features(v: &mut Vec<f64>, f: &[Vector2<f64>]) {
-    for p in f {
-        v.push(p.x);
-        v.push(p.y);
+/// The 4×4 matrix of `g`, row-major: the transpose's column-major storage, in one copy.
+fn put_pose(v: &mut [f64], g: &Pose) {
+    put(v, g.to_matrix().transpose().as_slice());
+}
+
+fn put_features(v: &mut [f64], f: &[Vector2<f64>]) {
+    for (row, p) in v.chunks_exact_mut(2).zip(f) {
+        row[0] = p.x;
+        row[1] = p.y;
     }
 }
 
@@ -128,7 +135,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "s",
         description: "time",
-        fill: |s, v| v.push(s.t),
+        fill: |s, v| v[0] = s.t,
     },
     Channel {
         name: "f",
@@ -136,7 +143,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "m",
         description: "true features f",
-        fill: |s, v| push_features(v, s.f),
+        fill: |s, v| put_features(v, s.f),
     },
     Channel {
         name: "f_bar",
@@ -144,7 +151,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "m",
         description: "estimated features f̄ = f(ḡ_co)",
-        fill: |s, v| push_features(v, s.f_bar),
+        fill: |s, v| put_features(v, s.f_bar),
     },
     Channel {
         name: "f_cd",
@@ -152,7 +159,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "m",
         description: "desired features f(g_cd)",
-        fill: |s, v| push_features(v, s.f_cd),
+        fill: |s, v| put_features(v, s.f_cd),
     },
     Channel {
         name: "g_co",
@@ -160,7 +167,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "m",
         description: "true pose g_co",
-        fill: |s, v| push_pose(v, s.g_co),
+        fill: |s, v| put_pose(v, s.g_co),
     },
     Channel {
         name: "g_co_est",
@@ -168,7 +175,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "m",
         description: "estimate ḡ_co",
-        fill: |s, v| push_pose(v, s.g_co_est),
+        fill: |s, v| put_pose(v, s.g_co_est),
     },
     Channel {
         name: "g_cd",
@@ -176,7 +183,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "m",
         description: "desired pose g_cd",
-        fill: |s, v| push_pose(v, &s.out.g_cd),
+        fill: |s, v| put_pose(v, &s.out.g_cd),
     },
     Channel {
         name: "x",
@@ -184,7 +191,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "",
         description: "error vector x = [e_c; e_e]",
-        fill: |s, v| v.extend_from_slice(s.out.error.x.as_slice()),
+        fill: |s, v| put(v, s.out.error.x.as_slice()),
     },
     Channel {
         name: "u",
@@ -192,7 +199,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "",
         description: "input u = [u_c; u_e]",
-        fill: |s, v| v.extend_from_slice(s.out.control.u.as_slice()),
+        fill: |s, v| put(v, s.out.control.u.as_slice()),
     },
     Channel {
         name: "V_wc",
@@ -200,7 +207,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "m/s, rad/s",
         description: "camera command V_wc = [v, ω]",
-        fill: |s, v| v.extend_from_slice(s.out.v_wc.as_slice()),
+        fill: |s, v| put(v, s.out.v_wc.as_slice()),
     },
     Channel {
         name: "V_wo",
@@ -208,7 +215,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "m/s, rad/s",
         description: "true target body velocity V_wo(t) (eq. 2)",
-        fill: |s, v| v.extend_from_slice(s.v_wo_true.as_slice()),
+        fill: |s, v| put(v, s.v_wo_true.as_slice()),
     },
     Channel {
         name: "V_wo_est",
@@ -216,7 +223,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "m/s, rad/s",
         description: "target-twist estimate V̂_wo (NaN with target.feedforward = none)",
-        fill: |s, v| v.extend_from_slice(s.out.v_wo_estimate.as_slice()),
+        fill: |s, v| put(v, s.out.v_wo_estimate.as_slice()),
     },
     Channel {
         name: "V_cd",
@@ -224,7 +231,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "m/s, rad/s",
         description: "desired body velocity V_cd",
-        fill: |s, v| v.extend_from_slice(s.out.v_cd.as_slice()),
+        fill: |s, v| put(v, s.out.v_cd.as_slice()),
     },
     Channel {
         name: "V",
@@ -232,7 +239,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "",
         description: "energy V(x) of eq. 14",
-        fill: |s, v| v.push(s.energy),
+        fill: |s, v| v[0] = s.energy,
     },
     Channel {
         name: "stage_cost",
@@ -240,7 +247,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "",
         description: "stage cost l(x, u) of eq. 18",
-        fill: |s, v| v.push(s.stage_cost),
+        fill: |s, v| v[0] = s.stage_cost,
     },
     Channel {
         name: "residual",
@@ -248,7 +255,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "",
         description: "solver optimality residual ‖F‖ (NaN without a solver)",
-        fill: |s, v| v.push(s.out.control.residual),
+        fill: |s, v| v[0] = s.out.control.residual,
     },
     Channel {
         name: "gmres_iterations",
@@ -257,12 +264,11 @@ pub const CHANNELS: &[Channel] = &[
         unit: "",
         description: "GMRES iterations of the solver's update, at most kmax (NaN without a solver)",
         fill: |s, v| {
-            v.push(
-                s.out
-                    .control
-                    .gmres_iterations
-                    .map_or(f64::NAN, |k| k as f64),
-            )
+            v[0] = s
+                .out
+                .control
+                .gmres_iterations
+                .map_or(f64::NAN, |k| k as f64)
         },
     },
     Channel {
@@ -271,7 +277,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: true,
         unit: "",
         description: "the step applied the CLF fallback",
-        fill: |s, v| v.push(f64::from(u8::from(s.out.control.fallback))),
+        fill: |s, v| v[0] = f64::from(u8::from(s.out.control.fallback)),
     },
     Channel {
         name: "nav_phi",
@@ -279,7 +285,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "",
         description: "navigation function ϕ(f_cd) of eq. 37 (NaN without the planner)",
-        fill: |s, v| v.push(s.out.nav_phi),
+        fill: |s, v| v[0] = s.out.nav_phi,
     },
     Channel {
         name: "q",
@@ -287,7 +293,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "rad",
         description: "joint positions q of the arm (no columns for the free camera)",
-        fill: |s, v| v.extend_from_slice(s.q),
+        fill: |s, v| put(v, s.q),
     },
     Channel {
         name: "qdot",
@@ -296,7 +302,7 @@ pub const CHANNELS: &[Channel] = &[
         unit: "rad/s",
         description:
             "joint velocities q̇ commanded over the period (no columns for the free camera)",
-        fill: |s, v| v.extend_from_slice(s.qdot),
+        fill: |s, v| put(v, s.qdot),
     },
     Channel {
         name: "manipulability",
@@ -304,7 +310,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "m³",
         description: "manipulability √det(J_c J_cᵀ) of the arm (NaN for the free camera)",
-        fill: |s, v| v.push(s.arm.map_or(f64::NAN, |a| a.manipulability)),
+        fill: |s, v| v[0] = s.arm.map_or(f64::NAN, |a| a.manipulability),
     },
     Channel {
         name: "joint_speed_ratio",
@@ -312,7 +318,7 @@ pub const CHANNELS: &[Channel] = &[
         flag: false,
         unit: "",
         description: "max_i |q̇_i| / q̇_max,i before scaling (NaN for the free camera)",
-        fill: |s, v| v.push(s.arm.map_or(f64::NAN, |a| a.speed_ratio)),
+        fill: |s, v| v[0] = s.arm.map_or(f64::NAN, |a| a.speed_ratio),
     },
     Channel {
         name: "command_scale",
@@ -321,7 +327,7 @@ pub const CHANNELS: &[Channel] = &[
         unit: "",
         description:
             "factor applied to q̇ to respect the joint-speed limits (NaN for the free camera)",
-        fill: |s, v| v.push(s.arm.map_or(f64::NAN, |a| a.scale)),
+        fill: |s, v| v[0] = s.arm.map_or(f64::NAN, |a| a.scale),
     },
 ];
 
@@ -335,27 +341,53 @@ pub fn row_bytes(m: usize, dof: usize) -> usize {
 }
 
 /// The logged columns of a run, one per entry of [`CHANNELS`]; `len()` rows.
+///
+/// Every column lives in one buffer, one after the other, each with room for the
+/// capacity's rows: one allocation a run instead of one a channel, which glibc's malloc
+/// keeps for the next run of the same size (its trimming hands back a heap top of many
+/// freed columns, and every run then faults its 3 MB in again, ~700 minor faults a seed
+/// run), and which crosses into numpy as one array that each channel views.
 #[derive(Debug, Clone, Default)]
 pub struct Log {
     pub m: usize,
     /// Joints of the arm (0 for the free camera).
     pub dof: usize,
-    columns: Vec<Vec<f64>>,
+    buffer: Vec<f64>,
+    /// Per channel: where its column starts in `buffer` and its numbers per row.
+    layout: Vec<(usize, usize)>,
+    capacity: usize,
     rows: usize,
 }
 
 impl Log {
     /// An empty log for `m` features and `dof` joints with room for `n` rows.
     pub fn with_capacity(m: usize, dof: usize, n: usize) -> Self {
-        Self {
+        let mut log = Self {
             m,
             dof,
-            columns: CHANNELS
-                .iter()
-                .map(|c| Vec::with_capacity(n * c.shape.width(m, dof)))
-                .collect(),
-            rows: 0,
+            ..Self::default()
+        };
+        log.lay_out(n);
+        log
+    }
+
+    /// Lays the columns out for `capacity` rows, keeping the rows logged so far.
+    fn lay_out(&mut self, capacity: usize) {
+        let mut layout = Vec::with_capacity(CHANNELS.len());
+        let mut start = 0;
+        for c in CHANNELS {
+            let width = c.shape.width(self.m, self.dof);
+            layout.push((start, width));
+            start += capacity * width;
         }
+        let mut buffer = vec![0.0; start];
+        for (&(old, width), &(new, _)) in self.layout.iter().zip(&layout) {
+            let len = self.rows * width;
+            buffer[new..new + len].copy_from_slice(&self.buffer[old..old + len]);
+        }
+        self.buffer = buffer;
+        self.layout = layout;
+        self.capacity = capacity;
     }
 
     pub fn len(&self) -> usize {
@@ -366,9 +398,15 @@ impl Log {
         self.rows == 0
     }
 
+    /// Appends the sample's row; allocation-free within the capacity (beyond it the
+    /// columns are laid out again with twice the room).
     pub fn push(&mut self, s: &Sample) {
-        for (c, col) in CHANNELS.iter().zip(self.columns.iter_mut()) {
-            (c.fill)(s, col);
+        if self.rows == self.capacity {
+            self.lay_out((2 * self.capacity).max(16));
+        }
+        for (c, &(start, width)) in CHANNELS.iter().zip(&self.layout) {
+            let at = start + self.rows * width;
+            (c.fill)(s, &mut self.buffer[at..at + width]);
         }
         self.rows += 1;
     }
@@ -378,12 +416,25 @@ impl Log {
         CHANNELS
             .iter()
             .position(|c| c.name == name)
-            .map(|i| self.columns[i].as_slice())
+            .map(|i| &self.buffer[self.range(i)])
     }
 
-    /// Every channel with its column, in [`CHANNELS`] order (consumes the log).
-    pub fn into_columns(self) -> impl Iterator<Item = (&'static Channel, Vec<f64>)> {
-        CHANNELS.iter().zip(self.columns)
+    /// Where channel `i`'s logged rows lie in the buffer.
+    fn range(&self, i: usize) -> std::ops::Range<usize> {
+        let (start, width) = self.layout[i];
+        start..start + self.rows * width
+    }
+
+    /// The buffer with, for every channel in [`CHANNELS`] order, the range of its
+    /// logged rows in it (consumes the log: the binding hands the buffer to numpy
+    /// whole and views each channel in it).
+    pub fn into_buffer(self) -> (Vec<f64>, Vec<(&'static Channel, std::ops::Range<usize>)>) {
+        let ranges = CHANNELS
+            .iter()
+            .enumerate()
+            .map(|(i, c)| (c, self.range(i)))
+            .collect();
+        (self.buffer, ranges)
     }
 }
 
@@ -408,5 +459,35 @@ mod tests {
         assert_eq!(row_bytes(m, 6) - row_bytes(m, 0), 8 * 12);
         assert!(Log::with_capacity(m, 0, 3).column("nav_phi").is_some());
         assert!(Log::with_capacity(m, 0, 3).column("phi").is_none());
+    }
+
+    /// Every column in one buffer, each with room for the capacity's rows; laying them
+    /// out again for more rows (a push beyond the capacity) keeps every logged row.
+    #[test]
+    fn columns_share_one_buffer_and_survive_a_new_layout() {
+        let (m, dof) = (4, 6);
+        let mut log = Log::with_capacity(m, dof, 3);
+        assert_eq!(log.buffer.len(), 3 * row_bytes(m, dof) / 8);
+        // Two rows, each channel's entries numbered by channel, row and position.
+        log.rows = 2;
+        for (i, &(start, width)) in log.layout.iter().enumerate() {
+            for k in 0..2 * width {
+                log.buffer[start + k] = (1000 * i + k) as f64;
+            }
+        }
+        let before: Vec<Vec<f64>> = CHANNELS
+            .iter()
+            .map(|c| log.column(c.name).unwrap().to_vec())
+            .collect();
+        log.lay_out(40);
+        assert_eq!(log.buffer.len(), 40 * row_bytes(m, dof) / 8);
+        for (c, col) in CHANNELS.iter().zip(&before) {
+            assert_eq!(log.column(c.name).unwrap(), &col[..], "{}", c.name);
+            assert_eq!(col.len(), 2 * c.shape.width(m, dof));
+        }
+        let (buffer, ranges) = log.into_buffer();
+        for ((_, range), col) in ranges.iter().zip(&before) {
+            assert_eq!(&buffer[range.clone()], &col[..]);
+        }
     }
 }
