@@ -34,6 +34,14 @@ rhc/constant, 3.0 on rhc/navigation, instead of 5). Against the pins before:
 |Δu| ≤ 2.6e-11 (FMA) and 2.2e-11 (portable) on rhc/constant (max |u| 3.3), where halving
 h moves u by 5.5e-7; |Δx|, |Δg_co| ≤ 1.4e-13; rhc/navigation |Δu| ≤ 3.7e-23 (its u is
 itself ~1e-14), its x, g_co and g_cd unchanged to the bit.
+
+The three navigation pins were updated again, for issue 12: the planner's and the
+observer's rank-safe solve of ``J_Lᵀ J_L`` (eqs. 34 and 6) by ``L D Lᵀ`` instead of
+Cholesky (``linalg::ldlt6``), without square roots and with one division a pivot.
+Against the pins before, in both arithmetics: |Δg_cd|, |Δg_co| ≤ 3.1e-15 (max 2.9),
+|ΔV_wc| ≤ 6.4e-14 (max 1.3), |ΔV_cd| ≤ 4.5e-14; the RHC's |Δu| ≤ 8.5e-15 (its u is
+itself ~1e-14). The constant-goal runs did not move: with an ideal sensor the
+observer's residual, and so its solve, is zero.
 """
 
 from __future__ import annotations
@@ -62,15 +70,15 @@ CHANNELS = (
 RENAMED = {"phi": "nav_phi"}
 
 PINNED = {
-    "rhc/navigation": "5947843eb831b1e6e0ce274cd887e92dcf9875e89fdde961103c51024826c90d",
+    "rhc/navigation": "1522c81136b3f8201e5e42ab889927929103aebce302e3ae85acb64e298141b9",
     "rhc/constant": "3b652cd119a21f3d7c8e8c4767f51ff822a54ef610f7e466ce954169bd72db88",
-    "passivity/navigation": "e83b0abebbe0e045d3fc3c930a34441fdcda3bb14ece352ce14ebc889eb0b071",
+    "passivity/navigation": "5965ae0505b6e7f18dd360366aa3df9a147a7ca81c40475f47452daf942cabd3",
     "passivity/constant": "635608bd5580a24cab87263d97b6a60dd35dca300baa9cdf08fe20f051918c91",
 }
 #: The RHC runs on the AVX2/FMA build of the seed problem's sweep (``_core.simd_path()``
 #: is ``"fma"``), which rounds ``a b + c`` once: |Δu| ≤ 2.0e-11 against the portable pins.
 PINNED_FMA = PINNED | {
-    "rhc/navigation": "99a95171fc637e82ffab989d5b04c6d42b815406642fa7d6a4d12584f99af909",
+    "rhc/navigation": "40bee42c560df5bdfefe67bbc24b335eeae88b0bef42e2e197e69b2531abe778",
     "rhc/constant": "78cbdc4e43c288ada82c142e7c73de6603957662826c45b545c916ec313ea0c3",
 }
 PINS = {"portable": PINNED, "fma": PINNED_FMA}

@@ -9,9 +9,10 @@ const PINV_RCOND: f64 = 1e-12;
 
 /// `A⁺ b` for a symmetric positive semi-definite 6×6 `A`.
 ///
-/// Well-conditioned `A` (every Cholesky pivot above `1e-12` of the largest diagonal
-/// entry) is solved by Cholesky, a few hundred flops; otherwise the eigen-decomposition
-/// drops the directions below that threshold, giving the minimum-norm answer.
+/// Well-conditioned `A` (every pivot of its `L D Lᵀ` factorization above `1e-12` of the
+/// largest diagonal entry: the squares of Cholesky's pivots) is solved by that
+/// factorization, a few hundred flops; otherwise the eigen-decomposition drops the
+/// directions below that threshold, giving the minimum-norm answer.
 pub fn pinv_sym6_apply(a: &Matrix6<f64>, b: &Vector6<f64>) -> Vector6<f64> {
     if !a.iter().all(|v| v.is_finite()) || !b.iter().all(|v| v.is_finite()) {
         return Vector6::zeros();
@@ -20,64 +21,83 @@ pub fn pinv_sym6_apply(a: &Matrix6<f64>, b: &Vector6<f64>) -> Vector6<f64> {
     if max_diag <= 0.0 {
         return Vector6::zeros();
     }
-    if let Some(l) = cholesky6(a) {
-        let min_pivot = (0..6).fold(f64::INFINITY, |m, i| m.min(l[i][i] * l[i][i]));
-        if min_pivot > max_diag * PINV_RCOND {
-            return Vector6::from(cholesky6_solve(&l, (*b).into()));
+    if let Some(f) = ldlt6(a) {
+        if f.min_pivot() > max_diag * PINV_RCOND {
+            return Vector6::from(ldlt6_solve(&f, (*b).into()));
         }
     }
     pinv_sym6_eigen(a, b)
 }
 
-/// The Cholesky factor `L` (`A = L Lᵀ`) of a symmetric 6×6 `A`, column-major
-/// (`l[column][row]`, the lower triangle; the rest is `A`'s), or None when a pivot is
-/// zero, negative or not a number. The same operations in the same order as
-/// `nalgebra::Cholesky::new` (column `j` updated by each earlier column, then its
-/// square root and divisions), so the same bits, without its generic views and copies:
-/// the observer (eq. 6) and the planner (eq. 34) each solve one system a step.
-// Indices, not iterators: column `j` is updated from column `k` of the same array.
-#[allow(clippy::needless_range_loop)]
-fn cholesky6(a: &Matrix6<f64>) -> Option<[[f64; 6]; 6]> {
-    let mut l = a.data.0;
-    for j in 0..6 {
-        for k in 0..j {
-            let factor = -l[k][j];
-            for i in j..6 {
-                l[j][i] += factor * l[k][i];
-            }
-        }
-        let d = l[j][j];
-        // nalgebra's `try_sqrt`: None below zero and for NaN, and a zero pivot refused.
-        if d == 0.0 || !(d >= 0.0) {
-            return None;
-        }
-        let d = d.sqrt();
-        l[j][j] = d;
-        for i in j + 1..6 {
-            l[j][i] /= d;
-        }
-    }
-    Some(l)
+/// `A = L D Lᵀ` of a symmetric 6×6 `A`: `L` unit lower triangular, `D` diagonal.
+struct Ldlt6 {
+    /// `L` below its diagonal, column-major (`l[column][row]`, rows below `column`).
+    l: [[f64; 6]; 6],
+    /// `D` and `1 / D`.
+    d: [f64; 6],
+    inv_d: [f64; 6],
 }
 
-/// `x = (L Lᵀ)⁻¹ b` by the two triangular solves, in `nalgebra::Cholesky::solve`'s
-/// order (forward by columns, back by sequential dot products).
+impl Ldlt6 {
+    /// The smallest entry of `D`.
+    fn min_pivot(&self) -> f64 {
+        self.d.iter().fold(f64::INFINITY, |m, &v| m.min(v))
+    }
+}
+
+/// The `L D Lᵀ` factors of a symmetric 6×6 `A`, from its lower triangle, or None when a
+/// pivot is zero, negative or not a number. Cholesky's factor is `L √D`, but without a
+/// square root on the chain from one column to the next, and the solve multiplies by
+/// `1/D` where Cholesky's divides by its pivots twice over: the observer (eq. 6) and
+/// the planner (eq. 34) each solve one system a step, and the Cholesky solves, bound by
+/// that chain, took 17 % of a passivity run's time.
+// Indices, not iterators: column `j` is built from the earlier columns of the same array.
 #[allow(clippy::needless_range_loop)]
-fn cholesky6_solve(l: &[[f64; 6]; 6], b: [f64; 6]) -> [f64; 6] {
-    let mut x = b;
-    for i in 0..6 {
-        let c = x[i] / l[i][i];
-        x[i] = c;
-        for r in i + 1..6 {
-            x[r] += -c * l[i][r];
+fn ldlt6(a: &Matrix6<f64>) -> Option<Ldlt6> {
+    let mut l = [[0.0; 6]; 6];
+    let mut dd = [0.0; 6];
+    let mut inv_d = [0.0; 6];
+    for j in 0..6 {
+        // w_k = L_jk D_k for the earlier columns k.
+        let mut w = [0.0; 6];
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            w[k] = l[k][j] * dd[k];
+            d -= l[k][j] * w[k];
+        }
+        if !(d > 0.0) {
+            return None;
+        }
+        let inv = 1.0 / d;
+        dd[j] = d;
+        inv_d[j] = inv;
+        for i in j + 1..6 {
+            let mut v = a[(i, j)];
+            for k in 0..j {
+                v -= l[k][i] * w[k];
+            }
+            l[j][i] = v * inv;
         }
     }
-    for i in (0..6).rev() {
-        let mut dot = 0.0;
+    Some(Ldlt6 { l, d: dd, inv_d })
+}
+
+/// `x = (L D Lᵀ)⁻¹ b`: forward by columns, `D⁻¹`, back by rows.
+#[allow(clippy::needless_range_loop)]
+fn ldlt6_solve(f: &Ldlt6, b: [f64; 6]) -> [f64; 6] {
+    let mut x = b;
+    for i in 0..6 {
         for r in i + 1..6 {
-            dot += l[i][r] * x[r];
+            x[r] -= x[i] * f.l[i][r];
         }
-        x[i] = (x[i] - dot) / l[i][i];
+    }
+    for i in 0..6 {
+        x[i] *= f.inv_d[i];
+    }
+    for i in (0..6).rev() {
+        for r in i + 1..6 {
+            x[i] -= f.l[i][r] * x[r];
+        }
     }
     x
 }
@@ -128,11 +148,13 @@ mod tests {
         assert!((a - b).norm() < 1e-9 * b.norm(), "{a} vs {b}");
     }
 
-    /// The fixed-size factor and solve give nalgebra's bits, on the seed's normal
-    /// equations along a path of poses and on random SPD matrices; both refuse the same
-    /// indefinite and singular ones.
+    /// The `L D Lᵀ` factors rebuild `A`, their pivots are the squares of nalgebra's
+    /// Cholesky pivots, and the solve agrees with nalgebra's Cholesky solve to the
+    /// rounding a condition number allows, on the seed's normal equations along a path
+    /// of poses and on random SPD matrices; both refuse the same indefinite and singular
+    /// ones.
     #[test]
-    fn cholesky6_is_nalgebras_cholesky_to_the_bit() {
+    fn ldlt6_agrees_with_nalgebras_cholesky() {
         let cam = seed_camera();
         let pts = seed_points();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
@@ -152,20 +174,32 @@ mod tests {
             cases.push((m * m.transpose() + Matrix6::identity() * 1e-3 * s, v));
         }
         for (a, b) in &cases {
-            let ours = cholesky6(a).unwrap();
-            let theirs = a.cholesky().unwrap();
-            let l = theirs.l_dirty();
+            let f = ldlt6(a).unwrap();
+            let chol = a.cholesky().unwrap();
+            let lc = chol.l();
+            let mut l = Matrix6::identity();
             for j in 0..6 {
-                for i in j..6 {
-                    assert_eq!(ours[j][i].to_bits(), l[(i, j)].to_bits());
+                for i in j + 1..6 {
+                    l[(i, j)] = f.l[j][i];
                 }
+                let pivot = lc[(j, j)] * lc[(j, j)];
+                assert!(
+                    (f.d[j] - pivot).abs() <= 1e-12 * pivot,
+                    "{} vs {pivot}",
+                    f.d[j]
+                );
+                assert_eq!(f.inv_d[j], 1.0 / f.d[j]);
             }
-            let x = cholesky6_solve(&ours, (*b).into());
-            let y = theirs.solve(b);
-            assert!(x
-                .iter()
-                .zip(y.iter())
-                .all(|(p, q)| p.to_bits() == q.to_bits()));
+            let rebuilt = l * Matrix6::from_diagonal(&Vector6::from(f.d)) * l.transpose();
+            assert!((rebuilt - a).norm() <= 1e-14 * a.norm());
+            let x = Vector6::from(ldlt6_solve(&f, (*b).into()));
+            let y = chol.solve(b);
+            let eig = a.symmetric_eigenvalues();
+            let cond = eig.max() / eig.min();
+            assert!(
+                (x - y).norm() <= 1e-15 * cond * y.norm(),
+                "cond {cond:.1e}: {x} vs {y}"
+            );
         }
         let mut indefinite = Matrix6::identity();
         indefinite[(3, 3)] = -1.0;
@@ -174,7 +208,7 @@ mod tests {
         let mut nan = Matrix6::identity();
         nan[(2, 2)] = f64::NAN;
         for a in [indefinite, singular, nan] {
-            assert!(cholesky6(&a).is_none() && a.cholesky().is_none());
+            assert!(ldlt6(&a).is_none() && a.cholesky().is_none());
         }
     }
 
