@@ -31,7 +31,8 @@ pub fn pinv_sym6_apply(a: &Matrix6<f64>, b: &Vector6<f64>) -> Vector6<f64> {
 
 /// `A = L D Lᵀ` of a symmetric 6×6 `A`: `L` unit lower triangular, `D` diagonal.
 struct Ldlt6 {
-    /// `L` below its diagonal, column-major (`l[column][row]`, rows below `column`).
+    /// `L` below its diagonal, column-major (`l[column][row]`, rows below `column`; the
+    /// rest is `A`'s or `D`'s).
     l: [[f64; 6]; 6],
     /// `D` and `1 / D`.
     d: [f64; 6],
@@ -51,35 +52,34 @@ impl Ldlt6 {
 /// `1/D` where Cholesky's divides by its pivots twice over: the observer (eq. 6) and
 /// the planner (eq. 34) each solve one system a step, and the Cholesky solves, bound by
 /// that chain, took 17 % of a passivity run's time.
-// Indices, not iterators: column `j` is built from the earlier columns of the same array.
+// Indices, not iterators: column `j` is updated from column `k` of the same array.
 #[allow(clippy::needless_range_loop)]
 fn ldlt6(a: &Matrix6<f64>) -> Option<Ldlt6> {
-    let mut l = [[0.0; 6]; 6];
-    let mut dd = [0.0; 6];
+    // Column-major (`l[column][row]`): each column's update runs over contiguous rows.
+    let mut l = a.data.0;
+    let mut d = [0.0; 6];
     let mut inv_d = [0.0; 6];
     for j in 0..6 {
-        // w_k = L_jk D_k for the earlier columns k.
-        let mut w = [0.0; 6];
-        let mut d = a[(j, j)];
+        // Column j of A less Σ_k (L_jk D_k) L_·k over the earlier columns k; its entry j
+        // is the pivot D_j.
         for k in 0..j {
-            w[k] = l[k][j] * dd[k];
-            d -= l[k][j] * w[k];
+            let w = l[k][j] * d[k];
+            for i in j..6 {
+                l[j][i] -= l[k][i] * w;
+            }
         }
-        if !(d > 0.0) {
+        let pivot = l[j][j];
+        if !(pivot > 0.0) {
             return None;
         }
-        let inv = 1.0 / d;
-        dd[j] = d;
+        let inv = 1.0 / pivot;
+        d[j] = pivot;
         inv_d[j] = inv;
         for i in j + 1..6 {
-            let mut v = a[(i, j)];
-            for k in 0..j {
-                v -= l[k][i] * w[k];
-            }
-            l[j][i] = v * inv;
+            l[j][i] *= inv;
         }
     }
-    Some(Ldlt6 { l, d: dd, inv_d })
+    Some(Ldlt6 { l, d, inv_d })
 }
 
 /// `x = (L D Lᵀ)⁻¹ b`: forward by columns, `D⁻¹`, back by rows.
