@@ -160,8 +160,9 @@ fn simulate<'py>(
     Ok(out)
 }
 
-/// What owns a run's log buffer, the base of its numpy arrays: the buffer is freed (or
-/// its huge pages unmapped) when the last array viewing it goes.
+/// What owns a run's log buffer, the base of its numpy arrays: the buffer is freed (a
+/// mapping kept as the spare or unmapped, `sim::pages`) when the last array viewing it
+/// goes.
 #[pyclass(name = "LogBuffer", module = "visrhc._core", frozen)]
 struct LogBuffer {
     /// Never read from Rust again: numpy reads and writes it through the pointer taken
