@@ -106,48 +106,29 @@ impl std::fmt::Debug for Buffer {
 #[cfg(target_os = "linux")]
 mod mapped {
     use super::{HUGE_PAGE, SPARE_MAX};
+    use std::mem::ManuallyDrop;
     use std::ptr::NonNull;
     use std::sync::Mutex;
 
-    /// The one dropped mapping kept for reuse (module doc).
-    static SPARE: Mutex<Option<Mapping>> = Mutex::new(None);
+    /// The one dropped mapping's pages, kept for reuse (module doc).
+    static SPARE: Mutex<Option<Pages>> = Mutex::new(None);
 
-    /// An anonymous private mapping of whole huge pages, aligned to [`HUGE_PAGE`],
-    /// holding `len` `f64` from its start. It owns the pages: nothing else maps them.
-    pub(super) struct Mapping {
+    /// Whole huge pages of an anonymous private mapping, aligned to [`HUGE_PAGE`]; they
+    /// are unmapped when this value drops. Nothing else maps them.
+    struct Pages {
         ptr: NonNull<f64>,
-        len: usize,
         /// The mapped bytes (a multiple of [`HUGE_PAGE`]).
         bytes: usize,
     }
 
-    // SAFETY: the mapping is owned by this value alone (private, anonymous, never shared),
-    // so it may move to and be read from another thread as a `Vec` may.
-    unsafe impl Send for Mapping {}
-    unsafe impl Sync for Mapping {}
+    // SAFETY: the pages are owned by this value alone (private, anonymous, never shared),
+    // so they may move to and be read from another thread as a `Vec`'s may.
+    unsafe impl Send for Pages {}
+    unsafe impl Sync for Pages {}
 
-    impl Mapping {
-        /// `len` zeros: the spare if it holds exactly the huge pages `len` needs, zeroed,
-        /// else a new mapping (which reads as zeros); None if the system refuses it.
-        pub(super) fn zeroed(len: usize) -> Option<Self> {
-            let bytes = (len.checked_mul(8)?).checked_next_multiple_of(HUGE_PAGE)?;
-            let spare = SPARE.lock().ok().and_then(|mut s| {
-                if s.as_ref().is_some_and(|m| m.bytes == bytes) {
-                    s.take()
-                } else {
-                    None
-                }
-            });
-            if let Some(mut m) = spare {
-                m.len = len;
-                m.as_mut_slice().fill(0.0);
-                return Some(m);
-            }
-            Self::map(len, bytes)
-        }
-
-        /// A new mapping of `bytes` (whole huge pages) for `len` f64.
-        fn map(len: usize, bytes: usize) -> Option<Self> {
+    impl Pages {
+        /// A new mapping of `bytes` (whole huge pages), or None if the system refuses it.
+        fn map(bytes: usize) -> Option<Self> {
             // One huge page more than needed, so that an aligned run of `bytes` lies in it;
             // the ends outside that run are unmapped again.
             let reserve = bytes.checked_add(HUGE_PAGE)?;
@@ -184,64 +165,83 @@ mod mapped {
             }
             Some(Self {
                 ptr: NonNull::new(start as *mut f64)?,
-                len,
                 bytes,
             })
         }
+    }
+
+    impl Drop for Pages {
+        fn drop(&mut self) {
+            // SAFETY: exactly the range `map` kept mapped, unmapped once (by its one owner).
+            unsafe {
+                libc::munmap(self.ptr.as_ptr().cast(), self.bytes);
+            }
+        }
+    }
+
+    /// `len` f64 from the start of a mapping's pages.
+    pub(super) struct Mapping {
+        /// Taken out only by `drop`, which offers them as the spare.
+        pages: ManuallyDrop<Pages>,
+        len: usize,
+    }
+
+    impl Mapping {
+        /// `len` zeros: the spare's pages if they are exactly the huge pages `len` needs,
+        /// zeroed, else a new mapping (which reads as zeros); None if the system refuses
+        /// it.
+        pub(super) fn zeroed(len: usize) -> Option<Self> {
+            let bytes = (len.checked_mul(8)?).checked_next_multiple_of(HUGE_PAGE)?;
+            let spare = SPARE
+                .lock()
+                .ok()
+                .and_then(|mut s| s.take_if(|p| p.bytes == bytes));
+            let reused = spare.is_some();
+            let pages = match spare {
+                Some(p) => p,
+                None => Pages::map(bytes)?,
+            };
+            let mut m = Self {
+                pages: ManuallyDrop::new(pages),
+                len,
+            };
+            if reused {
+                m.as_mut_slice().fill(0.0);
+            }
+            Some(m)
+        }
 
         pub(super) fn as_slice(&self) -> &[f64] {
-            // SAFETY: `len` f64 lie in the mapping, which is readable, initialised (the
+            // SAFETY: `len` f64 lie in the pages, which are readable, initialised (the
             // kernel's zeros, or a previous owner's numbers overwritten with zeros by
-            // `zeroed`) and aligned (2 MiB), and lives as long as `self`.
-            unsafe { std::slice::from_raw_parts(self.ptr.as_ptr(), self.len) }
+            // `zeroed`) and aligned (2 MiB), and live as long as `self`.
+            unsafe { std::slice::from_raw_parts(self.pages.ptr.as_ptr(), self.len) }
         }
 
         pub(super) fn as_mut_slice(&mut self) -> &mut [f64] {
             // SAFETY: as `as_slice`, and `&mut self` makes the borrow unique.
-            unsafe { std::slice::from_raw_parts_mut(self.ptr.as_ptr(), self.len) }
+            unsafe { std::slice::from_raw_parts_mut(self.pages.ptr.as_ptr(), self.len) }
         }
 
         #[cfg(test)]
         pub(super) fn address(&self) -> usize {
-            self.ptr.as_ptr() as usize
+            self.pages.ptr.as_ptr() as usize
         }
     }
 
     impl Drop for Mapping {
         fn drop(&mut self) {
-            if self.bytes <= SPARE_MAX {
-                // The newest dropped mapping becomes the spare; the one it replaces is
-                // unmapped once the lock is released.
+            // SAFETY: taken once, here; `self.pages` is not touched again.
+            let pages = unsafe { ManuallyDrop::take(&mut self.pages) };
+            // The newest dropped mapping's pages become the spare; the ones they replace
+            // are unmapped once the lock is released, and pages too large to keep, or
+            // dropped while another thread holds the lock, right away.
+            if pages.bytes <= SPARE_MAX {
                 if let Ok(mut spare) = SPARE.try_lock() {
-                    let pages = Mapping {
-                        ptr: self.ptr,
-                        len: 0,
-                        bytes: self.bytes,
-                    };
                     let old = spare.replace(pages);
                     drop(spare);
-                    if let Some(old) = old {
-                        old.unmap();
-                    }
-                    return;
+                    drop(old);
                 }
-            }
-            self.unmap_in_place();
-        }
-    }
-
-    impl Mapping {
-        /// Unmaps the pages without keeping them as the spare.
-        fn unmap(self) {
-            let this = std::mem::ManuallyDrop::new(self);
-            this.unmap_in_place();
-        }
-
-        fn unmap_in_place(&self) {
-            // SAFETY: exactly the range `map` kept mapped; called once per mapping, from
-            // its drop or from `unmap`, which skips the drop.
-            unsafe {
-                libc::munmap(self.ptr.as_ptr().cast(), self.bytes);
             }
         }
     }
