@@ -5,15 +5,13 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use numpy::ndarray::ArrayView1;
-use numpy::{IntoPyArray, PyArray1, PyArrayMethods};
+use numpy::{IntoPyArray, PyArrayMethods};
 use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use visrhc_core::diagram::{self, Record};
 use visrhc_core::sim::measure::Measure;
-use visrhc_core::sim::pages::Buffer;
 use visrhc_core::sim::{self, Proceed, RunStatus};
 
 use crate::args::{guard, to_python};
@@ -137,7 +135,7 @@ fn simulate<'py>(
         // The log's one buffer becomes one numpy array without a copy; each channel is
         // a contiguous view of its rows in it (a flag a boolean copy).
         let (buffer, ranges) = result.log.into_buffer();
-        let base = log_array(py, buffer)?;
+        let base = buffer.into_pyarray(py);
         for (c, range) in ranges {
             let mut dims = vec![n];
             dims.extend(c.shape.dims(m, dof));
@@ -158,28 +156,6 @@ fn simulate<'py>(
     out.set_item("timings", timings)?;
     out.set_item("arrays", arrays)?;
     Ok(out)
-}
-
-/// What owns a run's log buffer, the base of its numpy arrays: the buffer is freed (a
-/// mapping kept as the spare or unmapped, `sim::pages`) when the last array viewing it
-/// goes.
-#[pyclass(name = "LogBuffer", module = "visrhc._core", frozen)]
-struct LogBuffer {
-    /// Never read from Rust again: numpy reads and writes it through the pointer taken
-    /// before it moved here (a move keeps the heap or mapped data where it is).
-    _buffer: Buffer,
-}
-
-/// The log's buffer as one writeable numpy array, without a copy.
-fn log_array(py: Python<'_>, mut buffer: Buffer) -> PyResult<Bound<'_, PyArray1<f64>>> {
-    let (len, ptr) = (buffer.len(), buffer.as_mut_ptr());
-    let owner = Bound::new(py, LogBuffer { _buffer: buffer })?;
-    // SAFETY: `ptr` points to `len` initialised f64 that `owner` keeps allocated and in
-    // place for as long as the array (its base object) lives; nothing else accesses them.
-    unsafe {
-        let view = ArrayView1::from_shape_ptr(len, ptr.cast_const());
-        Ok(PyArray1::borrow_from_array(&view, owner.into_any()))
-    }
 }
 
 /// `({name, shape, unit, description}, …)`: the logged channels, as the core declares them.

@@ -10,7 +10,6 @@ use nalgebra::Vector2;
 use crate::lie::Pose;
 use crate::robot::StepMeasures;
 use crate::servo::ServoOutput;
-use crate::sim::pages::Buffer;
 
 /// The shape of one row of a channel (`m` features).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -344,16 +343,16 @@ pub fn row_bytes(m: usize, dof: usize) -> usize {
 /// The logged columns of a run, one per entry of [`CHANNELS`]; `len()` rows.
 ///
 /// Every column lives in one buffer, one after the other, each with room for the
-/// capacity's rows: one allocation a run instead of one a channel (whose freed heap top
-/// glibc's malloc trimmed, so that every run faulted its 3 MB in again, ~700 minor faults
-/// a seed run), on huge pages where it is large ([`crate::sim::pages`]), and which crosses
-/// into numpy as one array that each channel views.
+/// capacity's rows: one allocation a run instead of one a channel, which glibc's malloc
+/// keeps for the next run of the same size (its trimming hands back a heap top of many
+/// freed columns, and every run then faults its 3 MB in again, ~700 minor faults a seed
+/// run), and which crosses into numpy as one array that each channel views.
 #[derive(Debug, Clone, Default)]
 pub struct Log {
     pub m: usize,
     /// Joints of the arm (0 for the free camera).
     pub dof: usize,
-    buffer: Buffer,
+    buffer: Vec<f64>,
     /// Per channel: where its column starts in `buffer` and its numbers per row.
     layout: Vec<(usize, usize)>,
     capacity: usize,
@@ -381,7 +380,7 @@ impl Log {
             layout.push((start, width));
             start += capacity * width;
         }
-        let mut buffer = Buffer::zeroed(start);
+        let mut buffer = vec![0.0; start];
         for (&(old, width), &(new, _)) in self.layout.iter().zip(&layout) {
             let len = self.rows * width;
             buffer[new..new + len].copy_from_slice(&self.buffer[old..old + len]);
@@ -405,10 +404,9 @@ impl Log {
         if self.rows == self.capacity {
             self.lay_out((2 * self.capacity).max(16));
         }
-        let buffer: &mut [f64] = &mut self.buffer;
         for (c, &(start, width)) in CHANNELS.iter().zip(&self.layout) {
             let at = start + self.rows * width;
-            (c.fill)(s, &mut buffer[at..at + width]);
+            (c.fill)(s, &mut self.buffer[at..at + width]);
         }
         self.rows += 1;
     }
@@ -430,7 +428,7 @@ impl Log {
     /// The buffer with, for every channel in [`CHANNELS`] order, the range of its
     /// logged rows in it (consumes the log: the binding hands the buffer to numpy
     /// whole and views each channel in it).
-    pub fn into_buffer(self) -> (Buffer, Vec<(&'static Channel, std::ops::Range<usize>)>) {
+    pub fn into_buffer(self) -> (Vec<f64>, Vec<(&'static Channel, std::ops::Range<usize>)>) {
         let ranges = CHANNELS
             .iter()
             .enumerate()

@@ -16,7 +16,6 @@ pub mod latency;
 pub mod log;
 pub mod measure;
 pub mod metrics;
-pub mod pages;
 pub mod plant;
 
 use std::time::Instant;
