@@ -202,6 +202,30 @@ def test_a_chunk_that_errs_or_is_cancelled_still_stops_the_study(monkeypatch, st
     assert 2 not in conn.cancelled and conn.cancelled  # the rest in flight was cancelled
 
 
+def test_a_ctrl_c_whose_keyboard_interrupt_was_dropped_still_stops_the_study(monkeypatch) -> None:
+    """A ``KeyboardInterrupt`` raised inside a gc callback or a finalizer is printed and dropped
+    (distributed's GC diagnosis runs one in the driver while its scheduler does): here SIGINT
+    arrives while chunk 1 is written and its exception is swallowed there. The study stops at
+    the next result all the same, and cancels what is in flight."""
+    monkeypatch.setattr(engine, "_distributed", lambda: type("D", (), {"as_completed": _AsCompleted}))
+    conn = _Conn({})
+    got: dict[int, int] = {}
+
+    def finished(i: int, result: int) -> None:
+        got[i] = result
+        if i == 1:
+            try:
+                signal.raise_signal(signal.SIGINT)
+            except KeyboardInterrupt:
+                pass  # dropped, as in a gc callback
+
+    with pytest.raises(KeyboardInterrupt):
+        engine._drive(conn, None, lambda i: (i,), range(6), "campaign", finished, 2, lambda i: f"chunk {i}")
+    assert sorted(got) == [0, 1]
+    assert conn.cancelled and 5 not in got
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

@@ -154,15 +154,27 @@ def default_workers() -> int:
 
 
 @contextlib.contextmanager
-def _sigint_deferred() -> Iterator[Callable[[], bool]]:
-    """Holds Ctrl-C while a LocalCluster starts (in the main thread): interrupted half-way, its
-    processes would be left to an exit hook that fails with a traceback. The caller asks
-    ``interrupted()`` afterwards, ends what it started and raises ``KeyboardInterrupt``."""
+def _sigint_recorded(*, raising: bool) -> Iterator[Callable[[], bool]]:
+    """Records Ctrl-C (in the main thread) for the caller to ask ``interrupted()`` afterwards.
+
+    ``raising=False`` holds it while a LocalCluster starts: interrupted half-way, its processes
+    would be left to an exit hook that fails with a traceback; the caller ends what it started
+    and raises ``KeyboardInterrupt``. ``raising=True`` also raises it where the main thread is,
+    as Python's own handler does, for a study's loop, which asks again after each result: a
+    ``KeyboardInterrupt`` raised inside a gc callback or a finalizer is printed and dropped
+    (distributed's GC diagnosis runs one in this process while its scheduler does), and the
+    study would run on to its end."""
     if threading.current_thread() is not threading.main_thread():
         yield lambda: False
         return
     hits: list[int] = []
-    previous = signal.signal(signal.SIGINT, lambda signum, _frame: hits.append(signum))
+
+    def handler(signum: int, _frame: Any) -> None:
+        hits.append(signum)
+        if raising:
+            raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, handler)
     try:
         yield lambda: bool(hits)
     finally:
@@ -210,7 +222,7 @@ class _Connection:
             # them (after Ctrl-C) are no news for a user.
             # The scheduler serves HTTP (health, metrics; the dashboard with bokeh) in any case:
             # on a free port, never a fixed one that another study may hold.
-            with _sigint_deferred() as interrupted:
+            with _sigint_recorded(raising=False) as interrupted:
                 try:
                     self.cluster = distributed.LocalCluster(
                         n_workers=n,
@@ -390,44 +402,49 @@ def _drive(
     token = uuid.uuid4().hex[:8]
     in_flight: dict[Any, int] = {}
     queue = list(reversed(list(indices)))
-    try:
-        completed = distributed.as_completed(loop=conn.client.loop)
+    with _sigint_recorded(raising=True) as interrupted:
+        try:
+            completed = distributed.as_completed(loop=conn.client.loop)
 
-        def refill() -> None:
-            limit = max_in_flight or max(4, 2 * conn.threads())
-            while queue and len(in_flight) < limit:
-                i = queue.pop()
-                fut = conn.client.submit(fn, *args(i), key=f"visrhc-{kind}-{token}-chunk-{i:06d}", pure=False,
-                                         retries=0)
-                in_flight[fut] = i
-                completed.add(fut)
+            def refill() -> None:
+                limit = max_in_flight or max(4, 2 * conn.threads())
+                while queue and len(in_flight) < limit:
+                    i = queue.pop()
+                    fut = conn.client.submit(fn, *args(i), key=f"visrhc-{kind}-{token}-chunk-{i:06d}", pure=False,
+                                             retries=0)
+                    in_flight[fut] = i
+                    completed.add(fut)
 
-        refill()
-        for fut in completed:
-            i = in_flight.pop(fut)
-            if fut.status in ("lost", "pending"):
-                # Finished, then its result was lost with the worker that held it before we
-                # took it (a worker killed mid study): the scheduler computes it again for
-                # this future, so wait for it again rather than report a failure.
-                in_flight[fut] = i
-                completed.add(fut)
-                continue
-            if fut.status != "finished":
-                try:
-                    exc = fut.exception()
-                except Exception as e:  # cancelled or lost with the scheduler
-                    exc = e
-                raise ChunkFailed(
-                    f"{what(i)} failed: {type(exc).__name__}: {exc}"
-                    + (" (the task killed its workers repeatedly)" if type(exc).__name__ == "KilledWorker" else "")
-                )
-            result = fut.result()
-            fut.release()
-            finished(i, result)
             refill()
-    except BaseException:
-        _cancel(conn, in_flight)
-        raise
+            for fut in completed:
+                if interrupted():  # a Ctrl-C whose KeyboardInterrupt was dropped
+                    raise KeyboardInterrupt
+                i = in_flight.pop(fut)
+                if fut.status in ("lost", "pending"):
+                    # Finished, then its result was lost with the worker that held it before we
+                    # took it (a worker killed mid study): the scheduler computes it again for
+                    # this future, so wait for it again rather than report a failure.
+                    in_flight[fut] = i
+                    completed.add(fut)
+                    continue
+                if fut.status != "finished":
+                    try:
+                        exc = fut.exception()
+                    except Exception as e:  # cancelled or lost with the scheduler
+                        exc = e
+                    raise ChunkFailed(
+                        f"{what(i)} failed: {type(exc).__name__}: {exc}"
+                        + (" (the task killed its workers repeatedly)" if type(exc).__name__ == "KilledWorker" else "")
+                    )
+                result = fut.result()
+                fut.release()
+                finished(i, result)
+                refill()
+            if interrupted():
+                raise KeyboardInterrupt
+        except BaseException:
+            _cancel(conn, in_flight)
+            raise
 
 
 def _cancel(conn: _Connection, in_flight: Mapping[Any, int]) -> None:
