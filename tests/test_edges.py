@@ -219,7 +219,8 @@ def test_a_cancel_token_interrupts_and_keeps_the_run_so_far(seed) -> None:
 
     token = visrhc.CancelToken()
     long = seed.with_overrides({"simulation.duration": 3600.0, "simulation.log_every": 10})
-    threading.Timer(0.3, token.cancel).start()
+    # 0.1 s: fast hosts simulate ~600 s of this run in 0.3 s (2026-12-24: 611 s).
+    threading.Timer(0.1, token.cancel).start()
     started = time.monotonic()
     with pytest.raises(KeyboardInterrupt) as e:
         visrhc.simulate(long, controller="passivity", cancel=token)
