@@ -14,7 +14,7 @@ const PINV_RCOND: f64 = 1e-12;
 /// factorization, a few hundred flops; otherwise the eigen-decomposition drops the
 /// directions below that threshold, giving the minimum-norm answer.
 pub fn pinv_sym6_apply(a: &Matrix6<f64>, b: &Vector6<f64>) -> Vector6<f64> {
-    if !a.iter().all(|v| v.is_finite()) || !b.iter().all(|v| v.is_finite()) {
+    if !(all_finite(a.as_slice()) && all_finite(b.as_slice())) {
         return Vector6::zeros();
     }
     let max_diag = (0..6).fold(0.0_f64, |m, i| m.max(a[(i, i)]));
@@ -27,6 +27,14 @@ pub fn pinv_sym6_apply(a: &Matrix6<f64>, b: &Vector6<f64>) -> Vector6<f64> {
         }
     }
     pinv_sym6_eigen(a, b)
+}
+
+/// Whether every entry of `v` is finite. It tests them all, without stopping at the
+/// first that is not, so that the test runs on vector registers: the short-circuiting
+/// `iter().all(..)` over a `Matrix6` took more instructions than the solve it guards.
+#[inline]
+pub(crate) fn all_finite(v: &[f64]) -> bool {
+    v.iter().fold(true, |ok, x| ok & x.is_finite())
 }
 
 /// `A = L D Lᵀ` of a symmetric 6×6 `A`: `L` unit lower triangular, `D` diagonal.
@@ -209,6 +217,58 @@ mod tests {
         nan[(2, 2)] = f64::NAN;
         for a in [indefinite, singular, nan] {
             assert!(ldlt6(&a).is_none() && a.cholesky().is_none());
+        }
+    }
+
+    /// A NaN or an infinity in any entry of `A` or `b` gives the zero step, as the
+    /// observer (eq. 6) and the planner (eq. 34) expect; `all_finite` says what
+    /// `iter().all(is_finite)` says, whatever the length.
+    #[test]
+    fn a_non_finite_entry_anywhere_gives_the_zero_step() {
+        let cam = seed_camera();
+        let g = Pose::from_parts(Vector3::new(0.2, 0.2, -1.35), Vector3::new(0.1, 0.2, -0.3));
+        let r: Vec<Vector2<f64>> = (0..4)
+            .map(|i| Vector2::new(1e-4 * i as f64, -2e-4))
+            .collect();
+        let (jtj, jtr) = cam.normal_equations(&g, &seed_points(), &r);
+        assert_ne!(pinv_sym6_apply(&jtj, &jtr), Vector6::zeros());
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for k in 0..36 {
+                let mut a = jtj;
+                a[k] = bad;
+                assert_eq!(
+                    pinv_sym6_apply(&a, &jtr),
+                    Vector6::zeros(),
+                    "A[{k}] = {bad}"
+                );
+            }
+            for k in 0..6 {
+                let mut b = jtr;
+                b[k] = bad;
+                assert_eq!(
+                    pinv_sym6_apply(&jtj, &b),
+                    Vector6::zeros(),
+                    "b[{k}] = {bad}"
+                );
+            }
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let pool = [
+            0.0,
+            -1.5,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            f64::NAN,
+            f64::INFINITY,
+        ];
+        for n in 0..40 {
+            let v: Vec<f64> = (0..n)
+                .map(|_| {
+                    let kinds = if rng.random_bool(0.9) { 4 } else { 6 };
+                    pool[rng.random_range(0..kinds)]
+                })
+                .collect();
+            assert_eq!(all_finite(&v), v.iter().all(|x| x.is_finite()), "{v:?}");
         }
     }
 

@@ -31,6 +31,7 @@ use crate::control::CostWeights;
 use crate::error::FieldError;
 use crate::error_system::{camera_command, pose_control_input, ErrorState, Vector12};
 use crate::lie::{Pose, Twist};
+use crate::linalg::all_finite;
 use crate::observer::{DelayCompensation, VisualMotionObserver};
 use crate::planner::DesiredMotion;
 use crate::robot::{AnyArm, DlsSettings, RobotFault, StepMeasures};
@@ -310,7 +311,7 @@ impl ServoLoop {
                 .map(|_| Twist::zeros()),
         }
         .map_err(ServoFault::Estimate)?;
-        if !e_e.iter().all(|v| v.is_finite()) {
+        if !all_finite(e_e.as_slice()) {
             return Err(ServoFault::NonFinite("estimation error e_e"));
         }
         let (g_cd, v_cd) = self.desired.current();
@@ -329,7 +330,7 @@ impl ServoLoop {
                 FeedforwardKind::Known => target.known.ok_or(ServoFault::NoTargetTwist)?,
                 _ => v_wo_estimate,
             };
-            if !v_wo.iter().all(|v| v.is_finite()) {
+            if !all_finite(v_wo.as_slice()) {
                 return Err(ServoFault::NonFinite("target twist V_wo"));
             }
             feedforward
@@ -363,12 +364,12 @@ impl ServoLoop {
         if self.target.is_some() {
             control.u += feedforward;
         }
-        if !control.u.iter().all(|v| v.is_finite()) {
+        if !all_finite(control.u.as_slice()) {
             return Err(ServoFault::NonFinite("control input u"));
         }
         let u_c: Twist = control.u.fixed_rows::<6>(0).into_owned();
         let mut v_wc = camera_command(&g_cd, &u_c, &v_cd);
-        if !v_wc.iter().all(|v| v.is_finite()) {
+        if !all_finite(v_wc.as_slice()) {
             return Err(ServoFault::NonFinite("camera command V_wc"));
         }
         let (mut command_ratio, mut terminal_law_ratio) = (f64::NAN, f64::NAN);

@@ -477,7 +477,7 @@ impl NavigationFunction {
             let ds = (1.0 - odd * self.eta_goal[j]) / (q * pw.root(q));
             out[j / 2][j % 2] *= c * ds * 2.0 / (hi - lo);
         }
-        if !out.iter().all(|g| g.x.is_finite() && g.y.is_finite()) {
+        if !crate::linalg::all_finite(bytemuck::cast_slice(out)) {
             return fail(
                 out,
                 Domain::Outside {
