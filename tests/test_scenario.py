@@ -49,6 +49,26 @@ def test_missing_file_is_a_scenario_error(tmp_path):
         Scenario.load(tmp_path / "absent.toml")
 
 
+def test_the_readmes_scenarios_paths_load_the_shipped_files_from_any_directory(tmp_path, monkeypatch):
+    """``scenarios/NAME.toml`` as the README writes it: the shipped file where no such file
+    is in the working directory, the local one where there is, and an error naming the
+    shipped scenarios where neither is."""
+    monkeypatch.chdir(tmp_path)
+    shipped = Scenario.load("scenarios/seed_bounded.toml")
+    assert shipped.to_dict() == Scenario.load("seed_bounded").to_dict()
+    assert shipped.path.parent.name == "scenarios" and shipped.path.is_absolute()
+    with pytest.raises(ScenarioError, match=r"^scenarios/nope.toml: no such scenario file here, nor shipped "
+                                            r"\(shipped scenarios: .*seed_bounded"):
+        Scenario.load("scenarios/nope.toml")
+    for other in ("other/seed.toml", "scenarios/seed", "./x/scenarios/seed.toml"):
+        with pytest.raises(ScenarioError, match="no such scenario file"):
+            Scenario.load(other)
+    (tmp_path / "scenarios").mkdir()
+    local = Scenario.seed().with_overrides({"simulation.seed": 99})
+    local.save(tmp_path / "scenarios" / "seed.toml")
+    assert Scenario.load("scenarios/seed.toml").to_dict()["simulation"]["seed"] == 99
+
+
 def test_overrides_are_checked_again(seed):
     s = seed.with_overrides({"simulation.seed": 7, "initial.position": np.array([0.1, 0.2, -1.3])})
     assert s.to_dict()["simulation"]["seed"] == 7

@@ -180,12 +180,21 @@ def shipped_scenarios() -> list[str]:
 
 def resolve_scenario_path(path: str | Path) -> Path:
     """``path`` itself when something is there; else, for a bare name (``seed``, no
-    directory, no suffix), the shipped scenario of that name; else a :class:`ScenarioError`."""
+    directory, no suffix) or the relative ``scenarios/NAME.toml`` that the README and the
+    help texts use (the shipped folder's name in a clone), the shipped scenario of that
+    name, so that they work from any directory of a pip install; else a
+    :class:`ScenarioError`."""
     if isinstance(path, str) and not path:
         raise ScenarioError("scenario: empty path")
     p = Path(path)
     if p.exists() or p.is_symlink():
         return p
+    if not p.is_absolute() and len(p.parts) == 2 and p.parts[0] == "scenarios" and p.suffix == ".toml":
+        shipped = _shipped_dir() / p.name
+        if shipped.is_file():
+            return shipped
+        names = ", ".join(shipped_scenarios())
+        raise ScenarioError(f"{p}: no such scenario file here, nor shipped (shipped scenarios: {names})")
     if isinstance(path, str) and "/" not in path and "\\" not in path and not p.suffix:
         shipped = _shipped_dir() / f"{path}.toml"
         if shipped.is_file():
