@@ -423,28 +423,38 @@ impl NavigationFunction {
         if let Err(d) = self.check_length(f.len()).and(self.check_length(out.len())) {
             return fail(out, d);
         }
-        let n = 2 * f.len();
+        // The stacked image `[f_x1, f_y1, …]` and, in `out`, s, t and ∇ϕ in turn: flat
+        // slices of one length, walked by iterators (no index arithmetic or bounds
+        // checks in the loops).
+        let fv: &[f64] = bytemuck::cast_slice(f);
+        let n = fv.len();
+        let st: &mut [f64] = bytemuck::cast_slice_mut(out);
         // 1. s into `out`.
         let mut worst = (0, 0.0_f64);
-        for j in 0..n {
-            match self.coordinate(j, f[j / 2][j % 2]) {
+        let mut fault = None;
+        for (j, (&v, sj)) in fv.iter().zip(st.iter_mut()).enumerate() {
+            match self.coordinate(j, v) {
                 Ok((_, s, _)) => {
-                    out[j / 2][j % 2] = s;
+                    *sj = s;
                     if s.abs() >= worst.1 {
                         worst = (j, s.abs());
                     }
                 }
-                Err(d) => return fail(out, d),
+                Err(d) => {
+                    fault = Some(d);
+                    break;
+                }
             }
         }
+        if let Some(d) = fault {
+            return fail(out, d);
+        }
         // 2. t = Lᵀ s in place (ascending j reads only s_k, k ≥ j); ϕ̄ = ½ ‖t‖².
-        // Column j of L (entries j..n) and of Lᵀ (entries 0..=j) are contiguous, and so
-        // is the stacked image `[f_x1, f_y1, …]` that `out` holds.
+        // Column j of L (entries j..n) and of Lᵀ (entries 0..=j) are contiguous.
         let (l, l_t) = (self.chol.as_slice(), self.chol_t.as_slice());
-        let st: &mut [f64] = bytemuck::cast_slice_mut(out);
         let mut phibar = 0.0;
-        for j in 0..n {
-            let t = dot(&l[j * n + j..(j + 1) * n], &st[j..]);
+        for (j, col) in l.chunks_exact(n).enumerate() {
+            let t = dot(&col[j..], &st[j..]);
             st[j] = t;
             phibar += 0.5 * t * t;
         }
@@ -457,15 +467,15 @@ impl NavigationFunction {
             );
         };
         // 3. K_s s = L t in place (descending j reads only t_k, k ≤ j).
-        for j in (0..n).rev() {
-            st[j] = dot(&l_t[j * n..j * n + j + 1], &st[..=j]);
+        for (j, col) in l_t.chunks_exact(n).enumerate().rev() {
+            st[j] = dot(&col[..=j], &st[..=j]);
         }
         // 4. The chain rule of eq. 41.
         let c = 1.0 / ((1.0 + phibar) * (1.0 + phibar));
         let pw = self.powers;
-        for j in 0..n {
+        for (j, ((&v, &eta_goal), g)) in fv.iter().zip(&self.eta_goal).zip(st).enumerate() {
             let (lo, hi) = self.bounds(j);
-            let eta = self.eta(j, f[j / 2][j % 2]);
+            let eta = self.eta(j, v);
             let a = eta.abs();
             let q = 1.0 - pw.even(a);
             // sign(0) = 0: for κ = ½ this is the mean of the one-sided derivatives.
@@ -474,8 +484,8 @@ impl NavigationFunction {
             } else {
                 eta.signum() * pw.odd(a)
             };
-            let ds = (1.0 - odd * self.eta_goal[j]) / (q * pw.root(q));
-            out[j / 2][j % 2] *= c * ds * 2.0 / (hi - lo);
+            let ds = (1.0 - odd * eta_goal) / (q * pw.root(q));
+            *g *= c * ds * 2.0 / (hi - lo);
         }
         if !crate::linalg::all_finite(bytemuck::cast_slice(out)) {
             return fail(
