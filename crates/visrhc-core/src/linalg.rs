@@ -142,15 +142,18 @@ mod tests {
     use nalgebra::{Vector2, Vector3};
     use rand::{Rng, SeedableRng};
 
-    #[test]
-    fn cholesky_and_eigen_routes_agree_on_well_conditioned_systems() {
-        let cam = seed_camera();
+    /// The seed camera's normal equations at a pose off the goal.
+    fn seed_system() -> (Matrix6<f64>, Vector6<f64>) {
         let g = Pose::from_parts(Vector3::new(0.2, 0.2, -1.35), Vector3::new(0.1, 0.2, -0.3));
-        let pts = seed_points();
         let r: Vec<Vector2<f64>> = (0..4)
             .map(|i| Vector2::new(1e-4 * i as f64, -2e-4))
             .collect();
-        let (jtj, jtr) = cam.normal_equations(&g, &pts, &r);
+        seed_camera().normal_equations(&g, &seed_points(), &r)
+    }
+
+    #[test]
+    fn cholesky_and_eigen_routes_agree_on_well_conditioned_systems() {
+        let (jtj, jtr) = seed_system();
         let a = pinv_sym6_apply(&jtj, &jtr);
         let b = pinv_sym6_eigen(&jtj, &jtr);
         assert!((a - b).norm() < 1e-9 * b.norm(), "{a} vs {b}");
@@ -225,31 +228,19 @@ mod tests {
     /// `iter().all(is_finite)` says, whatever the length.
     #[test]
     fn a_non_finite_entry_anywhere_gives_the_zero_step() {
-        let cam = seed_camera();
-        let g = Pose::from_parts(Vector3::new(0.2, 0.2, -1.35), Vector3::new(0.1, 0.2, -0.3));
-        let r: Vec<Vector2<f64>> = (0..4)
-            .map(|i| Vector2::new(1e-4 * i as f64, -2e-4))
-            .collect();
-        let (jtj, jtr) = cam.normal_equations(&g, &seed_points(), &r);
+        let (jtj, jtr) = seed_system();
         assert_ne!(pinv_sym6_apply(&jtj, &jtr), Vector6::zeros());
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-            for k in 0..36 {
-                let mut a = jtj;
-                a[k] = bad;
-                assert_eq!(
-                    pinv_sym6_apply(&a, &jtr),
-                    Vector6::zeros(),
-                    "A[{k}] = {bad}"
-                );
-            }
-            for k in 0..6 {
-                let mut b = jtr;
-                b[k] = bad;
-                assert_eq!(
-                    pinv_sym6_apply(&jtj, &b),
-                    Vector6::zeros(),
-                    "b[{k}] = {bad}"
-                );
+            // Entries 0..36 of A (column-major), then 36..42 of b.
+            for k in 0..42 {
+                let (mut a, mut b) = (jtj, jtr);
+                if k < 36 {
+                    a[k] = bad;
+                } else {
+                    b[k - 36] = bad;
+                }
+                let x = pinv_sym6_apply(&a, &b);
+                assert_eq!(x, Vector6::zeros(), "entry {k} = {bad}");
             }
         }
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
