@@ -2,6 +2,8 @@
 
 import json
 import math
+import signal
+import subprocess
 
 import pytest
 
@@ -47,6 +49,43 @@ def test_steady_bench_reports_the_median_and_range_over_processes(seed):
     assert "median and range over 2 processes" in bench.table(r)
     with pytest.raises(ValueError, match="^processes: must be an integer"):
         bench.steady_bench(seed, processes=0)
+
+
+def test_ctrl_c_keeps_the_bench_processes_that_finished(seed, monkeypatch, capsys):
+    """Ctrl-C during the third of four processes: the figures are over the two that
+    finished, and say so; during the first, the interrupt propagates (nothing to keep)."""
+    one = json.dumps(bench.run_bench(seed, passes=1, repeats=1, with_ipopt=False))
+    calls = []
+
+    def fake_run(cmd, interrupt_at, child_rc=None):
+        calls.append(cmd)
+        if len(calls) == interrupt_at:
+            if child_rc is None:
+                raise KeyboardInterrupt
+            return subprocess.CompletedProcess(cmd, child_rc, "", "visrhc: interrupted\n")
+        return subprocess.CompletedProcess(cmd, 0, one, "")
+
+    for child_rc in (None, 130, -signal.SIGINT):  # ours first, or the child's exit first
+        calls.clear()
+        monkeypatch.setattr(subprocess, "run", lambda cmd, rc=child_rc, **_: fake_run(cmd, 3, rc))
+        r = bench.steady_bench(seed, processes=4, passes=1, repeats=1, with_ipopt=False)
+        assert len(calls) == 3
+        assert r["processes"] == 2 and r["interrupted"] == {"processes_requested": 4, "processes_done": 2}
+        assert r["rhc_update"]["across_processes"]["n"] == 2
+        assert "median and range over 2 processes" in bench.table(r)
+    calls.clear()
+    assert cli.main(["bench", "--processes", "4", "--passes", "1", "--repeats", "1", "--no-ipopt"]) == 130
+    out, err = capsys.readouterr()
+    assert "median and range over 2 processes" in out
+    assert err.strip() == "visrhc: interrupted after 2 of 4 processes; the figures above are over those"
+    calls.clear()
+    monkeypatch.setattr(subprocess, "run", lambda cmd, **_: fake_run(cmd, 1))
+    with pytest.raises(KeyboardInterrupt):
+        bench.steady_bench(seed, processes=4, passes=1, repeats=1, with_ipopt=False)
+    calls.clear()
+    assert cli.main(["bench", "--processes", "4", "--no-ipopt"]) == 130
+    out, err = capsys.readouterr()
+    assert out == "" and err.strip() == "visrhc: interrupted"
 
 
 @pytest.mark.skipif(not reference.available(), reason="casadi is not installed")

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import platform
+import signal
 import time
 from typing import Any
 
@@ -141,6 +142,10 @@ def limits_comparison(scenario: Scenario) -> dict[str, Any]:
     return out
 
 
+#: How a bench process that Ctrl-C stopped exits: the CLI's code for it (130), or the signal.
+_INTERRUPTED = (130, -signal.SIGINT)
+
+
 def _each_dist(r: dict[str, Any], path: tuple[str, ...] = ()) -> list[tuple[tuple[str, ...], dict[str, Any]]]:
     """Every distribution in a result of :func:`run_bench`, with its key path."""
     if "unit" in r and "p50" in r:
@@ -156,7 +161,11 @@ def steady_bench(scenario: Scenario, processes: int = 3, passes: int = 5, repeat
     layout (issue 12), so one process's figure is not reproducible to a few per cent. The
     result is the first process's, with, on every distribution, ``across_processes``: the
     median, min and max over the processes of its p50 and of its p99. Quote the median
-    with its min–max spread. IPOPT (slow, and not the point) is timed in the first only."""
+    with its min–max spread. IPOPT (slow, and not the point) is timed in the first only.
+
+    Ctrl-C keeps the processes that finished: the result is over those, with
+    ``interrupted = {"processes_requested": K, "processes_done": k}``; before the first
+    has finished, the :class:`KeyboardInterrupt` propagates."""
     import json
     import subprocess
     import sys
@@ -172,13 +181,22 @@ def steady_bench(scenario: Scenario, processes: int = 3, passes: int = 5, repeat
                    "--passes", str(passes), "--repeats", str(repeats)]
             if k > 0 or not with_ipopt:
                 cmd.append("--no-ipopt")
-            done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+            try:
+                done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+                if done.returncode in _INTERRUPTED:  # its Ctrl-C, seen before ours
+                    raise KeyboardInterrupt
+            except KeyboardInterrupt:
+                if not runs:
+                    raise
+                break
             if done.returncode != 0:
                 raise RuntimeError(f"bench process {k + 1} of {processes} failed: {done.stderr.strip()[-500:]}")
             runs.append(json.loads(done.stdout))
     out = runs[0]
     out["scenario"] = scenario.name
-    out["processes"] = processes
+    out["processes"] = len(runs)
+    if len(runs) < processes:
+        out["interrupted"] = {"processes_requested": processes, "processes_done": len(runs)}
     for path, d in _each_dist(out):
         per = []
         for r in runs:

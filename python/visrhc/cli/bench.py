@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
-from visrhc.cli.common import UserError, add_command, bounded_int
+from visrhc.cli.common import EXIT_INTERRUPTED, UserError, add_command, bounded_int
 
 #: The bounds of bench's counts: enough for tight percentiles, far from exhausting memory.
 MAX_PASSES = 1000
@@ -19,7 +20,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     Time the C/GMRES update over thousands of states of a real closed loop (the seed's RHC run
     with constant desired motion), the planner step, and whole seed runs, and print p50/p99/max
     against the control period. With casadi installed, IPOPT warm-started on the same
-    discretized problem is timed too, as a ratio.
+    discretized problem is timed too, as a ratio. Exit 0; 130 on Ctrl-C (with
+    ``--processes K``, the figures of the processes that finished are printed first).
     """
     if args.engine is not None:
         return _engine(args)
@@ -35,6 +37,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
     else:
         r = run_bench(scenario, passes=args.passes, repeats=args.repeats, with_ipopt=not args.no_ipopt)
     print(json.dumps(r, indent=2) if args.json else table(r))
+    if "interrupted" in r:
+        i = r["interrupted"]
+        print(f"visrhc: interrupted after {i['processes_done']} of {i['processes_requested']} processes; "
+              "the figures above are over those", file=sys.stderr)
+        return EXIT_INTERRUPTED
     return 0
 
 
