@@ -142,10 +142,6 @@ def limits_comparison(scenario: Scenario) -> dict[str, Any]:
     return out
 
 
-#: How a bench process that Ctrl-C stopped exits: the CLI's code for it (130), or the signal.
-_INTERRUPTED = (130, -signal.SIGINT)
-
-
 def _each_dist(r: dict[str, Any], path: tuple[str, ...] = ()) -> list[tuple[tuple[str, ...], dict[str, Any]]]:
     """Every distribution in a result of :func:`run_bench`, with its key path."""
     if "unit" in r and "p50" in r:
@@ -171,6 +167,8 @@ def steady_bench(scenario: Scenario, processes: int = 3, passes: int = 5, repeat
     import sys
     import tempfile
 
+    from visrhc.cli.common import EXIT_INTERRUPTED
+
     processes = _count("processes", processes)
     runs = []
     with tempfile.TemporaryDirectory(prefix="visrhc-bench-") as tmp:
@@ -183,11 +181,13 @@ def steady_bench(scenario: Scenario, processes: int = 3, passes: int = 5, repeat
                 cmd.append("--no-ipopt")
             try:
                 done = subprocess.run(cmd, capture_output=True, text=True, check=False)
-                if done.returncode in _INTERRUPTED:  # its Ctrl-C, seen before ours
-                    raise KeyboardInterrupt
+                # The child's exit on the same Ctrl-C, if it came before ours.
+                interrupted = done.returncode in (EXIT_INTERRUPTED, -signal.SIGINT)
             except KeyboardInterrupt:
+                interrupted = True
+            if interrupted:
                 if not runs:
-                    raise
+                    raise KeyboardInterrupt
                 break
             if done.returncode != 0:
                 raise RuntimeError(f"bench process {k + 1} of {processes} failed: {done.stderr.strip()[-500:]}")
