@@ -57,8 +57,8 @@ def test_the_readmes_scenarios_paths_load_the_shipped_files_from_any_directory(t
     shipped = Scenario.load("scenarios/seed_bounded.toml")
     assert shipped.to_dict() == Scenario.load("seed_bounded").to_dict()
     assert shipped.path.parent.name == "scenarios" and shipped.path.is_absolute()
-    with pytest.raises(ScenarioError, match=r"^scenarios/nope.toml: no such scenario file here, nor shipped "
-                                            r"\(shipped scenarios: .*seed_bounded"):
+    with pytest.raises(ScenarioError, match=r"^scenarios/nope.toml: no such scenario file \(shipped scenarios, "
+                                            r"loadable by name: .*seed_bounded"):
         Scenario.load("scenarios/nope.toml")
     for other in ("other/seed.toml", "scenarios/seed", "./x/scenarios/seed.toml"):
         with pytest.raises(ScenarioError, match="no such scenario file"):

@@ -189,14 +189,13 @@ def resolve_scenario_path(path: str | Path) -> Path:
     p = Path(path)
     if p.exists() or p.is_symlink():
         return p
-    if not p.is_absolute() and len(p.parts) == 2 and p.parts[0] == "scenarios" and p.suffix == ".toml":
-        shipped = _shipped_dir() / p.name
-        if shipped.is_file():
-            return shipped
-        names = ", ".join(shipped_scenarios())
-        raise ScenarioError(f"{p}: no such scenario file here, nor shipped (shipped scenarios: {names})")
     if isinstance(path, str) and "/" not in path and "\\" not in path and not p.suffix:
         shipped = _shipped_dir() / f"{path}.toml"
+    elif not p.is_absolute() and len(p.parts) == 2 and p.parts[0] == "scenarios" and p.suffix == ".toml":
+        shipped = _shipped_dir() / p.name
+    else:
+        shipped = None
+    if shipped is not None:
         if shipped.is_file():
             return shipped
         names = ", ".join(shipped_scenarios())
