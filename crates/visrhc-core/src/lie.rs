@@ -328,7 +328,8 @@ impl Pose {
 
     /// True when every entry is finite.
     pub fn is_finite(&self) -> bool {
-        self.rot.iter().all(|v| v.is_finite()) && self.pos.iter().all(|v| v.is_finite())
+        crate::linalg::all_finite(self.rot.as_slice())
+            && crate::linalg::all_finite(self.pos.as_slice())
     }
 }
 

@@ -29,9 +29,11 @@ pub fn pinv_sym6_apply(a: &Matrix6<f64>, b: &Vector6<f64>) -> Vector6<f64> {
     pinv_sym6_eigen(a, b)
 }
 
-/// Whether every entry of `v` is finite. It tests them all, without stopping at the
-/// first that is not, so that the test runs on vector registers: the short-circuiting
-/// `iter().all(..)` over a `Matrix6` took more instructions than the solve it guards.
+/// Whether every entry of `v` is finite: the per-step finiteness test of the loop's
+/// vectors and matrices (pass `.as_slice()`). It tests them all, without stopping at the
+/// first that is not, so that the test runs on vector registers: nalgebra's
+/// short-circuiting `iter().all(..)` over a `Matrix6` took more instructions than the
+/// solve it guards.
 #[inline]
 pub(crate) fn all_finite(v: &[f64]) -> bool {
     v.iter().fold(true, |ok, x| ok & x.is_finite())
@@ -152,7 +154,7 @@ mod tests {
     }
 
     #[test]
-    fn cholesky_and_eigen_routes_agree_on_well_conditioned_systems() {
+    fn factored_and_eigen_routes_agree_on_well_conditioned_systems() {
         let (jtj, jtr) = seed_system();
         let a = pinv_sym6_apply(&jtj, &jtr);
         let b = pinv_sym6_eigen(&jtj, &jtr);

@@ -190,7 +190,7 @@ impl TargetEstimator {
             let y = rel.log() / dt;
             self.last_measurement = y;
             let gains = [self.models[0].gain(dt), self.models[1].gain(dt)];
-            let finite = y.iter().all(|v| v.is_finite());
+            let finite = crate::linalg::all_finite(y.as_slice());
             for i in 0..6 {
                 let k = gains[i / 3];
                 // Predict.

@@ -159,7 +159,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> GuardedCgmres<P, N
     /// C/GMRES update, and the guard's verdict on it (module doc). Allocates nothing and
     /// never panics.
     pub fn update(&mut self, t: f64, x: &SVector<f64, NX>) -> GuardedStep<NU> {
-        let finite = x.iter().all(|v| v.is_finite());
+        let finite = crate::linalg::all_finite(x.as_slice());
         if self.needs_seed && finite {
             self.seed(t, x);
         }
@@ -167,7 +167,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> GuardedCgmres<P, N
         let u = self.solver.first_input();
         let outcome = if rep.residual.is_finite()
             && rep.residual <= self.settings.max_residual
-            && u.iter().all(|v| v.is_finite())
+            && crate::linalg::all_finite(u.as_slice())
         {
             Outcome::Applied(u)
         } else {

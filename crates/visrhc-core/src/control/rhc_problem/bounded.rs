@@ -186,7 +186,8 @@ impl BoundedRhcProblem {
         } else {
             (Matrix6::zeros(), Twist::zeros())
         };
-        let finite = a_dot.iter().chain(b_dot.iter()).all(|v| v.is_finite());
+        let finite = crate::linalg::all_finite(a_dot.as_slice())
+            && crate::linalg::all_finite(b_dot.as_slice());
         self.map = DriftingMap {
             t0: t,
             at: map,
