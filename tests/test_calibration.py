@@ -185,7 +185,7 @@ def test_bad_opencv_files_name_the_file_and_field(tmp_path, kwargs, message, nam
 
 
 def test_unreadable_and_malformed_files(tmp_path):
-    with pytest.raises(CalibrationError, match="cannot be read") as e:
+    with pytest.raises(CalibrationError, match="nope.yaml: no such calibration file") as e:
         load_calibration(tmp_path / "nope.yaml")
     assert "\n" not in str(e.value)
     p = tmp_path / "broken.yaml"

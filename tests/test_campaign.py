@@ -284,7 +284,7 @@ def test_store_refuses_another_study_a_foreign_directory_and_a_corrupt_chunk(tmp
     with pytest.raises(StoreError) as e:
         StudyStore.open(tmp_path / "s", manifest(seed=2))
     assert str(e.value) == (f"{tmp_path / 's'}: holds a different study (seed: 1 in the existing study, 2 now); "
-                            "use another output directory or remove it")
+                            "use another output directory, or pass --force (force=True) to replace it")
     with pytest.raises(StoreError, match=r"spec\.a: \[1, 2\] in the existing study, \[1, 3\] now"):
         StudyStore.open(tmp_path / "s", manifest(spec={"a": [1, 3]}))
     (tmp_path / "other").mkdir()
@@ -296,7 +296,7 @@ def test_store_refuses_another_study_a_foreign_directory_and_a_corrupt_chunk(tmp
         StudyStore.open(tmp_path / "file", manifest())
     st = StudyStore.open(tmp_path / "s", manifest())
     st.chunk_path(0).write_bytes(b"not parquet")
-    with pytest.raises(StoreError, match="not a readable Parquet file"):
+    with pytest.raises(StoreError, match="chunk-000000.parquet: a truncated or corrupt chunk file"):
         st.read_records(allow_partial=True)
 
 

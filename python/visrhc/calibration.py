@@ -39,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from visrhc.files import read_bounded_text
 from visrhc.optional import require
 
 __all__ = ["Calibration", "CalibrationError", "load_calibration"]
@@ -123,15 +124,12 @@ def load_calibration(path: str | Path) -> Calibration:
     by the core (its :meth:`Calibration.intrinsics` succeeds without a margin).
     """
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8", errors="replace")
-    except OSError as e:
-        raise CalibrationError(f"{p}: cannot be read: {e.strerror or e}") from None
+    text = read_bounded_text(p, "calibration file", error=CalibrationError)
     head = text.lstrip()[:200]
     if p.suffix.lower() == ".xml" or head.startswith("<?xml") or head.startswith("<opencv_storage"):
-        cal = _read_opencv(p)
+        cal = _read_opencv(p, text)
     elif head.startswith("%YAML") or "!!opencv-matrix" in text:
-        cal = _read_opencv(p)
+        cal = _read_opencv(p, text)
     else:
         cal = _read_ros(p, text)
     _checked(cal)
@@ -222,10 +220,10 @@ def _read_ros(file: Path, text: str) -> Calibration:
 # ---------------------------------------------------------------- OpenCV FileStorage
 
 
-def _read_opencv(file: Path) -> Calibration:
+def _read_opencv(file: Path, text: str) -> Calibration:
     cv2 = require("cv2", "reading an OpenCV calibration file")
-    try:
-        fs = cv2.FileStorage(str(file), cv2.FILE_STORAGE_READ)
+    try:  # OpenCV parses the text already read (FILE_STORAGE_MEMORY), it opens no file itself
+        fs = cv2.FileStorage(text, cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_MEMORY)
     except (cv2.error, SystemError) as e:  # OpenCV's parse errors, wrapped or not
         detail = [ln for ln in str(e).splitlines() if ln.strip()]
         reason = detail[-1].strip() if detail else "parse error"

@@ -96,6 +96,7 @@ from visrhc.campaign_fields import (
     vec3,
 )
 from visrhc.engine import Study, StudyReport, run_study
+from visrhc.files import read_bounded_text
 from visrhc.measure import RenderedMeasurement, is_rendered
 from visrhc.registry import CONTROLLERS, DESIRED, status_text
 from visrhc.scenario import Scenario, resolve_scenario_path, shipped_scenarios
@@ -249,10 +250,7 @@ class CampaignSpec:
     def load(cls, ref: str | Path) -> CampaignSpec:
         """A campaign file, or a shipped campaign by name (``"random_starts"``)."""
         path = _resolve_campaign(ref)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as e:
-            raise CampaignError(f"{path}: cannot be read ({getattr(e, 'strerror', None) or e})") from None
+        text = read_bounded_text(path, "campaign file", error=CampaignError)
         return cls.from_toml(text, base_dir=path.parent, source=str(path))
 
     @classmethod
@@ -519,9 +517,7 @@ def _resolve_campaign(ref: str | Path) -> Path:
             return shipped
         known = sorted(q.stem for q in shipped.parent.glob("*.toml"))
         raise CampaignError(f"{ref}: no such campaign file, nor a shipped campaign (shipped: {', '.join(known)})")
-    if not p.is_file():
-        raise CampaignError(f"{p}: no such campaign file")
-    return p
+    return p  # read_bounded_text says why a path that is not a regular file cannot be one
 
 
 def _load_base(ref: str, base_dir: Path | None) -> Scenario:
@@ -668,6 +664,8 @@ def run_campaign(
     echo: Callable[[str], None] | None = None,
     on_chunk: Callable[[int, int, int], None] | None = None,
     command: str | None = None,
+    force: bool = False,
+    connect_timeout_s: float | None = None,
 ) -> CampaignResult:
     """Runs (or resumes) a campaign into ``out_dir`` and writes its summary there.
 
@@ -679,10 +677,18 @@ def run_campaign(
 
     if not isinstance(spec, CampaignSpec):
         spec = CampaignSpec.load(spec)
-    kw = {} if echo is None else {"echo": echo}
+    kw: dict[str, Any] = {} if echo is None else {"echo": echo}
+    if connect_timeout_s is not None:
+        kw["connect_timeout_s"] = connect_timeout_s
     report = run_study(spec.study(chunk_size), out_dir, scheduler=scheduler, workers=workers,
-                       dashboard=dashboard, on_chunk=on_chunk, **kw)
+                       dashboard=dashboard, on_chunk=on_chunk, force=force, **kw)
     records = report.records()
     s = summary_mod.campaign_summary(spec, records, report, command=command)
+    if not s["starts"]["found"]:
+        raise CampaignError(
+            f"start: no draw of the [start] box put every feature in front of the camera and inside D "
+            f"({s['starts']['draws']} draws over {spec.runs} run(s)); move or widen start.position_min/"
+            "position_max (z is the target's depth, on the goal's side), or lower start.min_fov_margin"
+        )
     paths = summary_mod.write_summary(s, records, report.out_dir, figures=figures)
     return CampaignResult(spec, report, records, s, paths)

@@ -62,6 +62,12 @@ from visrhc.store import StudyStore
 
 #: Environment variable naming a scheduler to use when none is given (Dask's own name).
 SCHEDULER_ENV = "DASK_SCHEDULER_ADDRESS"
+#: How long connecting to a scheduler may take (s) before the study gives up (``--connect-timeout``).
+CONNECT_TIMEOUT_S = 5.0
+#: Worker processes per core a LocalCluster may have at most (:func:`max_workers`).
+WORKERS_PER_CORE = 4
+#: The protocols of Dask's communication layer that a scheduler address may name.
+PROTOCOLS = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
 ChunkFn = Callable[[Any, int, int], list[dict[str, Any]]]
 
 
@@ -153,6 +159,46 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def max_workers() -> int:
+    """The most worker processes a LocalCluster may start: :data:`WORKERS_PER_CORE` per core
+    of the machine (runs are CPU-bound: more processes than that only share the same cores,
+    and each costs its start-up time and memory)."""
+    return WORKERS_PER_CORE * max(1, os.cpu_count() or 1)
+
+
+def check_workers(n: Any, name: str = "workers") -> int:
+    """``n`` if it is a worker count in [1, :func:`max_workers`], else :class:`EngineError`."""
+    hi = max_workers()
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= hi:
+        raise EngineError(f"{name}: must be an integer in [1, {hi}] ({WORKERS_PER_CORE} per core of this "
+                          f"machine), got {n!r}")
+    return n
+
+
+def check_scheduler_address(address: str, name: str = "scheduler") -> str:
+    """``address`` if it has the form of a Dask scheduler address, ``PROTOCOL://HOST:PORT``
+    or ``HOST:PORT`` (PROTOCOL one of :data:`PROTOCOLS`, PORT in 1..65535), else one line
+    of :class:`EngineError`, before any connection is tried."""
+    def bad(why: str) -> EngineError:
+        return EngineError(f"{name}: {address!r}: not a scheduler address ({why}; expected tcp://HOST:PORT)")
+
+    if not isinstance(address, str) or not address.strip() or not address.isprintable():
+        raise bad("empty or not printable")
+    protocol, sep, rest = address.partition("://")
+    if not sep:
+        protocol, rest = "tcp", address
+    if protocol not in PROTOCOLS:
+        raise bad(f"protocol {protocol!r} is not one of Dask's ({', '.join(PROTOCOLS)})")
+    if protocol == "inproc":
+        return address
+    host, colon, port = rest.rpartition(":")
+    if not colon or not host or "/" in rest:
+        raise bad("no HOST:PORT")
+    if not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise bad(f"port {port!r} is not a number in 1..65535")
+    return address
+
+
 @contextlib.contextmanager
 def _sigint_recorded(*, raising: bool) -> Iterator[Callable[[], bool]]:
     """Records Ctrl-C (in the main thread) for the caller to ask ``interrupted()`` afterwards.
@@ -205,18 +251,19 @@ class _Connection:
         distributed = _distributed()
         self.cluster = None
         if scheduler:
+            check_scheduler_address(scheduler)
             try:
                 self.client = distributed.Client(scheduler, timeout=f"{timeout_s}s", set_as_default=False)
             except (OSError, TimeoutError) as e:
-                raise EngineError(f"scheduler {scheduler}: cannot connect ({e})") from None
+                reason = " ".join(str(e).split())[:160]
+                raise EngineError(f"scheduler {scheduler}: cannot connect within {timeout_s:g} s ({reason}); "
+                                  "is a scheduler running there? (--connect-timeout sets the wait)") from None
             except ValueError as e:
                 raise EngineError(f"scheduler {scheduler!r}: not a scheduler address ({e})") from None
             n = len(self.client.scheduler_info().get("workers", {}))
             self.description = f"scheduler {scheduler} ({n} worker(s) now)"
         else:
-            n = workers if workers is not None else default_workers()
-            if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-                raise EngineError(f"workers: must be an integer ≥ 1, got {n!r}")
+            n = check_workers(workers if workers is not None else default_workers())
             # Our own processes log only what is critical: a chunk's failure reaches the driver
             # through its future, and the workers' complaints while the cluster closes under
             # them (after Ctrl-C) are no news for a user.
@@ -285,7 +332,8 @@ def run_study(
     echo: Callable[[str], None] | None = _stderr,
     on_chunk: Callable[[int, int, int], None] | None = None,
     max_in_flight: int | None = None,
-    connect_timeout_s: float = 30.0,
+    connect_timeout_s: float = CONNECT_TIMEOUT_S,
+    force: bool = False,
 ) -> StudyReport:
     """Runs (or resumes) ``study`` into ``out_dir``; see the module docstring.
 
@@ -294,23 +342,44 @@ def run_study(
     few lines a user should see (cluster, dashboard, resume); ``on_chunk(done, total, index)``
     is called in this thread after each chunk file is written. Raises :class:`StoreError` for
     a directory holding another study, :class:`EngineError` for a scheduler that cannot be
-    reached or a chunk that raised, :class:`StudyInterrupted` on Ctrl-C."""
+    reached or a chunk that raised, :class:`StudyInterrupted` on Ctrl-C.
+
+    ``out_dir`` is checked first and written only once the cluster is there: a scheduler
+    that cannot be reached within ``connect_timeout_s`` leaves it as it was. ``force``
+    replaces a directory holding another study (or this one: it starts afresh)."""
     say = echo or (lambda _line: None)
-    store = StudyStore.open(out_dir, study.manifest())
-    pending = store.pending()
-    resumed = store.chunks - len(pending)
+    manifest = study.manifest()
+    address = scheduler_address(scheduler)
+    if address:
+        check_scheduler_address(address)
+    if workers is not None:
+        check_workers(workers)
     t0 = time.perf_counter()
-    say(f"study {store.root}: {study.runs} runs in {store.chunks} chunk(s) of {study.chunk_size}"
-        + (f"; {resumed} finished before, resuming" if resumed else ""))
-    if not pending:
-        return StudyReport(store.root, store.chunks, resumed, 0, time.perf_counter() - t0, "none needed", None, store)
+    store = StudyStore.open(out_dir, manifest) if StudyStore.plan(out_dir, manifest, force) == "resume" else None
+    if store is not None and not store.pending():
+        say(f"study {store.root}: {study.runs} runs in {store.chunks} chunk(s) of {study.chunk_size}; "
+            f"{store.chunks} finished before, resuming")
+        return StudyReport(store.root, store.chunks, store.chunks, 0, time.perf_counter() - t0, "none needed",
+                           None, store)
 
     t_connect = time.perf_counter()
     try:
-        conn = _Connection(scheduler_address(scheduler), workers, dashboard, connect_timeout_s)
+        conn = _Connection(address, workers, dashboard, connect_timeout_s)
     except KeyboardInterrupt:  # during the LocalCluster's start-up (ended by now)
+        if store is None:
+            raise StudyInterrupted(Path(out_dir), 0, -(-study.runs // study.chunk_size)) from None
         raise StudyInterrupted(store.root, len(store.finished()), store.chunks) from None
     startup = time.perf_counter() - t_connect
+    try:
+        if store is None:
+            store = StudyStore.open(out_dir, manifest, force=force)
+    except BaseException:
+        conn.close()
+        raise
+    pending = store.pending()
+    resumed = store.chunks - len(pending)
+    say(f"study {store.root}: {study.runs} runs in {store.chunks} chunk(s) of {study.chunk_size}"
+        + (f"; {resumed} finished before, resuming" if resumed else ""))
     say(f"dask: {conn.description}" + (f"; dashboard {conn.dashboard}" if conn.dashboard else ""))
     done = resumed
 
@@ -353,7 +422,7 @@ def map_tasks(
     echo: Callable[[str], None] | None = None,
     on_result: Callable[[int, int, int, Any], None] | None = None,
     max_in_flight: int | None = None,
-    connect_timeout_s: float = 30.0,
+    connect_timeout_s: float = CONNECT_TIMEOUT_S,
 ) -> list[Any]:
     """``[fn(*p) for p in payloads]`` on Dask, in the order of ``payloads`` whatever order they
     finish in, kept in memory (a grid of a few hundred runs; a study that must survive uses
@@ -366,7 +435,10 @@ def map_tasks(
     out: list[Any] = [None] * len(payloads)
     if not payloads:
         return out
-    conn = _Connection(scheduler_address(scheduler), workers, dashboard, connect_timeout_s)
+    address = scheduler_address(scheduler)
+    if address:
+        check_scheduler_address(address)
+    conn = _Connection(address, workers, dashboard, connect_timeout_s)
     if echo is not None:
         echo(f"dask: {conn.description}" + (f"; dashboard {conn.dashboard}" if conn.dashboard else ""))
     done = 0

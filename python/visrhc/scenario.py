@@ -14,8 +14,6 @@ at most :data:`MAX_FILE_BYTES`, so ``/dev/zero``, a FIFO or a huge file is one c
 from __future__ import annotations
 
 import copy
-import os
-import stat
 import tomllib
 from collections.abc import Mapping
 from importlib import resources
@@ -24,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from visrhc import _core
+from visrhc import _core, files
 from visrhc._core import ScenarioError
 
 #: The largest scenario file read (bytes): a scenario is a few kilobytes of TOML.
@@ -204,35 +202,9 @@ def resolve_scenario_path(path: str | Path) -> Path:
 
 
 def read_bounded_text(path: str | Path, what: str, limit: int = MAX_FILE_BYTES) -> str:
-    """The UTF-8 text of a regular file of at most ``limit`` bytes; anything else (missing,
-    a directory, a device such as ``/dev/zero``, a FIFO, a larger file, not UTF-8) is one
-    :class:`ScenarioError` naming the path. The file is opened without blocking (a FIFO
-    with no writer) and read to at most ``limit + 1`` bytes, whatever its size claims."""
-    p = Path(path)
-    try:
-        st = os.stat(p)
-    except FileNotFoundError:
-        raise ScenarioError(f"{p}: no such {what}") from None
-    except OSError as e:
-        raise ScenarioError(f"{p}: cannot be read ({e.strerror})") from None
-    if stat.S_ISDIR(st.st_mode):
-        raise ScenarioError(f"{p}: is a directory, not a {what}")
-    if not stat.S_ISREG(st.st_mode):
-        raise ScenarioError(f"{p}: not a regular file (a device, FIFO or socket), not a {what}")
-    if st.st_size > limit:
-        raise ScenarioError(f"{p}: {st.st_size} bytes, larger than a {what} may be ({limit} bytes)")
-    try:
-        fd = os.open(p, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-        with os.fdopen(fd, "rb") as f:
-            data = f.read(limit + 1)
-    except OSError as e:
-        raise ScenarioError(f"{p}: cannot be read ({e.strerror})") from None
-    if len(data) > limit:
-        raise ScenarioError(f"{p}: larger than a {what} may be ({limit} bytes)")
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise ScenarioError(f"{p}: not UTF-8 text ({e.reason} at byte {e.start})") from None
+    """:func:`visrhc.files.read_bounded_text` (the one reader of the package's files),
+    raising :class:`ScenarioError`."""
+    return files.read_bounded_text(path, what, limit, error=ScenarioError)
 
 
 def _checked(read: Any, arg: Any) -> _core.Scenario:

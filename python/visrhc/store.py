@@ -31,13 +31,18 @@ unifies them (missing → None), sorted by run index and then by the order withi
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
+import shutil
 import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, BinaryIO
+
+from visrhc.files import read_bounded_bytes, read_bounded_text
+from visrhc.outdir import RESULT_MARKERS
 
 #: Version of the on-disk layout; a change of layout changes it.
 FORMAT = "visrhc-study/1"
@@ -46,6 +51,13 @@ CHUNKS = "chunks"
 _CHUNK_RE = re.compile(r"^chunk-(\d{6,})\.parquet$")
 #: The column holding the run index of a record (the engine's chunking is by run index).
 RUN_COLUMN = "run"
+#: The keys of a chunk file's Parquet metadata naming the study and the chunk it belongs to.
+STUDY_KEY = b"visrhc.study"
+CHUNK_KEY = b"visrhc.chunk"
+#: The largest manifest read (bytes): a spec and its base scenario, a few kilobytes.
+MAX_MANIFEST_BYTES = 16 << 20
+#: The largest chunk file read (bytes): a chunk of records is a few kilobytes per run.
+MAX_CHUNK_BYTES = 1 << 30
 
 
 class StoreError(ValueError):
@@ -74,6 +86,13 @@ def chunk_count(runs: int, chunk_size: int) -> int:
 def _canonical(v: Any) -> Any:
     """JSON round trip: the form a manifest value has once written and read back."""
     return json.loads(json.dumps(v, sort_keys=True, allow_nan=False))
+
+
+def study_id(manifest: Mapping[str, Any]) -> str:
+    """The identity of a study: the SHA-256 of its canonical manifest (kind, spec, seed,
+    seeding, runs, chunk size, format and visrhc version), stamped into each chunk file."""
+    text = json.dumps(_canonical(dict(manifest)), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 def _first_difference(a: Any, b: Any, path: str = "") -> str | None:
@@ -109,14 +128,41 @@ class StudyStore:
         self.runs = int(manifest["runs"])
         self.chunk_size = int(manifest["chunk_size"])
         self.chunks = chunk_count(self.runs, self.chunk_size)
+        self.study_id = study_id(manifest)
 
     @classmethod
-    def open(cls, root: str | Path, manifest: Mapping[str, Any]) -> StudyStore:
-        """Creates ``root`` with ``manifest``, or opens it when its manifest is the same study.
+    def plan(cls, root: str | Path, manifest: Mapping[str, Any], force: bool = False) -> str:
+        """What :meth:`open` would do with ``root``, changing nothing: ``"resume"`` (it holds
+        this study), ``"create"`` (missing or empty) or ``"replace"`` (``force`` and it holds
+        another study or results). Raises :class:`StoreError` where :meth:`open` would refuse."""
+        root, want = Path(root), cls._wanted(root, manifest)
+        if root.exists() and not root.is_dir():
+            raise StoreError(f"{root}: exists and is not a directory")
+        path = root / MANIFEST
+        if path.exists() or path.is_symlink():
+            if force:
+                return "replace"
+            have_text = read_bounded_text(path, "study manifest", MAX_MANIFEST_BYTES, error=StoreError)
+            try:
+                have = json.loads(have_text)
+            except json.JSONDecodeError as e:
+                raise StoreError(f"{path}: not a readable manifest ({e}); remove the directory "
+                                 "or pass --force (force=True) to replace it") from None
+            diff = _first_difference(have, want)
+            if diff:
+                raise StoreError(f"{root}: holds a different study ({diff}); use another output directory, "
+                                 "or pass --force (force=True) to replace it")
+            return "resume"
+        if root.is_dir():
+            entries = [p for p in root.iterdir() if not _leftover(p)]
+            if entries:
+                if force and any((root / m).is_file() for m in RESULT_MARKERS):
+                    return "replace"
+                raise StoreError(f"{root}: exists, is not empty and holds no {MANIFEST}; use another directory")
+        return "create"
 
-        Raises :class:`StoreError` if ``root`` is a file, holds another study or a corrupt
-        manifest, or cannot be written."""
-        root = Path(root)
+    @staticmethod
+    def _wanted(root: Path, manifest: Mapping[str, Any]) -> dict[str, Any]:
         if str(root) == "":
             raise StoreError("out: must name a directory, got an empty path")
         want = _canonical({"format": FORMAT, **manifest})
@@ -124,23 +170,25 @@ class StudyStore:
             v = want.get(key)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise StoreError(f"manifest.{key}: must be an integer ≥ 1, got {v!r}")
-        if root.exists() and not root.is_dir():
-            raise StoreError(f"{root}: exists and is not a directory")
+        return want
+
+    @classmethod
+    def open(cls, root: str | Path, manifest: Mapping[str, Any], force: bool = False) -> StudyStore:
+        """Creates ``root`` with ``manifest``, or opens it when its manifest is the same study
+        and every chunk file in it is one of this study's (:meth:`verify`).
+
+        Raises :class:`StoreError` if ``root`` is a file, holds another study, a corrupt
+        manifest or a foreign or corrupt chunk, or cannot be written. With ``force``, a
+        directory holding a study or results (:meth:`plan`) is emptied and the study starts
+        afresh; a directory holding anything else is still refused."""
+        root = Path(root)
+        plan = cls.plan(root, manifest, force)
+        want = cls._wanted(root, manifest)
         path = root / MANIFEST
         try:
-            if path.exists():
-                try:
-                    have = json.loads(path.read_text(encoding="utf-8"))
-                except (json.JSONDecodeError, UnicodeDecodeError) as e:
-                    raise StoreError(f"{path}: not a readable manifest ({e}); remove the directory") from None
-                diff = _first_difference(have, want)
-                if diff:
-                    raise StoreError(
-                        f"{root}: holds a different study ({diff}); use another output directory or remove it"
-                    )
-            else:
-                if root.is_dir() and any(not _leftover(p) for p in root.iterdir()):
-                    raise StoreError(f"{root}: exists, is not empty and holds no {MANIFEST}; use another directory")
+            if plan == "replace":
+                shutil.rmtree(root)
+            if plan != "resume":
                 (root / CHUNKS).mkdir(parents=True, exist_ok=True)
                 _atomic_write_bytes(path, (json.dumps(want, indent=2, sort_keys=True) + "\n").encode())
             (root / CHUNKS).mkdir(parents=True, exist_ok=True)
@@ -148,6 +196,7 @@ class StudyStore:
             raise StoreError(f"{root}: cannot be used ({e.strerror or e})") from None
         store = cls(root, want)
         store._remove_temporaries()
+        store.verify()
         return store
 
     # -- chunks -----------------------------------------------------------------------------
@@ -187,21 +236,41 @@ class StudyStore:
         for r in records:
             columns.update(dict.fromkeys(r))
         table = pa.Table.from_pylist([{c: r.get(c) for c in columns} for r in records])
+        table = table.replace_schema_metadata({STUDY_KEY: self.study_id.encode(), CHUNK_KEY: str(index).encode()})
         path = self.chunk_path(index)
         _atomic_write(path, lambda fh: pq.write_table(table, fh))
         return path
 
     def read_chunk(self, index: int) -> list[dict[str, Any]]:
-        _, pq = _pa()
+        """The records of chunk ``index``, read by the one bounded reader and checked to be this
+        study's chunk ``index`` (its stamp, :func:`study_id`) holding exactly its runs."""
+        pa, pq = _pa()
         path = self.chunk_path(index)
+        data = read_bounded_bytes(path, "chunk file", MAX_CHUNK_BYTES, error=StoreError)
+        remedy = "remove it to rerun the chunk"
         try:
-            records = pq.read_table(path).to_pylist()
+            table = pq.read_table(pa.BufferReader(data))
         except Exception as e:  # pyarrow raises several types for a bad file
-            raise StoreError(f"{path}: not a readable Parquet file ({e}); remove it to rerun the chunk") from None
+            reason = " ".join(str(e).split())[:120]
+            raise StoreError(f"{path}: a truncated or corrupt chunk file ({reason}); {remedy}") from None
+        meta = table.schema.metadata or {}
+        stamp = meta.get(STUDY_KEY, b"").decode("ascii", "replace")
+        if stamp != self.study_id:
+            whose = f"study {stamp[:12]}" if stamp else "no study (it carries no visrhc study stamp)"
+            raise StoreError(f"{path}: a chunk of {whose}, not of this study {self.study_id[:12]}; {remedy}")
+        if meta.get(CHUNK_KEY) != str(index).encode():
+            raise StoreError(f"{path}: stamped as another chunk of this study, not chunk {index}; {remedy}")
+        records = table.to_pylist()
         start, stop = self.bounds(index)
         if {r.get(RUN_COLUMN) for r in records} != set(range(start, stop)):
-            raise StoreError(f"{path}: does not hold runs {start}..{stop - 1}; remove it to rerun the chunk")
+            raise StoreError(f"{path}: does not hold runs {start}..{stop - 1}; {remedy}")
         return records
+
+    def verify(self) -> None:
+        """Reads every finished chunk (:meth:`read_chunk`): a foreign, truncated or corrupt one
+        is a :class:`StoreError` before any run is computed, never merged."""
+        for i in sorted(self.finished()):
+            self.read_chunk(i)
 
     def read_records(self, allow_partial: bool = False) -> list[dict[str, Any]]:
         """Every record of the finished chunks, in run order, with the union of their columns

@@ -6,8 +6,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from visrhc.cli.common import EXIT_CHUNK_FAILED, EXIT_INTERRUPTED, UserError, add_command, add_out
+from visrhc.cli.common import EXIT_CHUNK_FAILED, EXIT_INTERRUPTED, UserError, add_command
+from visrhc.engine import CONNECT_TIMEOUT_S, WORKERS_PER_CORE
 from visrhc.report import command_line, text_table
+
+#: The longest --connect-timeout (s): a scheduler that does not answer within an hour is not there.
+MAX_CONNECT_TIMEOUT_S = 3600.0
 
 
 def _command(args: argparse.Namespace) -> str:
@@ -22,8 +26,9 @@ def _command(args: argparse.Namespace) -> str:
 def _table(summary: dict) -> str:
     rows = [["method", "valid", "success [95 % CI]", "left D", "conv. p50 / p90 (s)", "failures"]]
     for key, m in summary["methods"].items():
-        lo, hi = m["success_interval"]
-        rate = "—" if m["success_rate"] is None else f"{100 * m['success_rate']:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}]"
+        interval, share = m["success_interval"], m["success_rate"]
+        rate = "—" if share is None or interval is None else \
+            f"{100 * share:.1f} % [{100 * interval[0]:.1f}, {100 * interval[1]:.1f}]"
         left = "—" if m["left_view_share"] is None else f"{100 * m['left_view_share']:.1f} %"
         ct = m["convergence_time_s"]
         conv = " / ".join("never" if v is None else f"{v:.2f}" for v in (ct["p50"], ct["p90"]))
@@ -45,11 +50,28 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     chunks kept).
     """
     from visrhc.campaign import CampaignError, run_campaign
-    from visrhc.engine import ChunkFailed, EngineError, StudyInterrupted
+    from visrhc.engine import (
+        WORKERS_PER_CORE,
+        ChunkFailed,
+        EngineError,
+        StudyInterrupted,
+        check_scheduler_address,
+        max_workers,
+    )
     from visrhc.store import StoreError
 
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers: must be ≥ 1, got {args.workers}")
+    if args.workers is not None and args.workers > max_workers():
+        raise UserError(f"--workers: at most {max_workers()} ({WORKERS_PER_CORE} per core of this machine), "
+                        f"got {args.workers}")
+    if not 0 < args.connect_timeout <= MAX_CONNECT_TIMEOUT_S:
+        raise UserError(f"--connect-timeout: must be in (0, {MAX_CONNECT_TIMEOUT_S:g}] s, got {args.connect_timeout:g}")
+    if args.scheduler is not None:
+        try:
+            check_scheduler_address(args.scheduler, "--scheduler")
+        except EngineError as e:
+            raise UserError(str(e)) from None
     if args.chunk_size is not None and args.chunk_size < 1:
         raise UserError(f"--chunk-size: must be ≥ 1, got {args.chunk_size}")
     echo = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
@@ -57,7 +79,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         result = run_campaign(
             args.campaign, args.out, args.scheduler, workers=args.workers, chunk_size=args.chunk_size,
             figures=not args.no_plots, dashboard=not args.quiet, echo=echo or (lambda _line: None),
-            command=_command(args),
+            command=_command(args), force=args.force, connect_timeout_s=args.connect_timeout,
         )
     except (CampaignError, StoreError) as e:
         raise UserError(str(e)) from None
@@ -86,12 +108,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Adds ``visrhc campaign CAMPAIGN --out DIR [--scheduler ADDR] [--workers N] ...``."""
     p = add_command(sub, "campaign", cmd_campaign, epilog=EXAMPLES)
     p.add_argument("campaign", help="campaign TOML file or shipped campaign name (random_starts)")
-    add_out(p)
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="study directory (created if missing; rerunning the same campaign into it resumes)")
+    p.add_argument("--force", action="store_true",
+                   help="replace the study or results already in DIR and start afresh (a DIR that holds another "
+                        "study is refused without it)")
     p.add_argument("--scheduler", metavar="ADDR",
                    help="address of a running Dask scheduler, tcp://HOST:PORT (default: $DASK_SCHEDULER_ADDRESS, "
                         "else a LocalCluster)")
+    p.add_argument("--connect-timeout", type=float, default=CONNECT_TIMEOUT_S, metavar="S",
+                   help=f"seconds to wait for the scheduler before giving up, DIR left as it was "
+                        f"(default: {CONNECT_TIMEOUT_S:g})")
     p.add_argument("--workers", type=int, metavar="N",
-                   help="worker processes of the LocalCluster (default: one per core; ignored with --scheduler)")
+                   help=f"worker processes of the LocalCluster, at most {WORKERS_PER_CORE} per core (default: one "
+                        "per core; ignored with --scheduler)")
     p.add_argument("--chunk-size", type=int, metavar="N",
                    help="starts per task (default: the campaign's chunk_size; the results do not depend on it, "
                         "but a directory keeps the chunk size it was started with)")
