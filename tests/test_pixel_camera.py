@@ -84,7 +84,7 @@ def test_calibration_file_is_read_relative_to_the_scenario(tmp_path: Path) -> No
 @pytest.mark.parametrize(
     ("table", "yaml_text", "message"),
     [
-        ('calibration_file = "missing.yaml"', None, "cannot be read"),
+        ('calibration_file = "missing.yaml"', None, "missing.yaml: no such calibration file"),
         ('calibration_file = "cam.yaml"\nfx = 3.0', "ok", "may add only margin_px, got fx"),
         ('calibration_file = "cam.yaml"', "bad-fx", "fx"),
         ("calibration_file = 3", None, "must be a path"),

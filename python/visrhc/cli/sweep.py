@@ -53,6 +53,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     runs that finished (summary.json says interrupted; queued runs are not run).
     """
     from visrhc.engine import ChunkFailed, EngineError
+    from visrhc.files import read_bounded_text
     from visrhc.scenario import Scenario
     from visrhc.sweep import summary_table, sweep
     from visrhc.vary import Variation, VariationError, check_variations
@@ -89,7 +90,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"visrhc: interrupted; wrote the {done} finished runs to {out}", file=sys.stderr)
         return EXIT_INTERRUPTED
     if not args.quiet:
-        s = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+        s = json.loads(read_bounded_text(out / "summary.json", "sweep summary", error=UserError))
         print(summary_table(s))
         print(f"{s['invalid_variants']} of {s['runs']} variants invalid; wall time {result.wall_time_s:.2f} s "
               f"with {args.jobs} job(s)")
