@@ -87,7 +87,7 @@ def test_every_chunk_carries_its_study_identity_and_only_its_own_is_read(tmp_pat
     meta = pq.read_schema(st.chunk_path(1)).metadata
     assert meta[store.STUDY_KEY] == sid.encode() and meta[store.CHUNK_KEY] == b"1"
     # Another seed, the same spec otherwise: another identity, although runs and chunks coincide.
-    other = cp.CampaignSpec.from_dict({**spec.to_dict(), "seed": 4}).study().manifest()
+    other = cp.CampaignSpec.load(_spec(tmp_path, "c4.toml", SMALL.replace("seed = 3", "seed = 4"))).study().manifest()
     assert store.study_id({"format": store.FORMAT, **other}) != sid
     # The records are the ones computed for these runs.
     assert [r["run"] for r in st.read_records()] == [0, 1, 2, 3]

@@ -314,12 +314,36 @@ class _Connection:
         except Exception:  # scheduler busy or gone: keep the window as it was
             return 0
 
-    def close(self) -> None:
+    def close(self, interrupted: bool = False) -> None:
+        """Ends the client and what it started. ``interrupted``: the study was stopped, its
+        finished chunks are on disk and the workers hold nothing more of use, so once the client
+        is closed the processes of our own LocalCluster are ended at once rather than asked to
+        finish the runs they are in (a graceful close waits for them: seconds with many workers on
+        few cores), and a close that still times out is no news for the user."""
         try:
             self.client.close(timeout=5)
+        except Exception:
+            if not interrupted:
+                raise
         finally:
             if self.cluster is not None:
-                self.cluster.close(timeout=10)
+                if interrupted:
+                    self._kill_workers()
+                try:
+                    self.cluster.close(timeout=10)
+                except Exception:
+                    if not interrupted:
+                        raise
+
+    def _kill_workers(self) -> None:
+        for nanny in list(getattr(self.cluster, "workers", {}).values()):
+            process = getattr(nanny, "process", None)
+            pid = getattr(process, "pid", None)
+            if pid is None:
+                continue
+            nanny.auto_restart = False  # the nanny must not start it again
+            with contextlib.suppress(OSError):
+                os.kill(pid, signal.SIGKILL)
 
 
 def run_study(
@@ -393,14 +417,16 @@ def run_study(
     def args(i: int) -> tuple[Any, ...]:
         return (study.chunk_fn, study.context, *store.bounds(i))
 
+    interrupted = False
     try:
         _drive(conn, _run_chunk, args, pending, study.kind, finished, max_in_flight,
                lambda i: f"chunk {i} (runs {store.bounds(i)[0]}..{store.bounds(i)[1] - 1})")
     except KeyboardInterrupt:
+        interrupted = True
         raise StudyInterrupted(store.root, len(store.finished()), store.chunks) from None
     finally:
         t_close = time.perf_counter()
-        conn.close()
+        conn.close(interrupted)
         startup += time.perf_counter() - t_close
     return StudyReport(store.root, store.chunks, resumed, len(pending), time.perf_counter() - t0,
                        conn.description, conn.dashboard, store, startup)
