@@ -180,7 +180,11 @@ def test_the_worker_count_is_bounded_by_the_machine(tmp_path) -> None:
     # sweep's --jobs starts as many worker processes: the same bound.
     line = one_error_line(run_cli("sweep", "seed", "--runs", "2", "--jobs", str(hi + 1), "--out",
                                   str(tmp_path / "s"), "--quiet", timeout=60))
-    assert f"workers: must be an integer in [1, {hi}]" in line
+    assert f"--jobs: at most {hi} ({engine.WORKERS_PER_CORE} per core of this machine), got {hi + 1}" in line
+    line = one_error_line(run_cli("sweep", "seed", "--runs", "2", "--scheduler", "http://", "--out",
+                                  str(tmp_path / "s"), "--quiet", timeout=60))
+    assert "--scheduler: 'http://': not a scheduler address" in line
+    assert not (tmp_path / "s").exists()
 
 
 def test_ctrl_c_with_the_most_workers_stops_keeps_finished_chunks_and_no_traceback(tmp_path) -> None:

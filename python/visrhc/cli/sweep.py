@@ -18,6 +18,7 @@ from visrhc.cli.common import (
     check_out,
     progress_count,
 )
+from visrhc.engine import WORKERS_PER_CORE
 from visrhc.registry import CONTROLLERS, DESIRED
 from visrhc.report import command_line
 
@@ -52,12 +53,20 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     statuses; 2 on a user error (bad scenario, bad --vary spec); 130 on Ctrl-C, after writing the
     runs that finished (summary.json says interrupted; queued runs are not run).
     """
-    from visrhc.engine import ChunkFailed, EngineError
+    from visrhc.engine import ChunkFailed, EngineError, check_scheduler_address, max_workers
     from visrhc.files import read_bounded_text
     from visrhc.scenario import Scenario
     from visrhc.sweep import summary_table, sweep
     from visrhc.vary import Variation, VariationError, check_variations
 
+    if args.jobs > max_workers():
+        raise UserError(f"--jobs: at most {max_workers()} ({WORKERS_PER_CORE} per core of this machine), "
+                        f"got {args.jobs}")
+    if args.scheduler is not None:
+        try:
+            check_scheduler_address(args.scheduler, "--scheduler")
+        except EngineError as e:
+            raise UserError(str(e)) from None
     scenario = Scenario.load(args.scenario)
     check_out(args)
     try:
@@ -143,8 +152,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=bounded_int(0, MAX_SEED), default=0, metavar="S",
                    help="seed of the draws, 0 to 2^63-1 (default 0)")
     p.add_argument("--jobs", type=bounded_int(1, MAX_JOBS), default=1, metavar="J",
-                   help=f"worker processes of a Dask LocalCluster, 1 to {MAX_JOBS} (default 1: in this "
-                   "process; results do not depend on it)")
+                   help=f"worker processes of a Dask LocalCluster, at most {WORKERS_PER_CORE} per core of this "
+                   "machine (default 1: in this process; results do not depend on it)")
     p.add_argument("--scheduler", metavar="ADDR",
                    help="run on the Dask cluster of this scheduler, tcp://HOST:PORT (default: "
                         "$DASK_SCHEDULER_ADDRESS if set)")
