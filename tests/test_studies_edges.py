@@ -250,3 +250,15 @@ def test_force_replaces_a_directory_holding_another_study_and_without_it_is_refu
     (mine / "notes.txt").write_text("mine")
     line = one_error_line(run_cli("campaign", str(spec_path), "--out", str(mine), "--force", "--quiet"))
     assert "holds no manifest.json" in line and (mine / "notes.txt").read_text() == "mine"
+
+
+def test_force_never_replaces_the_current_directory_or_a_parent(tmp_path, monkeypatch) -> None:
+    _spec4, out, _st = _started(tmp_path, seed=4, chunks=())
+    manifest = cp.CampaignSpec.load(_spec(tmp_path)).study().manifest()
+    inside = out / "sub"
+    inside.mkdir()
+    for cwd in (out, inside):
+        monkeypatch.chdir(cwd)
+        with pytest.raises(store.StoreError, match="the current directory or one of its parents"):
+            store.StudyStore.open(out, manifest, force=True)
+        assert (out / store.MANIFEST).is_file()

@@ -476,11 +476,15 @@ def map_tasks(
         if on_result is not None:
             on_result(done, len(payloads), i, result)
 
+    interrupted = False
     try:
         _drive(conn, fn, lambda i: payloads[i], range(len(payloads)), kind, finished, max_in_flight,
                lambda i: f"task {i}")
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
-        conn.close()
+        conn.close(interrupted)
     return out
 
 

@@ -139,6 +139,10 @@ class StudyStore:
         if root.exists() and not root.is_dir():
             raise StoreError(f"{root}: exists and is not a directory")
         path = root / MANIFEST
+        if force and root.is_dir() and (root.resolve() == Path.cwd().resolve()
+                                        or root.resolve() in Path.cwd().resolve().parents):
+            raise StoreError(f"{root}: the current directory or one of its parents; --force replaces a study "
+                             "directory whole, give the study's own directory")
         if path.exists() or path.is_symlink():
             if force:
                 return "replace"
