@@ -90,9 +90,10 @@ def test_the_import_order_reads_scenario_simulate_result_plots() -> None:
     g = graph()
     assert {"visrhc.scenario", "visrhc.result"} <= g["visrhc.simulate"]
     # A scenario reads its camera's calibration file (ROS/OpenCV) through calibration,
-    # which needs only the optional-package guard.
-    assert g["visrhc.scenario"] <= {"visrhc.calibration"}
-    assert g["visrhc.calibration"] <= {"visrhc.optional"}
+    # which needs only the optional-package guard; both read files by the one reader, a leaf.
+    assert g["visrhc.scenario"] <= {"visrhc.calibration", "visrhc.files"}
+    assert g["visrhc.calibration"] <= {"visrhc.optional", "visrhc.files"}
+    assert g["visrhc.files"] == set()
     assert g["visrhc.result"] == {"visrhc.plots", "visrhc.outdir"}
     assert g["visrhc.outdir"] == set()  # a leaf: every writer of results uses it
     assert g["visrhc.plots"] <= {"visrhc.registry", "visrhc.report", "visrhc.plots_arm"}
