@@ -47,6 +47,7 @@ __all__ = [
     "detect_tags",
     "match_dots",
     "match_tag",
+    "tag_roi",
 ]
 
 
@@ -269,6 +270,29 @@ def detect_tags(
         (int(d.tag_id), np.asarray(d.corners, dtype=float) - 0.5, np.asarray(d.center, dtype=float) - 0.5)
         for d in dets
     ]
+
+
+#: The region of interest's grid: the detector's 4-pixel threshold tiles on a 2x decimated image.
+_ROI_GRID = 8
+
+
+def tag_roi(predicted_px: np.ndarray, shape: tuple[int, ...], grow: float = 0.25, pad_px: float = 16.0):
+    """``(x0, y0, x1, y1)``: the box of the predicted corners grown by ``grow`` times its
+    larger side and ``pad_px`` (room for the quiet zone and the prediction's error), on the
+    detector's tile grid and cut by the image; None when a prediction is not finite or the box
+    is the whole frame (nothing to save)."""
+    p = np.asarray(predicted_px, dtype=float).reshape(-1, 2)
+    if len(p) == 0 or not np.isfinite(p).all():
+        return None
+    h, w = shape[0], shape[1]
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    m = grow * float((hi - lo).max()) + pad_px
+    g = _ROI_GRID
+    x0, y0 = (max(0, math.floor((v - m) / g) * g) for v in lo)
+    x1, y1 = min(w, math.ceil((hi[0] + m) / g) * g), min(h, math.ceil((hi[1] + m) / g) * g)
+    if x1 - x0 < 2 * g or y1 - y0 < 2 * g or (x0, y0, x1, y1) == (0, 0, w, h):
+        return None
+    return x0, y0, x1, y1
 
 
 def match_tag(detections: list[tuple[int, np.ndarray, np.ndarray]], tag_id: int) -> tuple[np.ndarray, np.ndarray]:

@@ -20,7 +20,12 @@ item 2).
   ``target.tags``; :func:`visrhc.render.render_tags` warps each tag36h11 texture by the
   homography of its corners (farthest tag first, then the lens distortion),
   ``pupil-apriltags`` finds them in one pass and :func:`visrhc.detect.match_tag` matches
-  each by id and corner order: all four corners of a tag, or none of them.
+  each by id and corner order: all four corners of a tag, or none of them. The detector
+  looks first in a region of interest around the predicted corners
+  (:func:`visrhc.detect.tag_roi`: their box grown by a quarter of its side and 16 px, on the
+  detector's 8-pixel tile grid), and over the whole frame when a tag is not found there: the
+  detector's cost scales with the pixels it reads, and its corners move by at most ~0.15 px
+  with the crop (its adaptive threshold's tiles see a different border).
 * **Photometry** (``[render]``): background, contrast, exposure, blur, noise, as
   :class:`visrhc.render.Photometry`; the noise comes from ``numpy.random.default_rng``
   seeded with ``simulation.seed``, so a rendered run is deterministic.
@@ -35,7 +40,7 @@ import math
 
 import numpy as np
 
-from visrhc.detect import detect_dots_near, detect_tags, match_dots, match_tag
+from visrhc.detect import detect_dots_near, detect_tags, match_dots, match_tag, tag_roi
 from visrhc.optional import require
 from visrhc.render import DotStyle, Photometry, TagTarget, render_dots, render_tags
 
@@ -53,7 +58,7 @@ class RenderedMeasurement:
     ``last_image`` keeps the most recent frame (for inspection and videos).
     """
 
-    def __init__(self, core_scenario) -> None:
+    def __init__(self, core_scenario, roi: bool = True) -> None:
         if not is_rendered(core_scenario):
             raise ValueError('simulation.measurement: RenderedMeasurement needs measurement = "rendered"')
         require("cv2", 'a rendered camera (simulation.measurement = "rendered")')
@@ -79,6 +84,8 @@ class RenderedMeasurement:
         self.window_px = math.ceil(self.gate_px + 2 * r["dot_radius_px"] + 4 * r["blur_sigma_px"] + 2)
         self.rng = np.random.default_rng(int(core_scenario.value_in_effect("simulation.seed")))
         self.last_image: np.ndarray | None = None
+        #: Detect tags in a region of interest around the prediction first (see the module note).
+        self.roi = roi
 
     def image(self, points_cv: np.ndarray, truth_px: np.ndarray) -> np.ndarray:
         """The sensor image of the target (uint8, ``(height, width)``)."""
@@ -99,12 +106,22 @@ class RenderedMeasurement:
         if self.texture == "apriltag":
             # Quad detection on a 2x decimated image (corners still refined on the full one):
             # 2-3x faster, and as accurate on this tag (a 165 px square; see the README).
-            dets = detect_tags(img, quad_decimate=2.0)
-            px = np.empty((4 * len(self.tags), 2))
-            found = np.empty(4 * len(self.tags), dtype=bool)
-            for i, tag in enumerate(self.tags):
-                p, f = match_tag(dets, tag.tag_id)
-                px[4 * i : 4 * i + 4], found[4 * i : 4 * i + 4] = p[:4], f[:4]
-            return px, found
+            box = tag_roi(predicted_px, img.shape) if self.roi else None
+            if box is not None:
+                x0, y0, x1, y1 = box
+                off = np.array([x0, y0], dtype=float)
+                dets = [(i, c + off, m + off) for i, c, m in detect_tags(img[y0:y1, x0:x1], quad_decimate=2.0)]
+                px, found = self._match(dets)
+                if found.all():
+                    return px, found
+            return self._match(detect_tags(img, quad_decimate=2.0))
         det = detect_dots_near(img, predicted_px, window_px=self.window_px)
         return match_dots(det.centroids, predicted_px, gate_px=self.gate_px)
+
+    def _match(self, dets: list) -> tuple[np.ndarray, np.ndarray]:
+        px = np.empty((4 * len(self.tags), 2))
+        found = np.empty(4 * len(self.tags), dtype=bool)
+        for i, tag in enumerate(self.tags):
+            p, f = match_tag(dets, tag.tag_id)
+            px[4 * i : 4 * i + 4], found[4 * i : 4 * i + 4] = p[:4], f[:4]
+        return px, found
