@@ -23,6 +23,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     discretized problem is timed too, as a ratio. Exit 0; 130 on Ctrl-C (with
     ``--processes K``, the figures of the processes that finished are printed first).
     """
+    if args.rendered:
+        return _rendered(args)
     if args.engine is not None:
         return _engine(args)
     if args.campaign is not None:
@@ -42,6 +44,18 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(f"visrhc: interrupted after {i['processes_done']} of {i['processes_requested']} processes; "
               "the figures above are over those", file=sys.stderr)
         return EXIT_INTERRUPTED
+    return 0
+
+
+def _rendered(args: argparse.Namespace) -> int:
+    from visrhc.camera.bench import SCENARIOS, bench_rendered, table
+
+    names = [args.scenario] if args.scenario else list(SCENARIOS)
+    try:
+        results = [bench_rendered(n) for n in names]
+    except ValueError as e:  # a scenario that is not rendered
+        raise UserError(f"--scenario: {e}") from None
+    print(json.dumps(results, indent=2) if args.json else table(results))
     return 0
 
 
@@ -74,6 +88,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--processes", type=bounded_int(1, MAX_PROCESSES), default=1, metavar="K",
                    help="repeat the whole benchmark in K fresh processes and report the median and range of "
                         "their p50 and p99 (the memory layout moves a process's p50 by up to ~30 %%); default 1")
+    b.add_argument("--rendered", action="store_true",
+                   help="instead: the rendered camera's cost per frame (render; render, detect and match) on the "
+                        "frames of a run of seed_tag and seed_pixels_rendered (or of --scenario)")
     b.add_argument("--engine", type=int, metavar="RUNS",
                    help="instead: time RUNS seed-length runs (RHC + planner) direct in Rust, sequentially and on "
                         "one thread per worker, against the same through the Dask LocalCluster engine")

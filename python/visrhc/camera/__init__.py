@@ -1,0 +1,1 @@
+"""The camera block: its calibration, renderer, detector and their benchmark."""
