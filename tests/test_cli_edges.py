@@ -407,3 +407,8 @@ def test_files_are_byte_identical_whatever_jobs(tmp_path):
     for d in run_dirs:
         for f in ("metrics.json", "trajectory.npz"):
             assert (tmp_path / "p1" / d / f).read_bytes() == (tmp_path / "p2" / d / f).read_bytes(), (d, f)
+        # --figures summary (the default) draws no run's own figures on the free camera.
+        assert not list((tmp_path / "p1" / d).glob("*.png")), d
+    # The figures drawn in worker processes (--jobs 2) are those drawn here (--jobs 1).
+    for f in ("fig4.png", "fig5.png", "methods.png"):
+        assert (tmp_path / "p1" / f).read_bytes() == (tmp_path / "p2" / f).read_bytes(), f

@@ -84,7 +84,7 @@ def test_reproduce_seed_cli_writes_every_file(tmp_path: Path, capsys) -> None:
     from visrhc.reproduce_limits import limits_keys
     from visrhc.reproduce_tag import TAG_TAGS, tag_keys
     out = tmp_path / "tmp"
-    assert cli.main(["reproduce", "seed", "--out", str(out)]) == 0
+    assert cli.main(["reproduce", "seed", "--out", str(out), "--figures", "all"]) == 0
     stdout = capsys.readouterr().out
 
     keys = [f"{c}/{d}" for c in have for d in ("navigation", "constant")]
@@ -120,6 +120,11 @@ def test_reproduce_seed_cli_writes_every_file(tmp_path: Path, capsys) -> None:
         sum(r["compute_time_s"] for r in comparison["runs"].values())
     )
     assert "total compute time" in stdout
+    # The split of the wall time: each part measured, the simulation at least the longest run.
+    w = comparison["wall_time_s"]
+    assert set(w) == {"simulation", "figures", "writing"} and all(v > 0.0 for v in w.values())
+    assert w["simulation"] >= max(r["compute_time_s"] for r in comparison["runs"].values())
+    assert f"simulation {w['simulation']:.2f} s" in stdout
 
     report = (out / "report.md").read_text()
     for key in keys:

@@ -13,7 +13,8 @@ the paper's controller with the planner and every controller against the constan
   call only) and its solver's update times (``timings``);
 - ``report.md``: the figures of every run in a table, both plots, a few sentences drawn
   from the numbers and the command that produced it;
-- ``<controller>_<desired>[_sensor]/``: each run's ``metrics.json``, ``trajectory.npz`` and plots;
+- ``<controller>_<desired>[_sensor]/``: each run's ``metrics.json`` and ``trajectory.npz``, and
+  with ``figures="all"`` (``--figures all``) its ``image_plane.png`` and ``errors.png``;
 - on the shipped seed (no ``--scenario``), the bounded-vs-clip rows of ``seed_bounded.toml``
   (:mod:`visrhc.reproduce_limits`; on a ``--scenario`` with a ``[limits]`` table, of that
   scenario): ``runs``' ``rhc/{constant,navigation}@{bounded,saturate}``, their sentences
@@ -26,11 +27,17 @@ the paper's controller with the planner and every controller against the constan
 
 Figs. 4–5 compare the rhc runs (the paper's setting); the passivity pair gets its own
 ``fig4_passivity.png`` and ``fig5_passivity.png``.
+
+With ``jobs`` > 1 (the CLI's default: the cores, at most 4) the runs, then the figures, go to
+spawned worker processes (:mod:`visrhc.figures.pool`): the files are those of ``jobs`` = 1,
+byte for byte but the wall-clock figures, which ``comparison.json``'s ``wall_time_s`` splits
+into simulation, figures and writing.
 """
 
 from __future__ import annotations
 
 import json
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -53,7 +60,7 @@ from visrhc.reproduce_tag import (
 )
 from visrhc.result import SimulationResult
 from visrhc.scenario import Scenario
-from visrhc.study import Cell, Outcome, Progress, run_grid
+from visrhc.study import Cell, Outcome, Progress, run_grid, run_in_pool
 from visrhc.vary import value_in_effect
 
 LABELS = {
@@ -68,6 +75,9 @@ LABELS = {
 #: This is the comparison the paper could only describe ("the vision camera misses the target").
 SENSOR_RUNS = (("rhc", "navigation"), *((c, "constant") for c in CONTROLLERS))
 SENSOR = "sensor"
+
+#: What ``reproduce_seed(figures=...)`` draws: the headline figures, or every run's own as well.
+FIGURES = ("summary", "all")
 
 
 #: The tags of the variants keyed ``<controller>/<desired>@<tag>``: the sensor runs, the
@@ -107,19 +117,24 @@ def run_comparison(
     progress: Progress | None = None,
     arm: Sequence[Cell] = (),
     limits: Sequence[Cell] = (),
+    pool: Any = None,
 ) -> dict[str, Outcome]:
     """Simulates ``scenario`` for each controller × desired motion (no files, no plots),
     keyed ``"rhc/navigation"``, each outcome with its whole result and ``simulate`` time; then,
     unless the scenario already has a real sensor, the :data:`SENSOR_RUNS` with one, keyed
     ``"rhc/constant@sensor"``; then the ``limits`` cells (:func:`visrhc.reproduce_limits.limits_cells`),
     keyed ``"rhc/constant@bounded"``; then the ``arm`` cells (:func:`visrhc.reproduce_arm.arm_cells`),
-    keyed ``"ur5e_seed:rhc/navigation"``."""
+    keyed ``"ur5e_seed:rhc/navigation"``. With a ``pool`` (:class:`visrhc.figures.pool.FigurePool`)
+    the cells run on its worker processes (:func:`visrhc.study.run_in_pool`), not on ``jobs``."""
     chosen = controllers if controllers is not None else CONTROLLERS
     cells = [Cell(scenario, c, d) for c in chosen for d in DESIRED]
     if value_in_effect(scenario, "simulation.visibility") != SENSOR:
         sensed = scenario.with_overrides({"simulation.visibility": SENSOR})
         cells += [Cell(sensed, c, d, SENSOR) for c, d in SENSOR_RUNS if c in chosen]
-    grid = run_grid([*cells, *limits, *arm], jobs=jobs, progress=progress, keep_results=True)
+    if pool is not None:
+        grid = run_in_pool([*cells, *limits, *arm], pool, keep=True, progress=progress)
+    else:
+        grid = run_grid([*cells, *limits, *arm], jobs=jobs, progress=progress, keep_results=True)
     return {arm_key(o) if is_arm(o) else outcome_key(o): o for o in grid.outcomes}
 
 
@@ -313,6 +328,14 @@ def sensor_findings(comparison: dict[str, Any]) -> list[str]:
     return out
 
 
+def _wall_time_lines(comparison: dict[str, Any]) -> list[str]:
+    w = comparison.get("wall_time_s")
+    if not w:
+        return []
+    return [f"Wall time of the reproduction: simulation {w['simulation']:.2f} s, figures {w['figures']:.2f} s "
+            f"(after the runs, beside the writing), writing the data files and the report {w['writing']:.2f} s.", ""]
+
+
 def report_markdown(comparison: dict[str, Any]) -> str:
     """The text of ``report.md``."""
     runs = comparison["runs"]
@@ -330,6 +353,7 @@ def report_markdown(comparison: dict[str, Any]) -> str:
         "`simulate` call, plots excluded; total "
         f"{comparison['total_compute_time_s']:.3f} s for {len(runs)} runs.",
         "",
+        *_wall_time_lines(comparison),
         "## What the numbers show",
         "",
     ]
@@ -397,6 +421,7 @@ def reproduce_seed(
     force: bool = False,
     arm: bool | None = None,
     tags: bool = True,
+    figures: str = "summary",
 ) -> dict[str, Any]:
     """Runs the comparison on ``scenario`` (default: ``scenarios/seed.toml``), writes every
     file of the module docstring into ``out_dir`` and returns the content of
@@ -404,21 +429,55 @@ def reproduce_seed(
     task on a UR5e (default: only for the shipped seed, ``scenario`` None); ``tags=False`` leaves out
     the AprilTag rows (:mod:`visrhc.reproduce_tag`). ``jobs`` > 1 runs the four
     simulations on a Dask LocalCluster of that many worker processes (:func:`visrhc.study.run_grid`;
-    the files but the wall-clock figures do not depend on it).
+    the files but the wall-clock figures do not depend on it); ``jobs`` > 1 runs them, and draws
+    the figures, on that many spawned worker processes (:mod:`visrhc.figures.pool`) instead.
+    ``figures``: ``"summary"`` draws Figs. 4–5, ``methods.png`` and the arm rows' own figures
+    (every run keeps its ``metrics.json`` and ``trajectory.npz``); ``"all"`` adds each run's
+    ``image_plane.png`` and ``errors.png``. ``comparison.json``'s ``wall_time_s`` splits the
+    reproduction's wall time into simulation, figures and writing.
     The files are written all at once (:mod:`visrhc.outdir`): earlier results in ``out_dir``
     are refused (before any simulation) unless ``force``. Ctrl-C writes the runs that
     finished and raises :class:`ReproductionInterrupted` (a ``KeyboardInterrupt``)."""
-    from visrhc.outdir import check_output_dir, staged_output
+    from visrhc.outdir import check_output_dir
 
     check_output_dir(out_dir, force)
     sc = _load(scenario)
-    controllers = CONTROLLERS
     extra = arm_cells() if (scenario is None if arm is None else arm) else []
     bounded = limits_cells(None if scenario is None else sc)
     tagged = tag_cells(None if scenario is None else sc) if tags else []
     # The shipped seed's tag rows need the camera extra; without it the report says so.
     tags_left_out = missing_extra() if tags and scenario is None else None
-    runs = run_comparison(sc, controllers, jobs=jobs, progress=progress, arm=extra, limits=[*bounded, *tagged])
+    if figures not in FIGURES:
+        raise ValueError(f"figures: must be one of {', '.join(FIGURES)}, got {figures!r}")
+    from visrhc.engine import scheduler_address
+
+    pool = None
+    if jobs > 1 and scheduler_address(None) is None:
+        from visrhc.figures.pool import FigurePool
+
+        pool = FigurePool(jobs)
+    try:
+        return _reproduce(out_dir, scenario, sc, command, jobs, progress, force, extra, bounded, tagged,
+                          tags_left_out, figures, pool)
+    except BaseException:
+        if pool is not None:
+            pool.stop()
+        raise
+    finally:
+        if pool is not None:
+            pool.executor.shutdown(wait=True)
+
+
+def _reproduce(out_dir: str | Path, scenario: Scenario | str | Path | None, sc: Scenario, command: str | None,
+               jobs: int, progress: Progress | None, force: bool, extra: list[Cell], bounded: list[Cell],
+               tagged: list[Cell], tags_left_out: str | None, figures: str, pool: Any) -> dict[str, Any]:
+    from visrhc.outdir import staged_output
+
+    controllers = CONTROLLERS
+    t0 = time.perf_counter()
+    runs = run_comparison(sc, controllers, jobs=jobs, progress=progress, arm=extra, limits=[*bounded, *tagged],
+                          pool=pool)
+    simulation_s = time.perf_counter() - t0
     if not all(run_key(c, d) in runs for c in controllers for d in DESIRED) or (
         value_in_effect(sc, "simulation.visibility") != SENSOR
         and not all(f"{run_key(c, d)}@{SENSOR}" in runs for c, d in SENSOR_RUNS)
@@ -434,7 +493,8 @@ def reproduce_seed(
             f"interrupted; wrote the {len(runs)} finished runs to {out_dir} (metrics and trajectories, no figures)")
     with staged_output(out_dir, force) as stage:
         comparison = _write_comparison(stage, sc, controllers, runs, command if command is not None
-                                       else _command(Path(out_dir), scenario), tags_left_out)
+                                       else _command(Path(out_dir), scenario), tags_left_out,
+                                       figures=figures, pool=pool, simulation_s=simulation_s)
     return comparison
 
 
@@ -455,29 +515,36 @@ def _run_entry(r: Outcome, **extra: Any) -> dict[str, Any]:
 
 def _write_comparison(
     out: Path, sc: Scenario, controllers: Sequence[str], runs: dict[str, Outcome], command: str,
-    tags_left_out: str | None = None,
+    tags_left_out: str | None = None, figures: str = "summary", pool: Any = None, simulation_s: float = 0.0,
 ) -> dict[str, Any]:
+    from visrhc.figures.pool import draw, payload
 
-    from visrhc import plots  # matplotlib only once the runs are done
-
-    figures: dict[str, dict[str, str]] = {}
+    t0 = time.perf_counter()
+    # Every figure is a task: on the pool's workers while this process writes the data files,
+    # or here one after another (the same pixels either way).
+    tasks: list[tuple[str, str, list[tuple], dict[str, Any]]] = []
     for i, c in enumerate(controllers):
-        suffix = "" if i == 0 else f"_{c}"
-        paths = plots.save_comparison_figures(
-            runs[run_key(c, "navigation")].result,
-            runs[run_key(c, "constant")].result,
-            out,
-            suffix=suffix,
-            labels=(LABELS["navigation"], LABELS["constant"]),
-            title=f" ({c})",
-        )
-        figures[c] = {"fig4": paths[0].name, "fig5": paths[1].name}
+        pair = [runs[run_key(c, d)] for d in ("navigation", "constant")]
+        tasks.append(("comparison", str(out), [payload(r.result, r.cell.scenario) for r in pair],
+                      {"suffix": "" if i == 0 else f"_{c}", "labels": (LABELS["navigation"], LABELS["constant"]),
+                       "title": f" ({c})"}))
     arm_runs = {k: r for k, r in runs.items() if is_arm(r)}
     runs = {k: r for k, r in runs.items() if not is_arm(r)}
-    methods = plots.methods_figure({k: r.result for k, r in runs.items()}, out / "methods.png")
+    tasks.append(("methods", str(out), [payload(r.result, r.cell.scenario) for r in runs.values()],
+                  {"keys": list(runs)}))
+    own = [*runs.values(), *arm_runs.values()] if figures == "all" else list(arm_runs.values())
     for r in [*runs.values(), *arm_runs.values()]:
         (out / run_dir(r)).mkdir()
-        r.result.write_files(out / run_dir(r))
+    tasks += [("run", str(out / run_dir(r)), [payload(r.result, r.cell.scenario)], {}) for r in own]
+    futures = [pool.submit(draw, *t) for t in tasks] if pool is not None else None
+    tw = time.perf_counter()
+    for r in [*runs.values(), *arm_runs.values()]:
+        r.result.write_files(out / run_dir(r), figures=False)
+    writing_s = time.perf_counter() - tw
+    names = [f.result() for f in futures] if futures is not None else [draw(*t) for t in tasks]
+    figures_s = time.perf_counter() - t0 - writing_s
+    figs = {c: {"fig4": names[i][0], "fig5": names[i][1]} for i, c in enumerate(controllers)}
+    methods_name = names[len(controllers)][0]
 
     comparison: dict[str, Any] = {
         "scenario": sc.name,
@@ -497,13 +564,16 @@ def _write_comparison(
         "arm_scenario": next((r.cell.tag[1] for r in arm_runs.values()), None),
         "arm_runs": {key: _run_entry(r) for key, r in arm_runs.items()},
         "total_compute_time_s": sum(r.compute_time_s for r in runs.values()),
-        "figures": figures,
-        "methods_figure": methods.name,
+        "figures": figs,
+        "methods_figure": methods_name,
         "command": command,
     }
     if tags_left_out is not None:
         comparison["tag_rows_left_out"] = tags_left_out
+    tw = time.perf_counter()
+    comparison["wall_time_s"] = {"simulation": simulation_s, "figures": figures_s, "writing": writing_s}
+    (out / "report.md").write_text(report_markdown(comparison), encoding="utf-8")
+    comparison["wall_time_s"]["writing"] += time.perf_counter() - tw
     (out / "comparison.json").write_text(json.dumps(comparison, indent=2, sort_keys=False) + "\n",
                                          encoding="utf-8")
-    (out / "report.md").write_text(report_markdown(comparison), encoding="utf-8")
     return comparison

@@ -218,6 +218,44 @@ def _run_on_dask(cells: Sequence[Cell], jobs: int, keep: bool, progress: Progres
     return outcomes
 
 
+def run_in_pool(cells: Sequence[Cell], pool: Any, keep: bool = False,
+                progress: Progress | None = None) -> Grid:
+    """Simulates every cell on ``pool`` (:class:`visrhc.figures.pool.FigurePool`), one task a
+    cell, the rendered cells first (they take the longest, so that the others fill the cores
+    around them); the outcomes in the order of ``cells``, as :func:`run_grid` gives them.
+    Ctrl-C stops the pool's workers and the finished cells stand."""
+    cells = list(cells)
+    start = time.perf_counter()
+    order = sorted(range(len(cells)), key=lambda k: not is_rendered(cells[k].scenario._core))
+    outcomes: list[Outcome | None] = [None] * len(cells)
+    futures: dict[int, Any] = {}
+    done = 0
+    try:
+        for k in order:
+            futures[k] = pool.submit(grid_chunk, [(cells[k].scenario.to_dict(), cells[k].controller,
+                                                   cells[k].desired)], keep)
+        for k in order:
+            (raw, elapsed), = futures[k].result()
+            result = SimulationResult.from_core(raw, RunSetup.of(cells[k].scenario))
+            if status_text(result.metrics["status"]) == INTERRUPTED:
+                continue
+            outcomes[k] = Outcome(cells[k], result.metrics, solver_timings(result), elapsed, result if keep else None)
+            done += 1
+            if progress is not None:
+                progress(done, len(cells))
+    except KeyboardInterrupt:  # the finished cells stand; the workers end with the pool
+        pool.stop()
+        for k, f in futures.items():
+            if outcomes[k] is None and f.done() and not f.cancelled() and f.exception() is None:
+                (raw, elapsed), = f.result()
+                result = SimulationResult.from_core(raw, RunSetup.of(cells[k].scenario))
+                outcomes[k] = Outcome(cells[k], result.metrics, solver_timings(result), elapsed,
+                                      result if keep else None)
+    finished = [o for o in outcomes if o is not None]
+    return Grid(finished, getattr(pool, "workers", 0), time.perf_counter() - start,
+                interrupted=len(finished) < len(cells))
+
+
 def grid_chunk(items: Sequence[tuple[dict[str, Any], str, str]], keep: bool) -> list[tuple[dict[str, Any], float]]:
     """A Dask task of :func:`run_grid`: each (scenario as a dict, controller, desired) simulated
     in order; the core's raw result (its log only with ``keep``) and the time of the call."""

@@ -4,11 +4,15 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
 from visrhc.cli.common import EXIT_INTERRUPTED, add_command, add_out, bounded_int, check_out
 from visrhc.registry import CONTROLLERS, DESIRED, is_ok
+
+#: The choices of ``--figures`` (:data:`visrhc.reproduce.FIGURES`, restated to keep the CLI's import light).
+FIGURES = ("summary", "all")
 
 
 def cmd_moving(out: Path) -> int:
@@ -34,7 +38,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         return cmd_moving(out)
     try:
         comparison = reproduce_seed(out, args.scenario, force=args.force, jobs=args.jobs,
-                                    arm=False if args.no_arm else None)
+                                    arm=False if args.no_arm else None, figures=args.figures)
     except ReproductionInterrupted as e:
         print(f"visrhc: {e}", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -43,6 +47,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     print(f"total compute time of the {len(runs)} runs: {comparison['total_compute_time_s']:.3f} s "
           "(simulate calls only, plots excluded)")
     print(f"wrote {out}/fig4.png, fig5.png, methods.png, comparison.json, report.md and one directory per run")
+    w = comparison["wall_time_s"]
+    print(f"wall time: simulation {w['simulation']:.2f} s, figures {w['figures']:.2f} s, "
+          f"writing {w['writing']:.2f} s")
     arm_runs = comparison.get("arm_runs", {})
     if arm_runs:
         print(f"and the seed task on an arm ({comparison['arm_scenario']}): {', '.join(arm_runs)}")
@@ -69,8 +76,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_out(p)
     p.add_argument("--scenario", metavar="PATH", default=None,
                    help="scenario TOML (or a shipped scenario's name) to use instead of seed")
-    p.add_argument("--jobs", type=bounded_int(1, 4), default=1, metavar="J",
-                   help="simulations run at once on threads, 1 to 4 (default 1; the files do not depend on it)")
+    p.add_argument("--jobs", type=bounded_int(1, 4), default=min(4, os.cpu_count() or 1), metavar="J",
+                   help="worker processes that run the simulations and draw the figures, 1 to 4 (default: the "
+                   "cores, at most 4; 1 runs everything in this process; the files do not depend on it)")
+    p.add_argument("--figures", choices=FIGURES, default="summary",
+                   help="summary (default): fig4/fig5, methods.png and the arm rows' figures; all: also every "
+                   "run's image_plane.png and errors.png in its directory")
     p.add_argument("--no-arm", action="store_true",
                    help="leave out the rows of the seed task on a UR5e (scenarios/ur5e_seed.toml; run by "
                    "default when no --scenario is given)")

@@ -1,0 +1,1 @@
+"""The figures of a run, a comparison and a study, and the processes that draw them."""
