@@ -122,7 +122,7 @@ def test_reproduce_seed_cli_writes_every_file(tmp_path: Path, capsys) -> None:
     assert "total compute time" in stdout
     # The split of the wall time: each part measured, the simulation at least the longest run.
     w = comparison["wall_time_s"]
-    assert set(w) == {"simulation", "figures", "writing"} and all(v > 0.0 for v in w.values())
+    assert set(w) == {"simulation", "figures", "writing", "files"} and all(v > 0.0 for v in w.values())
     assert w["simulation"] >= max(r["compute_time_s"] for r in comparison["runs"].values())
     assert f"simulation {w['simulation']:.2f} s" in stdout
 

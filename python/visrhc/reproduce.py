@@ -332,8 +332,9 @@ def _wall_time_lines(comparison: dict[str, Any]) -> list[str]:
     w = comparison.get("wall_time_s")
     if not w:
         return []
-    return [f"Wall time of the reproduction: simulation {w['simulation']:.2f} s, figures {w['figures']:.2f} s "
-            f"(after the runs, beside the writing), writing the data files and the report {w['writing']:.2f} s.", ""]
+    return [f"Wall time of the reproduction: simulation {w['simulation']:.2f} s; then the files in "
+            f"{w['files']:.2f} s: drawing the figures took {w['figures']:.2f} s and writing the data files "
+            f"and the report {w['writing']:.2f} s, summed over the processes that did it.", ""]
 
 
 def report_markdown(comparison: dict[str, Any]) -> str:
@@ -520,8 +521,8 @@ def _write_comparison(
     from visrhc.figures.pool import draw, payload
 
     t0 = time.perf_counter()
-    # Every figure is a task: on the pool's workers while this process writes the data files,
-    # or here one after another (the same pixels either way).
+    # Every figure and every run's data files are a task: on the pool's workers, or here one
+    # after another (the same bytes and pixels either way).
     tasks: list[tuple[str, str, list[tuple], dict[str, Any]]] = []
     for i, c in enumerate(controllers):
         pair = [runs[run_key(c, d)] for d in ("navigation", "constant")]
@@ -532,17 +533,19 @@ def _write_comparison(
     runs = {k: r for k, r in runs.items() if not is_arm(r)}
     tasks.append(("methods", str(out), [payload(r.result, r.cell.scenario) for r in runs.values()],
                   {"keys": list(runs)}))
-    own = [*runs.values(), *arm_runs.values()] if figures == "all" else list(arm_runs.values())
-    for r in [*runs.values(), *arm_runs.values()]:
+    every = [*runs.values(), *arm_runs.values()]
+    own = every if figures == "all" else list(arm_runs.values())
+    for r in every:
         (out / run_dir(r)).mkdir()
     tasks += [("run", str(out / run_dir(r)), [payload(r.result, r.cell.scenario)], {}) for r in own]
-    futures = [pool.submit(draw, *t) for t in tasks] if pool is not None else None
-    tw = time.perf_counter()
-    for r in [*runs.values(), *arm_runs.values()]:
-        r.result.write_files(out / run_dir(r), figures=False)
-    writing_s = time.perf_counter() - tw
-    names = [f.result() for f in futures] if futures is not None else [draw(*t) for t in tasks]
-    figures_s = time.perf_counter() - t0 - writing_s
+    tasks += [("data", str(out / run_dir(r)), [payload(r.result, r.cell.scenario)], {}) for r in every]
+    if pool is not None:
+        done = [f.result() for f in [pool.submit(draw, *t) for t in tasks]]
+    else:
+        done = [draw(*t) for t in tasks]
+    names = [d[0] for d in done]
+    figures_s = sum(d[1] for (kind, *_), d in zip(tasks, done, strict=True) if kind != "data")
+    writing_s = sum(d[1] for (kind, *_), d in zip(tasks, done, strict=True) if kind == "data")
     figs = {c: {"fig4": names[i][0], "fig5": names[i][1]} for i, c in enumerate(controllers)}
     methods_name = names[len(controllers)][0]
 
@@ -571,9 +574,11 @@ def _write_comparison(
     if tags_left_out is not None:
         comparison["tag_rows_left_out"] = tags_left_out
     tw = time.perf_counter()
-    comparison["wall_time_s"] = {"simulation": simulation_s, "figures": figures_s, "writing": writing_s}
+    comparison["wall_time_s"] = {"simulation": simulation_s, "figures": figures_s, "writing": writing_s,
+                                 "files": time.perf_counter() - t0}
     (out / "report.md").write_text(report_markdown(comparison), encoding="utf-8")
     comparison["wall_time_s"]["writing"] += time.perf_counter() - tw
+    comparison["wall_time_s"]["files"] += time.perf_counter() - tw
     (out / "comparison.json").write_text(json.dumps(comparison, indent=2, sort_keys=False) + "\n",
                                          encoding="utf-8")
     return comparison

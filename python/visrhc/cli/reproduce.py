@@ -48,8 +48,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
           "(simulate calls only, plots excluded)")
     print(f"wrote {out}/fig4.png, fig5.png, methods.png, comparison.json, report.md and one directory per run")
     w = comparison["wall_time_s"]
-    print(f"wall time: simulation {w['simulation']:.2f} s, figures {w['figures']:.2f} s, "
-          f"writing {w['writing']:.2f} s")
+    print(f"wall time: simulation {w['simulation']:.2f} s, files {w['files']:.2f} s (figures {w['figures']:.2f} s "
+          f"and writing {w['writing']:.2f} s of the processes' time)")
     arm_runs = comparison.get("arm_runs", {})
     if arm_runs:
         print(f"and the seed task on an arm ({comparison['arm_scenario']}): {', '.join(arm_runs)}")

@@ -2,6 +2,7 @@
 
 Design note
 -----------
+* **Tasks.** A simulation, a figure (or the figures of one run) or one run's data files.
 * **Processes, spawned.** Each worker is a fresh interpreter (the ``spawn`` context): no lock
   or thread of the parent is copied into it, and it imports only what it draws or runs. A
   simulation travels as plain data (the scenario as a dict, controller, desired motion; back:
@@ -23,6 +24,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import time
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -87,11 +89,19 @@ def _result(p: tuple) -> Any:
     return SimulationResult(metrics, arrays, setup, timings)
 
 
-def draw(kind: str, out: str, runs: list[tuple], options: dict[str, Any]) -> list[str]:
-    """Draws one task's figures into ``out``; returns the names of the files written.
+def draw(kind: str, out: str, runs: list[tuple], options: dict[str, Any]) -> tuple[list[str], float]:
+    """Draws one task's figures (or writes its files) into ``out``; returns the names of the
+    files written and how long it took (s).
 
     ``kind``: ``"comparison"`` (Figs. 4–5 of two runs, :func:`visrhc.plots.save_comparison_figures`),
-    ``"methods"`` (every run on one image plane) or ``"run"`` (one run's own figures)."""
+    ``"methods"`` (every run on one image plane), ``"run"`` (one run's own figures) or ``"data"``
+    (one run's ``metrics.json``, ``timings.json`` and ``trajectory.npz``)."""
+    t0 = time.perf_counter()
+    names = _draw(kind, out, runs, options)
+    return names, time.perf_counter() - t0
+
+
+def _draw(kind: str, out: str, runs: list[tuple], options: dict[str, Any]) -> list[str]:
     import warnings
 
     import numpy as np
@@ -110,4 +120,7 @@ def draw(kind: str, out: str, runs: list[tuple], options: dict[str, Any]) -> lis
             warnings.simplefilter("ignore")
             plots.save_run_figures(results[0], where)
         return sorted(p.name for p in where.glob("*.png"))
-    raise ValueError(f"kind: must be comparison, methods or run, got {kind!r}")
+    if kind == "data":
+        results[0].write_files(where, figures=False)
+        return sorted(p.name for p in where.iterdir() if p.suffix != ".png")
+    raise ValueError(f"kind: must be comparison, methods, run or data, got {kind!r}")
