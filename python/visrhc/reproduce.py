@@ -485,18 +485,32 @@ def _reproduce(out_dir: str | Path, scenario: Scenario | str | Path | None, sc: 
     ) or not all(arm_key_of(c) in runs for c in extra) or (
         bounded and not all(k in runs for k in limits_keys())
     ) or (tagged and not all(k in runs for k in tag_keys())):  # Ctrl-C: keep the runs that finished
-        with staged_output(out_dir, force) as stage:
-            # Data only: drawing each run's figures would hold a Ctrl-C up for seconds.
-            for r in runs.values():
-                (stage / run_dir(r)).mkdir()
-                r.result.write_files(stage / run_dir(r), figures=False)
+        _write_data_only(out_dir, force, runs)
         raise ReproductionInterrupted(
             f"interrupted; wrote the {len(runs)} finished runs to {out_dir} (metrics and trajectories, no figures)")
-    with staged_output(out_dir, force) as stage:
-        comparison = _write_comparison(stage, sc, controllers, runs, command if command is not None
-                                       else _command(Path(out_dir), scenario), tags_left_out,
-                                       figures=figures, pool=pool, simulation_s=simulation_s)
+    try:
+        with staged_output(out_dir, force) as stage:
+            comparison = _write_comparison(stage, sc, controllers, runs, command if command is not None
+                                           else _command(Path(out_dir), scenario), tags_left_out,
+                                           figures=figures, pool=pool, simulation_s=simulation_s)
+    except KeyboardInterrupt:  # while the figures were drawn: every run finished, keep their data
+        if pool is not None:
+            pool.stop()
+        _write_data_only(out_dir, force, runs)
+        raise ReproductionInterrupted(
+            f"interrupted while drawing the figures; wrote the {len(runs)} runs to {out_dir} "
+            "(metrics and trajectories, no figures)") from None
     return comparison
+
+
+def _write_data_only(out_dir: str | Path, force: bool, runs: dict[str, Outcome]) -> None:
+    """Every run's data files, no figure: what Ctrl-C keeps (drawing would hold it up for seconds)."""
+    from visrhc.outdir import staged_output
+
+    with staged_output(out_dir, force) as stage:
+        for r in runs.values():
+            (stage / run_dir(r)).mkdir()
+            r.result.write_files(stage / run_dir(r), figures=False)
 
 
 def _run_entry(r: Outcome, **extra: Any) -> dict[str, Any]:
