@@ -66,3 +66,19 @@ def test_the_region_is_on_the_tile_grid_and_none_when_it_cannot_help() -> None:
     assert x0 <= 100.1 - m and x1 >= 180.2 + m and y0 <= 120.7 - m and y1 >= 200.4 + m
     assert tag_roi(np.array([[np.nan, 1.0]] * 4), (480, 640)) is None
     assert tag_roi(np.array([[0.0, 0.0], [639.0, 479.0]]), (480, 640)) is None
+
+
+def test_bench_rendered_times_the_parts_on_the_runs_own_frames() -> None:
+    from visrhc.camera.bench import bench_rendered, table
+
+    tags, dots = bench_rendered("seed_tag", frames=40, block=20), bench_rendered("seed_pixels_rendered", frames=40,
+                                                                               block=20)
+    assert (tags["width"], tags["height"]) == (dots["width"], dots["height"]) == (640, 480)
+    assert tags["frames"] >= 40 and dots["frames"] >= 40
+    assert set(tags) >= {"render", "measure", "measure_full_frame"} and "measure_full_frame" not in dots
+    for r in (tags, dots):
+        for part in ("render", "measure"):
+            v = r[part]
+            assert 0.0 < v["wall_ms_p10"] <= v["wall_ms_p50"] <= v["wall_ms_p90"] and v["cpu_ms_p50"] >= 0.0
+    text = table([tags, dots])
+    assert "render+detect+match, ROI" in text and "render+detect+match, whole frame" in text

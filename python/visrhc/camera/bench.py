@@ -58,6 +58,8 @@ def bench_rendered(name: str, frames: int | None = None, block: int = 100) -> di
     from visrhc.scenario import Scenario
 
     scenario = Scenario.load(name)
+    if frames is not None:  # the run's first frames only: a shorter run
+        scenario = scenario.with_overrides({"simulation.duration": frames * scenario.period})
     recorded = _record(scenario)[:frames]
     block = max(1, min(block, len(recorded)))
     cam = scenario._core.intrinsics
