@@ -1,0 +1,40 @@
+"""MuJoCo in the loop: the arm's dynamics and the flange camera's images (the ``mujoco`` extra).
+
+A scenario with ``[plant] kind = "mujoco"`` runs the servo loop against a MuJoCo model of
+its arm: each control step sends the joint velocities to the model's velocity-interface
+actuators, physics runs at the model's timestep, and the camera's rendered frames are
+detected by pupil-apriltags at the camera's frame rate. See docs/mujoco.md.
+
+* :mod:`visrhc.mujoco.models` -- the shipped MJCF models, loading and checking a model;
+* :mod:`visrhc.mujoco.plant` -- the arm plant (velocity interface, divergence checks);
+* :mod:`visrhc.mujoco.camera` -- intrinsics from the MuJoCo camera, the offscreen renderer;
+* :mod:`visrhc.mujoco.run` -- the scenario's ``[plant]`` table and the closed loop.
+
+``MUJOCO_GL`` must be set before ``import mujoco``: :func:`load` sets it to ``egl`` (the
+headless backend) unless the user chose one.
+"""
+
+from __future__ import annotations
+
+import os
+from types import ModuleType
+
+from visrhc._core import ScenarioError
+
+__all__ = ["MujocoUnavailableError", "load"]
+
+
+class MujocoUnavailableError(ScenarioError):
+    """MuJoCo, or a working offscreen OpenGL (EGL), is missing: one line naming which."""
+
+
+def load() -> ModuleType:
+    """The ``mujoco`` module, imported with ``MUJOCO_GL=egl`` unless the user set a backend."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    try:
+        import mujoco
+    except ImportError:
+        raise MujocoUnavailableError(
+            "plant.kind: \"mujoco\" needs the package 'mujoco', which is not installed: pip install 'visrhc[mujoco]'"
+        ) from None
+    return mujoco

@@ -1,0 +1,90 @@
+"""The MuJoCo camera as a pixel camera: its intrinsics, its offscreen renderer, its frames.
+
+MuJoCo's camera is an ideal pinhole looking along its own −z with y up, the frame the
+loop's model uses with ``depth_sign = −1`` (``crates/visrhc-core/src/intrinsics``: OpenCV's
+frame is it turned by π about x). With the vertical field of view ``fovy`` and a
+resolution W × H, the focal length in pixels is ``fx = fy = (H/2) / tan(fovy/2)`` and the
+principal point is the image centre: ``W/2, H/2`` where pixel centres sit at half
+integers (OpenGL's and AprilTag's convention), so ``(W − 1)/2, (H − 1)/2`` in OpenCV's
+convention of pixel centres at integers, which :class:`visrhc.Camera` intrinsics and
+:func:`visrhc.detect.detect_tags` use. (Taking W/2 in OpenCV's convention would shift
+every corner by half a pixel.)
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from visrhc.mujoco import MujocoUnavailableError, load
+
+__all__ = ["CameraRenderer", "camera_fields", "frame_steps"]
+
+
+def camera_fields(model: Any, cam: int) -> dict[str, Any]:
+    """The scenario's ``[camera]`` pixel fields of the model's camera ``cam``."""
+    w, h = (int(x) for x in model.cam_resolution[cam])
+    fovy = math.radians(float(model.cam_fovy[cam]))
+    f = 0.5 * h / math.tan(0.5 * fovy)
+    return {"fx": f, "fy": f, "cx": 0.5 * (w - 1), "cy": 0.5 * (h - 1), "width": w, "height": h}
+
+
+def frame_steps(num_steps: int, period: float, frame_rate: float | None) -> np.ndarray:
+    """Which control steps get a camera frame: step ``i`` (time ``i·period``) is the first
+    control instant at or after frame ``k``'s time ``k / frame_rate``; every step without a
+    frame rate. Step 0 always has a frame."""
+    if frame_rate is None:
+        return np.ones(num_steps, dtype=bool)
+    # Frame index of the latest frame due by step i; a new index means a new frame.
+    # The 1e-9 absorbs rounding of i·period·rate at exact multiples.
+    k = np.floor(np.arange(num_steps) * period * frame_rate + 1e-9)
+    due = np.ones(num_steps, dtype=bool)
+    due[1:] = k[1:] > k[:-1]
+    return due
+
+
+class CameraRenderer:
+    """Offscreen renders of one camera at its resolution, grey (the tags are grey).
+
+    Multisampling and shadows are the model's ``<quality offsamples="0" shadowsize="0"/>``
+    (the shipped models set them; :meth:`__init__` sets them on any model it is given).
+    The offscreen context needs EGL (``MUJOCO_GL=egl``): without one, one line.
+    """
+
+    def __init__(self, model: Any, cam: int) -> None:
+        mujoco = load()
+        w, h = (int(x) for x in model.cam_resolution[cam])
+        if model.vis.global_.offwidth < w or model.vis.global_.offheight < h:
+            raise MujocoUnavailableError(
+                f"plant.model: the offscreen buffer ({model.vis.global_.offwidth}x{model.vis.global_.offheight}, "
+                f"<visual><global offwidth offheight>) is smaller than the camera's resolution {w}x{h}"
+            )
+        model.vis.quality.offsamples = 0
+        model.vis.quality.shadowsize = 0
+        try:
+            self._renderer = mujoco.Renderer(model, h, w)
+        except Exception as e:
+            raise MujocoUnavailableError(
+                f"plant.kind: MuJoCo cannot render offscreen (MUJOCO_GL={_gl()}; needs EGL, e.g. Mesa's libEGL): "
+                f"{' '.join(str(e).split())}"
+            ) from None
+        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+        self.cam = cam
+        self.width, self.height = w, h
+
+    def render(self, data: Any) -> np.ndarray:
+        """The camera's frame of ``data`` (uint8, ``(height, width)``, row 0 at the top);
+        ``data`` must have been through ``mj_forward`` (camera poses)."""
+        self._renderer.update_scene(data, camera=self.cam)
+        return np.ascontiguousarray(self._renderer.render()[:, :, 0])
+
+    def close(self) -> None:
+        self._renderer.close()
+
+
+def _gl() -> str:
+    import os
+
+    return os.environ.get("MUJOCO_GL", "")
