@@ -115,7 +115,11 @@ def _frame_rate(camera: dict[str, Any], period: float) -> float | None:
 
 
 def load_scenario(
-    path: str | Path | None = None, *, text: str | None = None, base_dir: Path | None = None
+    path: str | Path | None = None,
+    *,
+    text: str | None = None,
+    base_dir: Path | None = None,
+    resolution: tuple[int, int] | None = None,
 ) -> MujocoScenario:
     """Reads and checks a MuJoCo scenario (a file, or its ``text`` with files relative to
     ``base_dir``); one :class:`ScenarioError` line naming the field."""
@@ -159,6 +163,8 @@ def load_scenario(
     acts = _names(plant, "actuators", shipped.get("actuators"))
 
     spec = model_spec(plant["model"], base_dir)
+    if resolution is not None:
+        _set_resolution(spec, cam_name, resolution)
     bare = compile_model(spec)
     arm = ArmModel.check(bare, cam_name, joints, acts, arm_model.dof, robot["model"])
     from visrhc import se3_log
@@ -191,6 +197,18 @@ def load_scenario(
     arm = ArmModel.check(model, cam_name, joints, acts, arm_model.dof, robot["model"])
     q0 = np.asarray(core.value_in_effect("robot.initial_joints"), dtype=float)
     return MujocoScenario(scenario, arm, _frame_rate(camera, scenario.period), q0, g_wo, plant)
+
+
+def _set_resolution(spec: Any, camera: str, resolution: tuple[int, int]) -> None:
+    """The camera's resolution (and the offscreen buffer) set to ``(width, height)``, the
+    field of view unchanged (a benchmark's smaller frames)."""
+    cam = spec.camera(camera)
+    if cam is None:
+        raise ScenarioError(f"plant.camera: no camera {camera!r} in the model")
+    w, h = (int(x) for x in resolution)
+    cam.resolution = [w, h]
+    spec.visual.global_.offwidth = max(spec.visual.global_.offwidth, w)
+    spec.visual.global_.offheight = max(spec.visual.global_.offheight, h)
 
 
 def _core_scenario(doc: dict[str, Any]) -> Any:
@@ -236,16 +254,24 @@ def _check_kinematics(model: Any, arm: ArmModel, kin: Any, name: str) -> None:
         )
 
 
+#: What the loop is given at a control step without a camera frame (:func:`measurement_at`):
+#: ``"predict"`` (no feature measured: the observer predicts on the commanded motion, eq. 4
+#: with ``e_e = 0``) or ``"hold"`` (the last frame's features again, a zero-order hold).
+BETWEEN_FRAMES = "hold"
+
+
 def measurement_at(
-    step: int, frames: np.ndarray, detect: Any, last: np.ndarray, m: int
+    step: int, frames: np.ndarray, detect: Any, last: tuple[np.ndarray, np.ndarray], between: str = BETWEEN_FRAMES
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The loop's measurement at a control step: the frame's detection at a frame instant,
-    else nothing measured (all features hidden, so the observer predicts on the
-    commanded motion: eq. 4 with ``e_e = 0``); the hidden rows carry the last features,
-    which the loop ignores."""
+    """The loop's measurement ``(features, visible)`` at a control step: the frame's
+    detection at a frame instant; between frames, with ``between = "predict"`` nothing
+    measured (all features hidden: the hidden rows carry the last features, which the loop
+    ignores), with ``"hold"`` the last frame's measurement."""
     if frames[step]:
         return detect()
-    return last, np.zeros(m, dtype=bool)
+    if between == "hold":
+        return last
+    return last[0], np.zeros(len(last[1]), dtype=bool)
 
 
 @dataclass
@@ -269,7 +295,9 @@ def _project(intr: Any, g_co: np.ndarray, points: np.ndarray) -> tuple[np.ndarra
     return np.stack([u, v], axis=1), inside
 
 
-def run(ms: MujocoScenario, *, controller: str | None = None, progress: Any = None) -> MujocoRun:
+def run(
+    ms: MujocoScenario, *, controller: str | None = None, progress: Any = None, between: str = BETWEEN_FRAMES
+) -> MujocoRun:
     """The closed loop on the MuJoCo plant (module docstring)."""
     from visrhc import se3_log
     from visrhc.detect import detect_tags, match_tag
@@ -327,13 +355,13 @@ def run(ms: MujocoScenario, *, controller: str | None = None, progress: Any = No
         )
     }
     status, message = "ok", ""
-    features = np.zeros((m, 2))
+    features, visible = np.zeros((m, 2)), np.zeros(m, dtype=bool)
     t0 = time.perf_counter()
     i = 0
     try:
         for i in range(n):
             t = i * dt
-            features, visible = measurement_at(i, frames, detect, features, m)
+            features, visible = measurement_at(i, frames, detect, (features, visible), between)
             g_co = np.linalg.solve(plant.camera_pose(), ms.g_wo)
             truth_px, in_view = _project(intr, g_co, points)
             q = plant.q
