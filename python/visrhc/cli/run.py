@@ -21,10 +21,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     code 0 when the run completed, 1 when it stopped at a fault (the files still hold the run up
     to the fault), 2 on a user error, 130 on Ctrl-C (the run so far is written).
     """
+    from visrhc.mujoco import is_mujoco_scenario
     from visrhc.scenario import Scenario
     from visrhc.simulate import simulate
     from visrhc.study import interrupt_options
 
+    if is_mujoco_scenario(args.scenario):
+        from visrhc.cli.run_mujoco import cmd_run_mujoco
+
+        return cmd_run_mujoco(args)
     scenario = Scenario.load(args.scenario)
     check_out(args)
     if args.video_image is not None and args.video is None:
@@ -139,3 +144,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "default for measurement = \"rendered\", any pixel camera) or the ideal image plane "
                         "(default otherwise)")
     r.add_argument("--quiet", action="store_true", help="print nothing but warnings and errors")
+    r.add_argument("--resolution", metavar="WxH",
+                   help="[plant] kind = \"mujoco\": the camera's resolution instead of the model's (same field of view)")
+    r.add_argument("--between", choices=["hold", "predict"], default="hold",
+                   help='[plant] kind = "mujoco": between camera frames, hold the last frame\'s features (default) '
+                        "or measure nothing, so that the observer predicts on the commanded motion")

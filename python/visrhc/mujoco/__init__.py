@@ -21,11 +21,26 @@ from types import ModuleType
 
 from visrhc._core import ScenarioError
 
-__all__ = ["MujocoUnavailableError", "load"]
+__all__ = ["MujocoUnavailableError", "is_mujoco_scenario", "load"]
 
 
 class MujocoUnavailableError(ScenarioError):
     """MuJoCo, or a working offscreen OpenGL (EGL), is missing: one line naming which."""
+
+
+def is_mujoco_scenario(path: str | os.PathLike[str]) -> bool:
+    """Does the scenario file (or shipped name) have a ``[plant]`` table of kind ``"mujoco"``?
+    False for anything the scenario reader will report itself (a missing file, bad TOML)."""
+    import tomllib
+
+    from visrhc.scenario import read_bounded_text, resolve_scenario_path
+
+    try:
+        doc = tomllib.loads(read_bounded_text(resolve_scenario_path(path), "scenario file"))
+    except (ScenarioError, tomllib.TOMLDecodeError):
+        return False
+    plant = doc.get("plant")
+    return isinstance(plant, dict) and "kind" in plant
 
 
 def load() -> ModuleType:

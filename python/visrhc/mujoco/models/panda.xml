@@ -49,7 +49,7 @@
                   <body name="flange" pos="0 0 0.107">
                     <geom type="cylinder" size="0.03 0.005" pos="0 0 -0.005" rgba="0.2 0.2 0.2 1"/>
                     <!-- Looks along its own -z (y up): 5 cm out along the flange z axis, turned by pi about x. -->
-                    <camera name="flange_camera" pos="0 0 0.050000000000000003" quat="0 1 0 0" fovy="36.008323211826763" resolution="640 480"/>
+                    <camera name="flange_camera" pos="0 0 0.050000000000000003" quat="0 1 0 0" fovy="39.597752709049864" resolution="640 480"/>
                   </body>
                 </body>
               </body>
