@@ -1,0 +1,1 @@
+"""The MuJoCo plant (visrhc.mujoco): models, camera, bad input, the closed loop."""
