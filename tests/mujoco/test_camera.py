@@ -53,7 +53,6 @@ def test_detected_corners_match_the_pinhole_of_fovy_and_resolution(seed_ms, egl,
     renderer.close()
     e = np.concatenate(errors)
     assert len(e) >= 8 * 8
-    print(f"corners: {len(e)}, max {np.abs(e).max():.3f} px, mean {e.mean(axis=0)}")
     assert np.abs(e).max() < 0.3, np.abs(e).max()
     # No half-pixel bias: taking W/2 in OpenCV's convention would put it at 0.5 px.
     assert np.abs(e.mean(axis=0)).max() < 0.05, e.mean(axis=0)

@@ -157,12 +157,11 @@ def load_scenario(
     if isinstance(target.get("motion"), dict) and target["motion"].get("kind", "none") != "none":
         raise ScenarioError("target.motion: the MuJoCo plant holds the target still")
 
+    spec = model_spec(plant["model"], base_dir)
     shipped = SHIPPED.get(plant["model"], {})
     cam_name = _names(plant, "camera", shipped.get("camera"))
     joints = _names(plant, "joints", shipped.get("joints"))
     acts = _names(plant, "actuators", shipped.get("actuators"))
-
-    spec = model_spec(plant["model"], base_dir)
     if resolution is not None:
         _set_resolution(spec, cam_name, resolution)
     bare = compile_model(spec)
