@@ -53,17 +53,23 @@ OWN_UR5E = """<mujoco model="my_arm">
   <visual><global offwidth="320" offheight="240"/><quality shadowsize="0" offsamples="0"/></visual>
   <worldbody>
     <body name="pedestal" pos="1 1 0"><geom type="box" size="0.1 0.1 0.1" contype="0" conaffinity="0"/></body>
-    <body name="b1"><inertial pos="0 0 0.05" mass="3" diaginertia="0.02 0.02 0.02"/>
+    <body name="b1">
+        <inertial pos="0 0 0.05" mass="3" diaginertia="0.02 0.02 0.02"/>
       <joint name="j1" axis="0 0 1" range="-6.2831853 6.2831853" armature="0.5"/>
-      <body name="b2" pos="0 0 0.1625" euler="1.5707963267948966 0 0"><inertial pos="-0.2 0 0" mass="8" diaginertia="0.1 0.1 0.1"/>
+      <body name="b2" pos="0 0 0.1625" euler="1.5707963267948966 0 0">
+        <inertial pos="-0.2 0 0" mass="8" diaginertia="0.1 0.1 0.1"/>
         <joint name="j2" axis="0 0 1" range="-6.2831853 6.2831853" armature="0.5"/>
-        <body name="b3" pos="-0.425 0 0"><inertial pos="-0.2 0 0" mass="3" diaginertia="0.04 0.04 0.04"/>
+        <body name="b3" pos="-0.425 0 0">
+        <inertial pos="-0.2 0 0" mass="3" diaginertia="0.04 0.04 0.04"/>
           <joint name="j3" axis="0 0 1" range="-6.2831853 6.2831853" armature="0.3"/>
-          <body name="b4" pos="-0.3922 0 0"><inertial pos="0 0 0.05" mass="1.4" diaginertia="0.003 0.003 0.003"/>
+          <body name="b4" pos="-0.3922 0 0">
+        <inertial pos="0 0 0.05" mass="1.4" diaginertia="0.003 0.003 0.003"/>
             <joint name="j4" axis="0 0 1" range="-6.2831853 6.2831853" armature="0.1"/>
-            <body name="b5" pos="0 0 0.1333" euler="1.5707963267948966 0 0"><inertial pos="0 0 0.05" mass="1.3" diaginertia="0.002 0.002 0.002"/>
+            <body name="b5" pos="0 0 0.1333" euler="1.5707963267948966 0 0">
+        <inertial pos="0 0 0.05" mass="1.3" diaginertia="0.002 0.002 0.002"/>
               <joint name="j5" axis="0 0 1" range="-6.2831853 6.2831853" armature="0.1"/>
-              <body name="b6" pos="0 0 0.0997" euler="-1.5707963267948966 0 0"><inertial pos="0 0 0.05" mass="0.4" diaginertia="0.001 0.001 0.001"/>
+              <body name="b6" pos="0 0 0.0997" euler="-1.5707963267948966 0 0">
+        <inertial pos="0 0 0.05" mass="0.4" diaginertia="0.001 0.001 0.001"/>
                 <joint name="j6" axis="0 0 1" range="-6.2831853 6.2831853" armature="0.1"/>
                 <camera name="wrist_cam" pos="0.01 0 0.1596" euler="3.141592653589793 0 0.2" fovy="60" resolution="320 240"/>
               </body>

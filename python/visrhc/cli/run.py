@@ -145,7 +145,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(default otherwise)")
     r.add_argument("--quiet", action="store_true", help="print nothing but warnings and errors")
     r.add_argument("--resolution", metavar="WxH",
-                   help="[plant] kind = \"mujoco\": the camera's resolution instead of the model's (same field of view)")
+                   help="[plant] kind = \"mujoco\": the camera's resolution instead of the model's (same fovy)")
     r.add_argument("--between", choices=["hold", "predict"], default="hold",
                    help='[plant] kind = "mujoco": between camera frames, hold the last frame\'s features (default) '
                         "or measure nothing, so that the observer predicts on the commanded motion")
