@@ -71,7 +71,8 @@ OWN_UR5E = """<mujoco model="my_arm">
               <body name="b6" pos="0 0 0.0997" euler="-1.5707963267948966 0 0">
         <inertial pos="0 0 0.05" mass="0.4" diaginertia="0.001 0.001 0.001"/>
                 <joint name="j6" axis="0 0 1" range="-6.2831853 6.2831853" armature="0.1"/>
-                <camera name="wrist_cam" pos="0.01 0 0.1596" euler="3.141592653589793 0 0.2" fovy="60" resolution="320 240"/>
+                <camera name="wrist_cam" pos="0.01 0 0.1596" euler="3.141592653589793 0 0.2" fovy="60"
+                        resolution="320 240"/>
               </body>
             </body>
           </body>
