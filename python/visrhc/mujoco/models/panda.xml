@@ -46,7 +46,7 @@
                   <inertial pos="0 0 0.053499999999999999" mass="0.735" diaginertia="0.00116062625 0.00116062625 0.00116062625"/>
                   <joint name="joint7" axis="0 0 1" range="-2.8973 2.8973" armature="0.1" damping="0.5" actuatorfrcrange="-12 12" actuatorgravcomp="true"/>
                   <geom type="capsule" fromto="0 0 0 0 0 0.107" size="0.035"/>
-                  <body name="flange" pos="0 0 0.107">
+                  <body name="flange" pos="0 0 0.107" gravcomp="1">
                     <geom type="cylinder" size="0.03 0.005" pos="0 0 -0.005" rgba="0.2 0.2 0.2 1"/>
                     <!-- Looks along its own -z (y up): 5 cm out along the flange z axis, turned by pi about x. -->
                     <camera name="flange_camera" pos="0 0 0.050000000000000003" quat="0 1 0 0" fovy="39.597752709049864" resolution="640 480"/>

@@ -43,7 +43,7 @@
                 <inertial pos="0 0 0.049799999999999997" mass="0.365" diaginertia="0.00052986319999999995 0.00052986319999999995 0.00052986319999999995"/>
                 <joint name="wrist_3" axis="0 0 1" range="-6.2831853071795862 6.2831853071795862" armature="0.1" damping="0.5" actuatorfrcrange="-28 28" actuatorgravcomp="true"/>
                 <geom type="capsule" fromto="0 0 0 0 0 0.099599999999999994" size="0.035"/>
-                <body name="flange" pos="0 0 0.099599999999999994" quat="1 0 0 0">
+                <body name="flange" pos="0 0 0.099599999999999994" quat="1 0 0 0" gravcomp="1">
                   <geom type="cylinder" size="0.03 0.005" pos="0 0 -0.005" rgba="0.2 0.2 0.2 1"/>
                   <!-- Looks along its own -z (y up): 5 cm out along the flange z axis, turned by pi about x. -->
                   <camera name="flange_camera" pos="0 0 0.050000000000000003" quat="0 1 0 0" fovy="39.597752709049864" resolution="640 480"/>
