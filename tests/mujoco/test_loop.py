@@ -104,9 +104,11 @@ def test_a_diverging_simulation_ends_the_run_with_its_samples(mujoco, egl, tmp_p
         xml = xml.replace(kp, 'kp="1e30"')
     xml = re.sub(r' actuatorfrcrange="[^"]*"', "", xml)  # no torque limit to bound it
     (tmp_path / "stiff.xml").write_text(xml)
-    names = "camera = \"flange_camera\"\njoints = [%s]\nactuators = [%s]\n" % (
-        ", ".join(f'"{j}"' for j in ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")),
-        ", ".join(f'"{j}_velocity"' for j in ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")),
+    joints = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
+    names = (
+        'camera = "flange_camera"\n'
+        f"joints = [{', '.join(repr(j) for j in joints)}]\n"
+        f"actuators = [{', '.join(repr(j + '_velocity') for j in joints)}]\n"
     )
     text = variant(SCENARIO.read_text(), 'model = "ur5e"\n\n[camera]', f'model = "stiff.xml"\n{names}\n[camera]')
     (tmp_path / "s.toml").write_text(text)

@@ -25,6 +25,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """
     if args.engine is not None:
         return _engine(args)
+    if args.mujoco:
+        from visrhc.mujoco.bench import bench_mujoco
+        from visrhc.mujoco.bench import table as mujoco_table
+
+        r = bench_mujoco(args.scenario or "mujoco_ur5e_tag", repeats=args.repeats)
+        print(json.dumps(r, indent=2) if args.json else mujoco_table(r))
+        return 0
     if args.campaign is not None:
         raise UserError("--campaign: needs --engine RUNS")
     from visrhc.bench import run_bench, steady_bench, table
@@ -71,6 +78,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--repeats", type=bounded_int(1, MAX_REPEATS), default=7, metavar="N",
                    help=f"repeats of each whole run, 1 to {MAX_REPEATS} (default 7)")
     b.add_argument("--no-ipopt", action="store_true", help="skip the IPOPT comparison")
+    b.add_argument("--mujoco", action="store_true",
+                   help="instead: whole runs of a MuJoCo scenario (default mujoco_ur5e_tag) at 640x480 and 320x240, "
+                        "--repeats times each (needs the mujoco and camera extras)")
     b.add_argument("--processes", type=bounded_int(1, MAX_PROCESSES), default=1, metavar="K",
                    help="repeat the whole benchmark in K fresh processes and report the median and range of "
                         "their p50 and p99 (the memory layout moves a process's p50 by up to ~30 %%); default 1")

@@ -318,10 +318,16 @@ def run(
     frames = frame_steps(n, dt, ms.frame_rate)
     last_image: list[np.ndarray | None] = [None]
 
+    clock = {"render_s": 0.0, "detect_s": 0.0, "servo_s": 0.0, "physics_s": 0.0}
+
     def detect() -> tuple[np.ndarray, np.ndarray]:
+        c0 = time.perf_counter()
         img = renderer.render(plant.data)
+        c1 = time.perf_counter()
         last_image[0] = img
         dets = detect_tags(img, quad_decimate=2.0)
+        clock["render_s"] += c1 - c0
+        clock["detect_s"] += time.perf_counter() - c1
         px = np.empty((m, 2))
         found = np.empty(m, dtype=bool)
         for i, tid in enumerate(tag_ids):
@@ -364,6 +370,7 @@ def run(
             g_co = np.linalg.solve(plant.camera_pose(), ms.g_wo)
             truth_px, in_view = _project(intr, g_co, points)
             q = plant.q
+            c0 = time.perf_counter()
             try:
                 out = loop.joint_step(t, features, q, visible)
             except ServoFaultError as e:
@@ -392,8 +399,13 @@ def run(
             g_r = np.eye(4)
             g_r[:3, :3] = r
             cols["rotation_error"].append(float(np.linalg.norm(se3_log(g_r)[3:])))
+            c1 = time.perf_counter()
             why = plant.step(out.qdot, dt)
+            c2 = time.perf_counter()
             loop.advance()
+            c3 = time.perf_counter()
+            clock["servo_s"] += (c1 - c0) + (c3 - c2)
+            clock["physics_s"] += c2 - c1
             if why is not None:
                 status, message = "diverged", f"the simulation diverged at t = {t + dt:.4f} s: {why}"
                 break
@@ -405,7 +417,9 @@ def run(
         renderer.close()
     wall = time.perf_counter() - t0
     log = {k: np.asarray(v) for k, v in cols.items()}
-    return MujocoRun(status, message, log, _summary(log, status, message, wall, ms, dt), last_image[0])
+    summary = _summary(log, status, message, wall, ms, dt)
+    summary["timing"] = clock
+    return MujocoRun(status, message, log, summary, last_image[0])
 
 
 def _summary(log: dict[str, np.ndarray], status: str, message: str, wall: float, ms: MujocoScenario, dt: float) -> dict:
