@@ -61,7 +61,7 @@ class MujocoArmPlant:
         return self.model.actuator_trnid[self.arm.actuators, 0]
 
     def _warning_count(self) -> int:
-        return int(sum(w.number for w in self.data.warning))
+        return int(self.data.warning.number.sum())
 
     @property
     def q(self) -> np.ndarray:
@@ -101,7 +101,7 @@ class MujocoArmPlant:
         ):
             return "the state is not finite"
         if self._warning_count() > self._warnings0:
-            names = [self._mj.mjtWarning(i).name for i, w in enumerate(self.data.warning) if w.number]
+            names = [self._mj.mjtWarning(i).name for i, k in enumerate(self.data.warning.number) if k]
             return f"MuJoCo warned: {', '.join(names)}"
         return None
 
