@@ -17,6 +17,7 @@ headless backend) unless the user chose one.
 from __future__ import annotations
 
 import os
+import sys
 from types import ModuleType
 
 from visrhc._core import ScenarioError
@@ -43,9 +44,17 @@ def is_mujoco_scenario(path: str | os.PathLike[str]) -> bool:
     return isinstance(plant, dict) and "kind" in plant
 
 
+#: ``MUJOCO_GL`` as it was when :func:`load` first imported ``mujoco`` (None: ``mujoco`` was
+#: imported before, without ``MUJOCO_GL``, so its backend is its default, GLFW).
+GL_AT_IMPORT: str | None = None
+
+
 def load() -> ModuleType:
     """The ``mujoco`` module, imported with ``MUJOCO_GL=egl`` unless the user set a backend."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
+    global GL_AT_IMPORT
+    if "mujoco" not in sys.modules or "MUJOCO_GL" in os.environ:
+        os.environ.setdefault("MUJOCO_GL", "egl")
+        GL_AT_IMPORT = os.environ["MUJOCO_GL"]
     try:
         import mujoco
     except ImportError:

@@ -48,19 +48,18 @@ def frame_steps(num_steps: int, period: float, frame_rate: float | None) -> np.n
 class CameraRenderer:
     """Offscreen renders of one camera at its resolution, grey (the tags are grey).
 
-    Multisampling and shadows are the model's ``<quality offsamples="0" shadowsize="0"/>``
-    (the shipped models set them; :meth:`__init__` sets them on any model it is given).
+    Multisampling and shadows are off (the shipped models declare
+    ``<quality offsamples="0" shadowsize="0"/>``; :meth:`__init__` sets them, and the
+    offscreen buffer's size, on any model it is given).
     The offscreen context needs EGL (``MUJOCO_GL=egl``): without one, one line.
     """
 
     def __init__(self, model: Any, cam: int) -> None:
         mujoco = load()
         w, h = (int(x) for x in model.cam_resolution[cam])
-        if model.vis.global_.offwidth < w or model.vis.global_.offheight < h:
-            raise MujocoUnavailableError(
-                f"plant.model: the offscreen buffer ({model.vis.global_.offwidth}x{model.vis.global_.offheight}, "
-                f"<visual><global offwidth offheight>) is smaller than the camera's resolution {w}x{h}"
-            )
+        # The offscreen buffer sized to the frames: a larger one costs its extra pixels at
+        # every render (software EGL: 5.5 against 11.8 ms for 320x240 in a 640x480 buffer).
+        model.vis.global_.offwidth, model.vis.global_.offheight = w, h
         model.vis.quality.offsamples = 0
         model.vis.quality.shadowsize = 0
         try:
@@ -85,6 +84,8 @@ class CameraRenderer:
 
 
 def _gl() -> str:
-    import os
+    from visrhc import mujoco as pkg
 
-    return os.environ.get("MUJOCO_GL", "")
+    if pkg.GL_AT_IMPORT is None:
+        return "unset when mujoco was imported: set MUJOCO_GL=egl before importing it"
+    return pkg.GL_AT_IMPORT
