@@ -116,3 +116,11 @@ def test_a_diverging_simulation_ends_the_run_with_its_samples(mujoco, egl, tmp_p
     assert r.status == "diverged" and "mjWARN_BADQACC" in r.message, r.message
     assert 1 <= len(r.log["t"]) < 10 and np.isfinite(r.log["q"]).all()
     assert r.summary["status"] == "diverged" and not r.summary["converged"]
+
+
+def test_a_run_is_deterministic(seed_ms, egl):
+    """The same scenario gives the same samples, bit for bit (physics, frames, detection)."""
+    a, b = short_run(seed_ms, 0.2), short_run(seed_ms, 0.2)
+    assert a.status == b.status == "ok"
+    for k in a.log:
+        np.testing.assert_array_equal(a.log[k], b.log[k], err_msg=k)
