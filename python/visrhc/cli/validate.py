@@ -16,12 +16,19 @@ def cmd_validate(args: argparse.Namespace) -> int:
     when any failed.
     """
     from visrhc._core import ScenarioError
+    from visrhc.mujoco import is_mujoco_scenario
     from visrhc.scenario import Scenario
 
     failed = 0
     for path in args.scenarios:
         try:
-            s = Scenario.load(path)
+            if is_mujoco_scenario(path):
+                # The plant's table, the model and its names too (no physics, no renderer).
+                from visrhc.mujoco.run import load_scenario
+
+                s = load_scenario(path).scenario
+            else:
+                s = Scenario.load(path)
         except ScenarioError as e:
             failed += 1
             msg = str(e)
