@@ -10,8 +10,12 @@ from tests.conftest import run_cli
 
 
 def test_validate_checks_the_mujoco_scenario_with_its_model(mujoco):
-    r = run_cli("validate", "mujoco_ur5e_tag")
-    assert r.returncode == 0 and r.stdout.startswith("mujoco_ur5e_tag: ok"), r.stderr
+    r = run_cli("validate", "mujoco_ur5e_tag", "mujoco_panda_tag")
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.splitlines() == [
+        "mujoco_ur5e_tag: ok (rhc / navigation, 3000 steps)",
+        "mujoco_panda_tag: ok (rhc / navigation, 3000 steps)",
+    ]
 
 
 def test_the_seed_converges_on_the_mujoco_ur5e_with_every_feature_in_view(egl, tmp_path):
