@@ -93,7 +93,7 @@ def _hand_eye(seed_ms):
     return g
 
 
-def test_a_diverging_simulation_ends_the_run_with_its_samples(mujoco, egl, tmp_path):
+def test_a_diverging_simulation_ends_the_run_with_its_samples(mujoco, egl, tmp_path, monkeypatch):
     """Gains no integrator can hold: MuJoCo warns of its accelerations, the run ends as
     ``diverged`` at that step and keeps every sample logged before it."""
     from visrhc.mujoco.models import shipped_model_path
@@ -112,8 +112,10 @@ def test_a_diverging_simulation_ends_the_run_with_its_samples(mujoco, egl, tmp_p
     )
     text = variant(SCENARIO.read_text(), 'model = "ur5e"\n\n[camera]', f'model = "stiff.xml"\n{names}\n[camera]')
     (tmp_path / "s.toml").write_text(text)
+    monkeypatch.chdir(tmp_path)
     r = run(load_scenario(tmp_path / "s.toml"))
-    assert r.status == "diverged" and "mjWARN_BADQACC" in r.message, r.message
+    assert r.status == "diverged" and "mjWARN_BADQACC" in r.message and "QACC" in r.message, r.message
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()  # the warning is the status, not a file
     assert 1 <= len(r.log["t"]) < 10 and np.isfinite(r.log["q"]).all()
     assert r.summary["status"] == "diverged" and not r.summary["converged"]
 

@@ -61,4 +61,18 @@ def load() -> ModuleType:
         raise MujocoUnavailableError(
             "plant.kind: \"mujoco\" needs the package 'mujoco', which is not installed: pip install 'visrhc[mujoco]'"
         ) from None
+    if not _HANDLER:
+        # MuJoCo's own handler prints each warning and appends it to MUJOCO_LOG.TXT in the
+        # working directory; the plant reports a warning as the run's status instead.
+        def _keep(message: str) -> None:
+            WARNINGS.append(" ".join(str(message).split()))
+            del WARNINGS[:-8]
+
+        mujoco.set_mju_user_warning(_keep)
+        _HANDLER.append(_keep)
     return mujoco
+
+
+#: MuJoCo's latest warning messages (the plant's divergence status quotes the last one).
+WARNINGS: list[str] = []
+_HANDLER: list = []

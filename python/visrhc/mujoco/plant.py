@@ -101,8 +101,10 @@ class MujocoArmPlant:
         ):
             return "the state is not finite"
         if self._warning_count() > self._warnings0:
+            from visrhc.mujoco import WARNINGS
+
             names = [self._mj.mjtWarning(i).name for i, k in enumerate(self.data.warning.number) if k]
-            return f"MuJoCo warned: {', '.join(names)}"
+            return f"MuJoCo warned: {', '.join(names)}" + (f" ({WARNINGS[-1]})" if WARNINGS else "")
         return None
 
     def forward(self) -> None:
