@@ -40,11 +40,11 @@ class MujocoArmPlant:
         self.data = self._mj.MjData(self.model)
         self.q0 = np.asarray(q0, dtype=float)
         self.data.qpos[arm.qpos] = self.q0
-        act = self.model.actuator_actadr[arm.actuators]
-        for a, adr, kind, q in zip(arm.actuators, act, arm.kind, self.q0, strict=True):
+        # An intvelocity actuator's activation is its position set point: start it at the
+        # start joints, or the servo would pull the arm to the model's zero pose.
+        for adr, kind, q in zip(self.model.actuator_actadr[arm.actuators], arm.kind, self.q0, strict=True):
             if kind == "intvelocity":
                 self.data.act[adr] = q
-            del a
         self._ctrl_lo = self.model.actuator_ctrlrange[arm.actuators, 0].copy()
         self._ctrl_hi = self.model.actuator_ctrlrange[arm.actuators, 1].copy()
         self._limited = self.model.actuator_ctrllimited[arm.actuators].astype(bool)
