@@ -25,6 +25,7 @@ import numpy as np
 
 from visrhc._core import ScenarioError
 from visrhc.mujoco import load
+from visrhc.optional import MissingDependencyError
 from visrhc.scenario import read_bounded_text
 
 __all__ = ["SHIPPED", "ArmModel", "TagBody", "add_tags", "compile_model", "model_spec", "shipped_model_path"]
@@ -122,7 +123,10 @@ def add_tags(spec: Any, tags: list[TagBody], g_wo: np.ndarray, px_per_bit: int =
         name="target", mocap=True, pos=g_wo[:3, 3].tolist(), quat=_quat_of_matrix(g_wo[:3, :3])
     )
     for tag in tags:
-        tex = tag_texture(tag.tag_id, px_per_bit)
+        try:
+            tex = tag_texture(tag.tag_id, px_per_bit)
+        except MissingDependencyError as e:
+            raise ScenarioError(f"target.tags: {e}") from None
         name = f"tag{tag.tag_id}"
         t = spec.add_texture(
             name=name, type=mujoco.mjtTexture.mjTEXTURE_2D, width=tex.shape[1], height=tex.shape[0], nchannel=3
