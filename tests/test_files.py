@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from visrhc import files, store
+from visrhc.mujoco.models import MAX_MODEL_BYTES
 from visrhc.scenario import MAX_FILE_BYTES
 
 from .conftest import one_error_line, run_cli
@@ -92,6 +93,14 @@ def _chunk_file(d: Path) -> tuple[Path, list[str]]:
     return out / store.CHUNKS / "chunk-000000.parquet", ["campaign", str(_campaign(d)), "--out", str(out), "--quiet"]
 
 
+def _mujoco_model(d: Path) -> tuple[Path, list[str]]:
+    bad = d / "robot.xml"
+    text = (PACKAGE / "scenarios" / "mujoco_ur5e_tag.toml").read_text()
+    p = d / "m.toml"
+    p.write_text(text.replace('model = "ur5e"', f'model = "{bad}"', 1))
+    return bad, ["validate", str(p)]
+
+
 FILE_FIELDS = {
     "scenario file": (MAX_FILE_BYTES, _scenario_file),
     "calibration file": (files.MAX_TEXT_BYTES, _calibration_file),
@@ -99,10 +108,12 @@ FILE_FIELDS = {
     "campaign's scenario file": (MAX_FILE_BYTES, _campaign_scenario),
     "study manifest": (store.MAX_MANIFEST_BYTES, _study_manifest),
     "chunk file": (store.MAX_CHUNK_BYTES, _chunk_file),
+    "MuJoCo model file": (MAX_MODEL_BYTES, _mujoco_model),
 }
 #: The `what` each reader call of the package names, mapped to the FILE_FIELDS entry testing it.
 WHAT = {"scenario file": ["scenario file", "campaign's scenario file"], "calibration file": ["calibration file"],
         "campaign file": ["campaign file"], "study manifest": ["study manifest"], "chunk file": ["chunk file"],
+        "MuJoCo model file": ["MuJoCo model file"],
         # read back by `visrhc sweep` from the directory it has just written itself (no user path)
         "sweep summary": []}
 

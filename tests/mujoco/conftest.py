@@ -22,9 +22,9 @@ def _missing(reason: str):
 @pytest.fixture(scope="session")
 def mujoco():
     try:
-        from visrhc.mujoco import MujocoUnavailableError, load
+        from visrhc.mujoco import MujocoUnavailableError, import_mujoco
 
-        return load()
+        return import_mujoco()
     except MujocoUnavailableError as e:
         _missing(f"the mujoco package is not installed ({e})")
 

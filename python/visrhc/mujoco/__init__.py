@@ -10,7 +10,7 @@ detected by pupil-apriltags at the camera's frame rate. See docs/mujoco.md.
 * :mod:`visrhc.mujoco.camera` -- intrinsics from the MuJoCo camera, the offscreen renderer;
 * :mod:`visrhc.mujoco.run` -- the scenario's ``[plant]`` table and the closed loop.
 
-``MUJOCO_GL`` must be set before ``import mujoco``: :func:`load` sets it to ``egl`` (the
+``MUJOCO_GL`` must be set before ``import mujoco``: :func:`import_mujoco` sets it to ``egl`` (the
 headless backend) unless the user chose one.
 """
 
@@ -22,7 +22,7 @@ from types import ModuleType
 
 from visrhc._core import ScenarioError
 
-__all__ = ["MujocoUnavailableError", "is_mujoco_scenario", "load"]
+__all__ = ["MujocoUnavailableError", "import_mujoco", "is_mujoco_scenario"]
 
 
 class MujocoUnavailableError(ScenarioError):
@@ -44,12 +44,12 @@ def is_mujoco_scenario(path: str | os.PathLike[str]) -> bool:
     return isinstance(plant, dict) and "kind" in plant
 
 
-#: ``MUJOCO_GL`` as it was when :func:`load` first imported ``mujoco`` (None: ``mujoco`` was
+#: ``MUJOCO_GL`` as it was when :func:`import_mujoco` first imported ``mujoco`` (None: ``mujoco`` was
 #: imported before, without ``MUJOCO_GL``, so its backend is its default, GLFW).
 GL_AT_IMPORT: str | None = None
 
 
-def load() -> ModuleType:
+def import_mujoco() -> ModuleType:
     """The ``mujoco`` module, imported with ``MUJOCO_GL=egl`` unless the user set a backend."""
     global GL_AT_IMPORT
     if "mujoco" not in sys.modules or "MUJOCO_GL" in os.environ:

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from visrhc.mujoco import MujocoUnavailableError, load
+from visrhc.mujoco import MujocoUnavailableError, import_mujoco
 
 __all__ = ["CameraRenderer", "camera_fields", "frame_steps"]
 
@@ -55,7 +55,7 @@ class CameraRenderer:
     """
 
     def __init__(self, model: Any, cam: int) -> None:
-        mujoco = load()
+        mujoco = import_mujoco()
         w, h = (int(x) for x in model.cam_resolution[cam])
         # The offscreen buffer sized to the frames: a larger one costs its extra pixels at
         # every render (software EGL: 5.5 against 11.8 ms for 320x240 in a 640x480 buffer).

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from visrhc._core import ScenarioError
-from visrhc.mujoco import load
+from visrhc.mujoco import import_mujoco
 from visrhc.optional import MissingDependencyError
 from visrhc.scenario import read_bounded_text
 
@@ -57,7 +57,7 @@ def shipped_model_path(name: str) -> Path:
 def model_spec(model: str, base_dir: Path | None = None) -> Any:
     """The ``mujoco.MjSpec`` of a shipped model's name or of an MJCF file (relative to
     ``base_dir``), read through the bounded reader; one line naming ``plant.model``."""
-    mujoco = load()
+    mujoco = import_mujoco()
     if model in SHIPPED:
         path = shipped_model_path(model)
     else:
@@ -103,7 +103,7 @@ def _quat_of_rotation_vector(w: np.ndarray) -> list[float]:
 
 
 def _quat_of_matrix(r: np.ndarray) -> list[float]:
-    mujoco = load()
+    mujoco = import_mujoco()
     q = np.zeros(4)
     mujoco.mju_mat2Quat(q, np.ascontiguousarray(r, dtype=float).ravel())
     return q.tolist()
@@ -116,7 +116,7 @@ def add_tags(spec: Any, tags: list[TagBody], g_wo: np.ndarray, px_per_bit: int =
     plane's +y edge, the top of the printed face; the plane's x, y, z are the tag frame's
     (x right, y up, z out of the face). The material is emissive, so the tag's white is
     white whatever the lighting."""
-    mujoco = load()
+    mujoco = import_mujoco()
     from visrhc.render import tag_texture
 
     target = spec.worldbody.add_body(
@@ -177,7 +177,7 @@ class ArmModel:
         """Finds every name, or one line naming the field: a camera or joint not in the
         model, a joint that is not a hinge, a joint count that is not the arm's, an actuator
         that is not a velocity interface on its joint."""
-        mujoco = load()
+        mujoco = import_mujoco()
         obj = mujoco.mjtObj
         cam = mujoco.mj_name2id(model, obj.mjOBJ_CAMERA, camera)
         if cam < 0:

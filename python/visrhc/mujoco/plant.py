@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from visrhc.mujoco import load
+from visrhc.mujoco import import_mujoco
 from visrhc.mujoco.models import ArmModel
 
 __all__ = ["MujocoArmPlant"]
@@ -34,7 +34,7 @@ class MujocoArmPlant:
     """The arm of an :class:`~visrhc.mujoco.models.ArmModel` at the start joints ``q0``."""
 
     def __init__(self, arm: ArmModel, q0: np.ndarray) -> None:
-        self._mj = load()
+        self._mj = import_mujoco()
         self.arm = arm
         self.model = arm.model
         self.data = self._mj.MjData(self.model)
@@ -113,7 +113,7 @@ class MujocoArmPlant:
 
 def kinematic_camera_pose(model: Any, data: Any, cam: int, qpos_adr: np.ndarray, q: np.ndarray) -> np.ndarray:
     """The camera pose at joints ``q`` (world frame), the other coordinates as in ``data``."""
-    mujoco = load()
+    mujoco = import_mujoco()
     data.qpos[qpos_adr] = q
     mujoco.mj_forward(model, data)
     g = np.eye(4)

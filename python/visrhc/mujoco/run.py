@@ -218,10 +218,10 @@ def _core_scenario(doc: dict[str, Any]) -> Any:
 
 
 def _camera_in_world(model: Any, arm: ArmModel, q: np.ndarray) -> np.ndarray:
-    from visrhc.mujoco import load
+    from visrhc.mujoco import import_mujoco
     from visrhc.mujoco.plant import kinematic_camera_pose
 
-    data = load().MjData(model)
+    data = import_mujoco().MjData(model)
     return kinematic_camera_pose(model, data, arm.camera, arm.qpos, q)
 
 
