@@ -175,6 +175,7 @@ pub fn plant_setup(s: &Scenario) -> PlantSetup<'_> {
         intrinsics: s.intrinsics,
         visibility: s.visibility,
         latency_periods: s.latency.periods,
+        frames: s.frames,
         g_co0: s.g_co0,
         robot: s.robot.as_ref(),
         target_motion: &s.target_motion,

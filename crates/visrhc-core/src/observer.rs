@@ -39,6 +39,12 @@ impl VisualMotionObserver {
         &self.f_bar
     }
 
+    /// The predicted image `f̄ = f(ḡ_co)` alone, for a sample with no measurement (its
+    /// innovation is zero); read it with [`Self::estimated_features`].
+    pub fn predict_features(&mut self, model: &FeatureModel) -> Result<(), ProjectionFault> {
+        model.project_into(&self.estimate, &mut self.f_bar)
+    }
+
     /// Eq. 6: `e_e = J_L†(ḡ_co)(f − f̄)`, with a rank-safe pseudo-inverse.
     pub fn estimation_error(
         &mut self,

@@ -21,6 +21,24 @@
 //! into the camera frame) and the observer moves with `u_e + Ad(g_ee) V_wo`. The
 //! receding horizon controller predicts with eq. 13 and the held `V_wo`, `a`
 //! (`control::rhc_problem`). With `"none"` (the default) none of this is evaluated.
+//!
+//! # Between camera frames
+//!
+//! A camera delivers frames more slowly than the loop runs (30–60 Hz against a 500 Hz
+//! control rate). At a control sample with no new frame, [`ServoLoop::step_between_frames`]
+//! (and [`ServoLoop::joint_step_between_frames`] on an arm) runs the same blocks on the
+//! observer's prediction alone: eq. 6 has no measurement, so `e_e = 0` and the error
+//! vector is `x = [e_c; 0]` (eqs. 9–11 with `g_ee = I`); the planner and the controller go
+//! on from `ḡ_co` and the predicted image `f̄ = f(ḡ_co)` (what an image-based baseline is
+//! given). [`ServoLoop::advance`] then moves the estimate by eq. 4 with no innovation
+//! (eq. 8's `u_e = K_e e_e = 0`; for the receding horizon controller, its `u_e` is not
+//! applied either): `ḡ̇_co = ḡ_co (−Ad(ḡ_co⁻¹) V_wc + a_e)^`, held over `δ`,
+//!
+//! `ḡ_co(t + δ) = exp(−V_wc^ δ) ḡ_co(t) exp(a_e^ δ)`,
+//!
+//! with `a_e = Ad(g_ee) V_wo` the target's fed-forward twist (zero with
+//! `feedforward = "none"`). For a constant command over `n` periods the estimate is
+//! `exp(−n δ V_wc^) ḡ_co(t)`: it follows the commanded motion exactly.
 
 use nalgebra::Vector2;
 
@@ -61,6 +79,10 @@ pub struct ServoOutput {
     /// What the arm's resolve step measured, for a [`ServoLoop::joint_step`] (None for
     /// [`ServoLoop::step`]). Its `applied_twist = J_c q̇` drives the observer then.
     pub arm: Option<StepMeasures>,
+    /// A frame was measured at this sample; false for
+    /// [`ServoLoop::step_between_frames`] (`e_e = 0`, `visible = 0`, and
+    /// [`ServoLoop::advance`] moves the estimate with no innovation, module doc).
+    pub frame: bool,
     /// The target twist fed forward (zeros with `feedforward = "none"`).
     pub v_wo: Twist,
     /// The target-twist estimator's `V̂_wo` (NaN without an estimator).
@@ -267,7 +289,15 @@ impl ServoLoop {
     /// One control sample at time `t` from the measured features; the loop keeps the
     /// output until [`Self::advance`] holds its command over the period.
     pub fn step(&mut self, t: f64, measured: &[Vector2<f64>]) -> Result<&ServoOutput, ServoFault> {
-        self.step_inner(t, measured, None)
+        self.step_inner(t, Some(measured), None)
+    }
+
+    /// A control sample at time `t` with no new camera frame (module doc, "Between camera
+    /// frames"): the observer's prediction stands in for the measurement (`e_e = 0`), the
+    /// planner and the controller go on from it, and [`Self::advance`] moves the estimate
+    /// on the commanded motion alone. Allocation-free.
+    pub fn step_between_frames(&mut self, t: f64) -> Result<&ServoOutput, ServoFault> {
+        self.step_inner(t, None, None)
     }
 
     /// [`Self::step`] with a visibility mask (`visible[i]`: feature `i` was measured;
@@ -281,33 +311,39 @@ impl ServoLoop {
         visible: &[bool],
         min_visible: usize,
     ) -> Result<&ServoOutput, ServoFault> {
-        self.step_inner(t, measured, Some((visible, min_visible)))
+        self.step_inner(t, Some(measured), Some((visible, min_visible)))
     }
 
+    /// One sample: from `measured` (with its mask), or with `None` from the prediction.
     fn step_inner(
         &mut self,
         t: f64,
-        measured: &[Vector2<f64>],
+        measured: Option<&[Vector2<f64>]>,
         mask: Option<(&[bool], usize)>,
     ) -> Result<&ServoOutput, ServoFault> {
         self.last = None;
         let m = self.model.len();
-        let (visible, coasting) = match mask {
-            None => (m, false),
-            Some((v, min)) => {
+        let (visible, coasting) = match (measured, mask) {
+            (None, _) => (0, false),
+            (Some(_), None) => (m, false),
+            (Some(_), Some((v, min))) => {
                 let n = v.iter().take(m).filter(|&&x| x).count();
                 (n, n < min.max(1) || v.len() < m)
             }
         };
-        let e_e = match mask {
-            None => self.observer.estimation_error(&self.model, measured),
-            Some((v, _)) if !coasting => {
-                self.observer
-                    .estimation_error_visible(&self.model, measured, v)
-            }
-            Some(_) => self
+        let e_e = match (measured, mask) {
+            // No frame: f̄ = f(ḡ_co) is formed (and checked), the innovation is zero.
+            (None, _) => self
                 .observer
-                .estimation_error_visible(&self.model, measured, &[])
+                .predict_features(&self.model)
+                .map(|()| Twist::zeros()),
+            (Some(f), None) => self.observer.estimation_error(&self.model, f),
+            (Some(f), Some((v, _))) if !coasting => {
+                self.observer.estimation_error_visible(&self.model, f, v)
+            }
+            (Some(f), Some(_)) => self
+                .observer
+                .estimation_error_visible(&self.model, f, &[])
                 .map(|_| Twist::zeros()),
         }
         .map_err(ServoFault::Estimate)?;
@@ -351,7 +387,8 @@ impl ServoLoop {
         let sample = Sample {
             model: &self.model,
             image: Image {
-                features: measured,
+                // Between frames the image-based laws see the predicted image f̄.
+                features: measured.unwrap_or(self.observer.estimated_features()),
                 visible: mask.map(|(v, _)| v),
             },
             estimate: &estimate,
@@ -402,6 +439,7 @@ impl ServoLoop {
             visible,
             coasting,
             arm: None,
+            frame: measured.is_some(),
             v_wo,
             v_wo_estimate,
             feedforward,
@@ -422,7 +460,19 @@ impl ServoLoop {
         q: &[f64],
         qdot: &mut [f64],
     ) -> Result<&ServoOutput, ServoFault> {
-        self.joint_step_inner(t, measured, None, q, qdot)
+        self.joint_step_inner(t, Some(measured), None, q, qdot)
+    }
+
+    /// [`Self::step_between_frames`] on the arm: the command of the prediction-only
+    /// sample resolved into joint velocities `qdot` at the joint state `q`, as
+    /// [`Self::joint_step`] does. Allocation-free.
+    pub fn joint_step_between_frames(
+        &mut self,
+        t: f64,
+        q: &[f64],
+        qdot: &mut [f64],
+    ) -> Result<&ServoOutput, ServoFault> {
+        self.joint_step_inner(t, None, None, q, qdot)
     }
 
     /// [`Self::joint_step`] with a visibility mask, as [`Self::step_visible`]: with
@@ -438,13 +488,13 @@ impl ServoLoop {
         q: &[f64],
         qdot: &mut [f64],
     ) -> Result<&ServoOutput, ServoFault> {
-        self.joint_step_inner(t, measured, Some((visible, min_visible)), q, qdot)
+        self.joint_step_inner(t, Some(measured), Some((visible, min_visible)), q, qdot)
     }
 
     fn joint_step_inner(
         &mut self,
         t: f64,
-        measured: &[Vector2<f64>],
+        measured: Option<&[Vector2<f64>]>,
         mask: Option<(&[bool], usize)>,
         q: &[f64],
         qdot: &mut [f64],
@@ -481,6 +531,9 @@ impl ServoLoop {
         let out = self.last.take().ok_or(ServoFault::NoCommand)?;
         let u_e: Twist = if out.coasting {
             Twist::zeros()
+        } else if !out.frame {
+            // No innovation between frames: only the target's fed-forward twist (module doc).
+            out.feedforward.fixed_rows::<6>(6).into_owned()
         } else {
             out.control.u.fixed_rows::<6>(6).into_owned()
         };

@@ -65,7 +65,8 @@ fn resolving_camera_twists_into_joint_velocities_allocates_nothing() {
 
 /// `ServoLoop::joint_step` (observer, planner, RHC, command and the resolve into joint
 /// velocities), `joint_step_visible` (coasting while two of the four features are
-/// hidden) and `advance` allocate nothing either, over a closed joint loop of the UR5e
+/// hidden), `joint_step_between_frames` (no new frame) and `advance` allocate nothing
+/// either, over a closed joint loop of the UR5e
 /// scenario with the camera pose from forward kinematics.
 #[test]
 fn servo_loop_joint_steps_allocate_nothing() {
@@ -85,7 +86,7 @@ fn servo_loop_joint_steps_allocate_nothing() {
     let mut f = vec![Vector2::zeros(); s.num_points()];
     let dt = s.spec.simulation.period;
     let (all, two) = ([true; 4], [true, false, true, false]);
-    let mut coasted = 0;
+    let (mut coasted, mut predicted) = (0, 0);
     let before = allocations();
     for k in 0..1500 {
         let g_co = to_pose(&arm.camera_pose(&q[..n]).unwrap())
@@ -96,16 +97,19 @@ fn servo_loop_joint_steps_allocate_nothing() {
         let out = match k % 300 {
             0..100 => servo.joint_step(t, &f, &q[..n], &mut qdot[..n]),
             100..120 => servo.joint_step_visible(t, &f, &two, 4, &q[..n], &mut qdot[..n]),
+            // Between camera frames: the observer's prediction alone.
+            120..150 => servo.joint_step_between_frames(t, &q[..n], &mut qdot[..n]),
             _ => servo.joint_step_visible(t, &f, &all, 4, &q[..n], &mut qdot[..n]),
         }
         .unwrap();
         assert!(out.arm.is_some());
         coasted += usize::from(out.coasting);
+        predicted += usize::from(!out.frame);
         servo.advance(dt).unwrap();
         for i in 0..n {
             q[i] += qdot[i] * dt;
         }
     }
     assert_eq!(allocations(), before, "joint_step allocated");
-    assert_eq!(coasted, 5 * 20);
+    assert_eq!((coasted, predicted), (5 * 20, 5 * 30));
 }

@@ -11,7 +11,7 @@ use crate::error_system::Vector12;
 use crate::intrinsics::{Distortion, Intrinsics, IntrinsicsSpec};
 use crate::lie::{Pose, Twist};
 use crate::planner::NavigationSettings;
-use crate::sim::latency::{delay_periods, Latency};
+use crate::sim::latency::{delay_periods, FrameClock, Latency};
 use crate::sim::plant::{TargetMotion, Visibility};
 
 /// Folds a multi-line message (toml's carry a source excerpt) into one line.
@@ -433,6 +433,30 @@ pub(super) fn check_latency(s: &SimulationSpec) -> Result<Latency, FieldError> {
         periods: delay_periods(seconds, s.period),
         compensate,
     })
+}
+
+/// `camera.frame_rate`: positive, finite and at most the control rate `1/period` (a
+/// frame cannot arrive between control steps); absent, a frame every step.
+pub(super) fn check_frame_rate(
+    c: &CameraSpec,
+    s: &SimulationSpec,
+) -> Result<FrameClock, FieldError> {
+    let Some(rate) = c.frame_rate else {
+        return Ok(FrameClock::every_step());
+    };
+    let rate = positive("camera.frame_rate", rate)?;
+    let control = 1.0 / s.period;
+    if rate * s.period > 1.0 + 1e-9 {
+        return Err(FieldError::new(
+            "camera.frame_rate",
+            format!(
+                "must be at most the control rate 1/simulation.period = {} Hz, got {} Hz",
+                num(control),
+                num(rate)
+            ),
+        ));
+    }
+    Ok(FrameClock::new(rate, s.period))
 }
 
 /// The log keeps [`crate::sim::log::row_bytes`] per logged sample (`dof` joints).

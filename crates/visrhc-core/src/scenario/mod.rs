@@ -42,7 +42,7 @@ use crate::intrinsics::Intrinsics;
 use crate::lie::Pose;
 use crate::planner::NavigationSettings;
 use crate::robot::EyeInHand;
-use crate::sim::latency::Latency;
+use crate::sim::latency::{FrameClock, Latency};
 use crate::sim::measure::{MeasurementKind, Texture};
 use crate::sim::plant::{TargetMotion, Visibility};
 use crate::target_estimator::TargetEstimatorSettings;
@@ -90,6 +90,8 @@ pub struct Scenario {
     pub visibility: Visibility,
     /// When its measurements arrive (`simulation.latency` and its compensation).
     pub latency: Latency,
+    /// The control steps that capture a frame (`camera.frame_rate`).
+    pub frames: FrameClock,
     /// Where they come from (`simulation.measurement`, `[render]`, `target.texture`).
     pub measurement: MeasurementKind,
     /// The target's AprilTags, whose corners are `features.points` (4 a tag, in order):
@@ -298,6 +300,7 @@ impl Scenario {
         check_simulation(&spec.simulation)?;
         let mut visibility = check_visibility(&spec.simulation, points.len())?;
         let latency = check_latency(&spec.simulation)?;
+        let frames = check_frame_rate(&spec.camera, &spec.simulation)?;
 
         let g_co0 = pose(
             "initial",
@@ -474,6 +477,7 @@ impl Scenario {
             intrinsics,
             visibility,
             latency,
+            frames,
             measurement,
             tags,
             target_motion,
@@ -541,6 +545,7 @@ impl Scenario {
             }
         }
         v["controller"] = json!(self.controller.name());
+        v["camera"]["frame_rate"] = json!(self.frames.rate(self.spec.simulation.period));
         let sim = &mut v["simulation"];
         let vis = &self.visibility;
         sim["visibility"] = json!(if vis.sensor { "sensor" } else { "ideal" });

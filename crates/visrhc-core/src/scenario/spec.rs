@@ -54,6 +54,10 @@ pub struct CameraSpec {
     /// A ROS `camera_info` YAML or OpenCV calibration YAML/XML; resolved by the Python
     /// loader (relative to the scenario file), never read by the core.
     pub calibration_file: Option<String>,
+    /// Frames a second (Hz, at most the control rate `1/simulation.period`); absent: a
+    /// frame every control step. Between frames the loop runs on its observer's
+    /// prediction ([`crate::sim::latency`]).
+    pub frame_rate: Option<f64>,
 }
 
 impl CameraSpec {

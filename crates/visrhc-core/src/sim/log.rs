@@ -82,6 +82,9 @@ pub struct Sample<'a> {
     pub arm: Option<&'a StepMeasures>,
     /// The plant's true target twist `V_wo(t)`.
     pub v_wo_true: &'a nalgebra::Vector6<f64>,
+    /// The capture instant of the camera frame that reached the loop at this sample
+    /// (NaN between frames).
+    pub frame_t: f64,
 }
 
 /// A logged channel.
@@ -286,6 +289,14 @@ pub const CHANNELS: &[Channel] = &[
         unit: "",
         description: "navigation function ϕ(f_cd) of eq. 37 (NaN without the planner)",
         fill: |s, v| v[0] = s.out.nav_phi,
+    },
+    Channel {
+        name: "frame_t",
+        shape: Shape::Scalar,
+        flag: false,
+        unit: "s",
+        description: "capture instant of the camera frame that reached the loop at this sample (NaN between frames)",
+        fill: |s, v| v[0] = s.frame_t,
     },
     Channel {
         name: "q",

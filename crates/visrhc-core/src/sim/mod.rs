@@ -8,6 +8,12 @@
 //! With an arm (`[robot]`, Remark 3) the servo loop's command is resolved into joint
 //! velocities ([`crate::servo::ServoLoop::joint_step`]), the joints integrate them and
 //! the camera follows by forward kinematics ([`plant::Plant::advance_joints`]).
+//! With a camera frame rate (`[camera] frame_rate`) the measurement reaches the loop only
+//! at the steps of [`latency::FrameClock`] (the capture step of each frame, plus the
+//! latency); at the other steps the loop runs on its observer's prediction
+//! ([`crate::servo::ServoLoop::step_between_frames`]) and a rendered camera is not
+//! drawn. The log's `frame_t` holds the capture instant of the frame that arrived at
+//! each step (NaN between frames).
 //! A fault (a point reaching the image plane, a non-finite value, a joint at its limit,
 //! a singular arm) stops the run; the result still carries the log and the metrics up
 //! to the fault, with the fault named in `status`.
@@ -130,6 +136,8 @@ pub struct PlantSetup<'a> {
     pub visibility: Visibility,
     /// Samples between a capture and its arrival at the loop.
     pub latency_periods: usize,
+    /// The control steps that capture a camera frame (`[camera] frame_rate`).
+    pub frames: latency::FrameClock,
     /// The camera's start, without an arm.
     pub g_co0: Pose,
     /// The arm the camera rides on, if any.
@@ -252,7 +260,11 @@ pub fn run_measured(
             );
             break;
         }
-        if let Some(r) = rendered.as_mut() {
+        // A frame is captured at this step (every step without a frame rate).
+        let capture = s.frames.captures(k as i64);
+        // One reaches the loop now: the capture of `latency_periods` steps ago.
+        let frame = s.frames.arrives(k, s.latency_periods);
+        if let Some(r) = rendered.as_mut().filter(|_| capture) {
             if let Err(fault) = r.measure(t, plant.pose(), servo.estimate()) {
                 status = match fault {
                     MeasureFault::Interrupted => (
@@ -283,6 +295,8 @@ pub fn run_measured(
         // read now, as a driver reads its encoders.
         let (f, visible) = (delayed.features(), delayed.visible());
         let stepped = match (plant.joints(), vis.sensor) {
+            (None, _) if !frame => servo.step_between_frames(t),
+            (Some(q), _) if !frame => servo.joint_step_between_frames(t, q, &mut qdot[..dof]),
             (None, false) => servo.step(t, f),
             (None, true) => servo.step_visible(t, f, visible, vis.min_visible),
             (Some(q), false) => servo.joint_step(t, f, q, &mut qdot[..dof]),
@@ -346,9 +360,20 @@ pub fn run_measured(
                 qdot: &qdot[..dof],
                 arm: out.arm.as_ref(),
                 v_wo_true: &v_wo_true,
+                frame_t: if frame {
+                    (k as f64 - s.latency_periods as f64) * dt
+                } else {
+                    f64::NAN
+                },
             });
         }
-        if out.coasting {
+        // Between frames nothing new is seen: a coasting spell goes on, none starts or ends.
+        let coasting = if frame {
+            out.coasting
+        } else {
+            coasting_since.is_some()
+        };
+        if coasting {
             let since = *coasting_since.get_or_insert(t);
             if t - since >= vis.lost_timeout - 1e-9 * dt {
                 target_lost_time_s = Some(t);
