@@ -17,6 +17,13 @@ joint velocities instead, the call a robot driver makes every period::
     robot.send_joint_velocities(out.qdot)
     loop.advance()
 
+A camera slower than the loop (30-60 frames a second against a 500 Hz control rate):
+at a period with no new frame pass ``features=None``. The observer then predicts with the
+commanded motion (eq. 4 with no innovation: ``e_e = 0``) and the planner and the
+controller go on from the prediction (``docs/frame-rate.md``)::
+
+    out = loop.step(t, frame.features if frame is not None else None)
+
 The heavy lifting (observer, planner, C/GMRES, the arm's damped least squares) runs in Rust; a step costs tens of
 microseconds plus the Python call.
 """
@@ -55,6 +62,8 @@ class ServoStep:
     all_in_view: bool
     visible: int
     coasting: bool
+    #: a frame was measured at this step (False for ``features=None``).
+    frame: bool
 
 
 @dataclass(frozen=True)
@@ -91,26 +100,27 @@ class ServoLoop:
         self.scenario = scenario
         self._core = _core.ServoLoop(scenario._core, controller=controller, desired=desired)
 
-    def step(self, t: float, features: np.ndarray, visible: np.ndarray | None = None) -> ServoStep:
+    def step(self, t: float, features: np.ndarray | None, visible: np.ndarray | None = None) -> ServoStep:
         """One sample. ``visible`` (m booleans) marks the features that were measured: the
         observer uses those rows of J_L, and coasts on the commanded motion with fewer than
-        the scenario's ``simulation.min_visible``. Raises :class:`ServoFaultError` where no
-        command can be made."""
+        the scenario's ``simulation.min_visible``. ``features=None``: no new camera frame at
+        this step; the observer predicts (``e_e = 0``, ``frame`` False, ``in_view`` of the
+        predicted image). Raises :class:`ServoFaultError` where no command can be made."""
         mask = None if visible is None else [bool(v) for v in np.asarray(visible).ravel()]
-        return ServoStep(**self._core.step(float(t), np.ascontiguousarray(features, dtype=float), mask))
+        return ServoStep(**self._core.step(float(t), _features(features), mask))
 
     def joint_step(
-        self, t: float, features: np.ndarray, q: np.ndarray, visible: np.ndarray | None = None
+        self, t: float, features: np.ndarray | None, q: np.ndarray, visible: np.ndarray | None = None
     ) -> JointStep:
-        """One sample on the scenario's arm at joint state ``q``; ``visible`` as for
-        :meth:`step` (while the observer coasts, the coasted command is resolved into joint
-        velocities the same way). Raises ``ValueError`` without a ``[robot]`` arm,
+        """One sample on the scenario's arm at joint state ``q``; ``features=None`` (no new
+        frame) and ``visible`` as for :meth:`step` (while the observer coasts, the coasted
+        command is resolved into joint velocities the same way). Raises ``ValueError`` without a ``[robot]`` arm,
         :class:`visrhc.RobotFaultError` at a joint limit or a singular configuration."""
         mask = None if visible is None else [bool(v) for v in np.asarray(visible).ravel()]
         return JointStep(
             **self._core.joint_step(
                 float(t),
-                np.ascontiguousarray(features, dtype=float),
+                _features(features),
                 np.ascontiguousarray(q, dtype=float),
                 mask,
             )
@@ -143,6 +153,11 @@ class ServoLoop:
         """The known target twist V_wo = [v, ω] (object frame) for the next samples, used with
         ``target.feedforward = "known"`` (e.g. a conveyor's velocity)."""
         self._core.set_target_twist([float(v) for v in np.ravel(twist)])
+
+
+def _features(features: np.ndarray | None) -> np.ndarray | None:
+    """The measured features as the core takes them, or None for a step with no frame."""
+    return None if features is None else np.ascontiguousarray(features, dtype=float)
 
 
 def plan_path(scenario: Scenario, duration: float | None = None, dt: float | None = None) -> PlannedPath:

@@ -27,7 +27,9 @@ pyo3::create_exception!(
 /// system (eqs. 9–11), controller (eq. 15 or eq. 20) and camera command (eq. 28).
 ///
 /// Per control period: `out = loop.step(t, features)`, send `out["V_wc"]` to the robot,
-/// then `loop.advance()` moves the observer and the planner over the period.
+/// then `loop.advance()` moves the observer and the planner over the period. At a
+/// period with no new camera frame, `loop.step(t, None)`: the observer predicts (eq. 4
+/// with no innovation) and the planner and the controller go on from the prediction.
 #[pyclass(name = "ServoLoop", module = "visrhc._core")]
 struct PyServoLoop {
     inner: ServoLoop,
@@ -68,9 +70,11 @@ impl PyServoLoop {
     /// One control sample at time `t` from the measured features `(m, 2)` (metres on
     /// the image plane, eq. 3). Returns `{"V_wc", "u", "x", "e_e", "g_cd", "V_cd",
     /// "g_co_est", "residual", "fallback", "nav_phi", "V_wo", "V_wo_est", "in_view",
-    /// "all_in_view", "visible", "coasting"}`;
+    /// "all_in_view", "visible", "coasting", "frame"}`;
     /// `in_view` (m,) says which measured features are strictly inside D. `t` must be
     /// later than the last step's; features must be finite.
+    /// `features=None`: no new frame at this period (`frame` False, `e_e` zero, `visible`
+    /// 0, `in_view` of the predicted image f̄; `visible` must be None then).
     /// `visible` (m booleans) marks the features that were measured; the rows of the
     /// others are ignored (any finite value), and with fewer than the scenario's
     /// `simulation.min_visible` the observer coasts on the commanded motion.
@@ -79,9 +83,18 @@ impl PyServoLoop {
         &mut self,
         py: Python<'py>,
         t: f64,
-        features: Arr2,
+        features: Option<Arr2>,
         visible: Option<Vec<bool>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let Some(features) = features else {
+            self.check_between_frames(t, visible.as_deref())?;
+            let out = *guard("ServoLoop.step", || {
+                self.inner
+                    .step_between_frames(t)
+                    .map_err(|f| ServoFaultError::new_err(f.to_string()))
+            })?;
+            return self.output(py, t, &out);
+        };
         let masked = self.read_features(t, &features, visible)?;
         let (min_visible, mask) = (self.min_visible, &self.visible);
         let out = *guard("ServoLoop.step", || {
@@ -104,13 +117,13 @@ impl PyServoLoop {
     /// `step`'s dict with `"qdot"` and the resolve's `"manipulability"`,
     /// `"speed_ratio"`, `"scale"`, `"scaled"`, `"applied_twist"` (`J_c q̇`, what the
     /// observer is moved with). Raises `RobotFaultError` at a joint limit or a singular
-    /// configuration.
+    /// configuration. `features=None`: no new frame, as for `step`.
     #[pyo3(signature = (t, features, q, visible=None))]
     fn joint_step<'py>(
         &mut self,
         py: Python<'py>,
         t: f64,
-        features: Arr2,
+        features: Option<Arr2>,
         q: Arr1,
         visible: Option<Vec<bool>>,
     ) -> PyResult<Bound<'py, PyDict>> {
@@ -128,11 +141,20 @@ impl PyServoLoop {
             ));
         }
         all_finite("q", q.iter())?;
-        let masked = self.read_features(t, &features, visible)?;
+        let masked = match &features {
+            Some(f) => self.read_features(t, f, visible)?,
+            None => {
+                self.check_between_frames(t, visible.as_deref())?;
+                false
+            }
+        };
         let (min_visible, mask) = (self.min_visible, &self.visible);
         let mut qdot = [0.0; MAX_DOF];
+        let framed = features.is_some();
         let out = *guard("ServoLoop.joint_step", || {
-            if masked {
+            if !framed {
+                self.inner.joint_step_between_frames(t, q, &mut qdot[..dof])
+            } else if masked {
                 self.inner.joint_step_visible(
                     t,
                     &self.features,
@@ -223,6 +245,33 @@ impl PyServoLoop {
 }
 
 impl PyServoLoop {
+    /// Checks a step with no frame: `t` finite and later than the last step's, no mask.
+    fn check_between_frames(&self, t: f64, visible: Option<&[bool]>) -> PyResult<()> {
+        if visible.is_some() {
+            return Err(value_error(
+                "visible",
+                "must be None without features (no frame at this step)",
+            ));
+        }
+        self.check_time(t)
+    }
+
+    /// `t` finite and later than the last accepted step's.
+    fn check_time(&self, t: f64) -> PyResult<()> {
+        if !t.is_finite() {
+            return Err(value_error("t", "must be finite"));
+        }
+        if let Some(last) = self.last_t {
+            if !(t > last) {
+                return Err(value_error(
+                    "t",
+                    format!("must be later than the last step's t = {last}, got {t}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Checks `visible` (m booleans), `t` (finite, later than the last step's) and the
     /// `(m, 2)` features and copies them into the loop's buffers; true with a mask.
     fn read_features(
@@ -249,17 +298,7 @@ impl PyServoLoop {
                 ),
             ));
         }
-        if !t.is_finite() {
-            return Err(value_error("t", "must be finite"));
-        }
-        if let Some(last) = self.last_t {
-            if !(t > last) {
-                return Err(value_error(
-                    "t",
-                    format!("must be later than the last step's t = {last}, got {t}"),
-                ));
-            }
-        }
+        self.check_time(t)?;
         let a = features.as_array();
         all_finite("features", a.iter())?;
         for (i, f) in self.features.iter_mut().enumerate() {
@@ -280,11 +319,13 @@ impl PyServoLoop {
         out: &ServoOutput,
     ) -> PyResult<Bound<'py, PyDict>> {
         self.last_t = Some(t);
-        let in_view: Vec<bool> = self
-            .features
-            .iter()
-            .map(|f| self.camera.contains(f))
-            .collect();
+        // Between frames: the predicted image f̄.
+        let seen = if out.frame {
+            &self.features
+        } else {
+            self.inner.observer().estimated_features()
+        };
+        let in_view: Vec<bool> = seen.iter().map(|f| self.camera.contains(f)).collect();
         let d = PyDict::new(py);
         d.set_item("all_in_view", in_view.iter().all(|v| *v))?;
         d.set_item("in_view", numpy::PyArray1::from_vec(py, in_view))?;
@@ -300,6 +341,7 @@ impl PyServoLoop {
         d.set_item("nav_phi", out.nav_phi)?;
         d.set_item("visible", out.visible)?;
         d.set_item("coasting", out.coasting)?;
+        d.set_item("frame", out.frame)?;
         d.set_item("V_wo", vec_out(py, out.v_wo.as_slice()))?;
         d.set_item("V_wo_est", vec_out(py, out.v_wo_estimate.as_slice()))?;
         Ok(d)
