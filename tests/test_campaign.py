@@ -64,7 +64,7 @@ BAD = [
     ({"desired": ["constant", "constant"]}, "desired: lists a value twice"),
     ({"chunk_size": 0}, "chunk_size: must be an integer in [1, "),
     ({"start": {**START, "spin": 1.0}}, "start.spin: unknown field; expected one of position_min"),
-    ({"start": {**START, "position_min": [0.0, 0.0]}}, "start.position_min: must be an array of 3 numbers"),
+    ({"start": {**START, "position_min": [0.0, 0.0]}}, "start.position_min: must have exactly 3 numbers, got 2"),
     ({"start": {**START, "position_max": [0.3, -0.5, -1.1]}}, "start.position_max[1]: must be ≥ start.position_min[1]"),
     ({"start": {**START, "roll_max": 4.0}}, "start.roll_max: must be ≤ 3.14159"),
     ({"start": {**START, "tilt_max": -0.1}}, "start.tilt_max: must be ≥ 0"),

@@ -88,6 +88,7 @@ from visrhc.campaign_fields import (
     angle,
     choices,
     fail,
+    fixed,
     integer,
     number,
     rotation,
@@ -146,9 +147,8 @@ def _check_noise(t: Mapping[str, Any]) -> list[float] | None:
         return None
     path, v = "perturb.image_noise_std", t["image_noise_std"]
     if isinstance(v, list | tuple):
-        if len(v) != 2:
-            raise fail(path, f"must be a number or a range [lo, hi], got {v!r}")
-        lo, hi = number(f"{path}[0]", v[0], 0.0), number(f"{path}[1]", v[1], 0.0)
+        lo, hi = fixed(path, v, 2)
+        lo, hi = number(f"{path}[0]", lo, 0.0), number(f"{path}[1]", hi, 0.0)
         if hi < lo:
             raise fail(path, f"range [lo, hi] needs lo ≤ hi, got {list(v)}")
         return [lo, hi]

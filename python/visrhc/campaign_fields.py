@@ -55,10 +55,26 @@ def integer(path: str, v: Any, lo: int, hi: int) -> int:
     return v
 
 
-def vec3(path: str, v: Any) -> list[float]:
-    if not isinstance(v, list | tuple) or len(v) != 3:
-        raise fail(path, f"must be an array of 3 numbers, got {v!r}")
+#: The fixed-length array fields the reader has read, ``{path: length}``: :func:`fixed`
+#: enters every field it reads, so the property test finds the campaign schema's arrays by
+#: reading a full spec once (tests/test_fuzz_scenario.py), not from a list kept beside it.
+ARRAY_FIELDS: dict[str, int] = {}
+
+
+def fixed(path: str, v: Any, n: int) -> list[float]:
+    """The one reader of a campaign spec's fixed-length arrays (the core's ``Fixed<N>``):
+    exactly ``n`` finite numbers; a bool, a string, NaN or ±inf is refused at its index."""
+    ARRAY_FIELDS[path] = n
+    if not isinstance(v, list | tuple):
+        raise fail(path, f"must be a list of exactly {n} numbers, got {v!r}")
+    if len(v) != n:
+        extra = " (extra entries are not ignored)" if len(v) > n else ""
+        raise fail(path, f"must have exactly {n} numbers, got {len(v)}{extra}")
     return [number(f"{path}[{k}]", x) for k, x in enumerate(v)]
+
+
+def vec3(path: str, v: Any) -> list[float]:
+    return fixed(path, v, 3)
 
 
 def table(path: str, v: Any, allowed: Sequence[str]) -> dict[str, Any]:

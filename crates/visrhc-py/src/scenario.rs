@@ -89,6 +89,18 @@ impl PyScenario {
             .map_err(|e| PyRuntimeError::new_err(e.to_string()))
     }
 
+    /// The fixed-length array fields of this scenario as the schema's types give them
+    /// (`visrhc_core::scenario::exact::array_fields`): `(path, length, one number may
+    /// stand for all)` for each, e.g. `("robot.hand_eye.position", 3, False)`.
+    fn array_fields(&self) -> PyResult<Vec<(String, usize, bool)>> {
+        let v = serde_json::to_value(&self.inner.spec)
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        Ok(visrhc_core::scenario::exact::array_fields(&v)
+            .into_iter()
+            .map(|f| (f.path, f.len, f.scalar_ok))
+            .collect())
+    }
+
     /// The scenario as TOML text (defaults filled in).
     fn to_toml(&self) -> String {
         self.inner.to_toml_string()

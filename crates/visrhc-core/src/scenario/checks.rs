@@ -7,7 +7,6 @@ use nalgebra::Vector3;
 use super::spec::*;
 use crate::camera::{Camera, MIN_DEPTH};
 use crate::error::{num, FieldError};
-use crate::error_system::Vector12;
 use crate::intrinsics::{Distortion, Intrinsics, IntrinsicsSpec};
 use crate::lie::{Pose, Twist};
 use crate::planner::NavigationSettings;
@@ -153,20 +152,6 @@ pub(super) fn bounds(path: &str, b: &[f64; 2]) -> Result<(f64, f64), FieldError>
     }
 }
 
-pub(super) fn twelve(path: &str, v: &[f64]) -> Result<Vector12, FieldError> {
-    if v.len() != 12 {
-        return Err(FieldError::new(
-            path,
-            format!(
-                "must have 12 entries (one per input of u = [v_c, ω_c, v_e, ω_e]), got {}",
-                v.len()
-            ),
-        ));
-    }
-    finite_all(path, v)?;
-    Ok(Vector12::from_column_slice(v))
-}
-
 pub(super) fn pose(path: &str, p: &[f64; 3], r: &[f64; 3]) -> Result<Pose, FieldError> {
     all_at_most(&format!("{path}.position"), p, MAX_LENGTH_M, " m")?;
     all_at_most(&format!("{path}.rotation_vector"), r, MAX_ANGLE_RAD, " rad")?;
@@ -234,9 +219,11 @@ pub(super) fn check_camera(c: &CameraSpec) -> Result<CheckedCamera, FieldError> 
         at_most("camera.focal_length", lambda, 10.0, " m")?;
         let fx = c
             .fov_x
+            .map(|f| f.0)
             .ok_or_else(|| FieldError::new("camera.fov_x", need))?;
         let fy = c
             .fov_y
+            .map(|f| f.0)
             .ok_or_else(|| FieldError::new("camera.fov_y", need))?;
         all_at_most("camera.fov_x", &fx, 10.0, " m")?;
         all_at_most("camera.fov_y", &fy, 10.0, " m")?;

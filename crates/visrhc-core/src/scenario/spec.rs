@@ -10,7 +10,8 @@
 use serde::{Deserialize, Serialize};
 use serde_with::skip_serializing_none;
 
-use super::{exact, ControllerKind, DesiredKind, FeedforwardKind};
+pub use super::exact::{Fixed, OneOrEach};
+use super::{ControllerKind, DesiredKind, FeedforwardKind};
 use crate::control::ibvs::Interaction;
 use crate::control::limits::LimitMode;
 use crate::control::pbvs::PoseSource;
@@ -29,11 +30,9 @@ pub struct CameraSpec {
     /// λ in metres.
     pub focal_length: Option<f64>,
     /// `[f_xm, f_xM]` in metres on the image plane.
-    #[serde(deserialize_with = "exact::opt_array")]
-    pub fov_x: Option<[f64; 2]>,
+    pub fov_x: Option<Fixed<2>>,
     /// `[f_ym, f_yM]`.
-    #[serde(deserialize_with = "exact::opt_array")]
-    pub fov_y: Option<[f64; 2]>,
+    pub fov_y: Option<Fixed<2>>,
     /// Focal lengths in pixels.
     pub fx: Option<f64>,
     pub fy: Option<f64>,
@@ -77,33 +76,103 @@ impl CameraSpec {
 }
 
 /// The target's body velocity `V_wo(t)` (eq. 2), one table per `kind`; a key that
-/// does not belong to the kind is rejected.
+/// does not belong to the kind is rejected. Read through [`MotionTable`] (every key of
+/// every kind, each with its own type), so an error inside a key names the key.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(
+    tag = "kind",
+    rename_all = "snake_case",
+    deny_unknown_fields,
+    try_from = "MotionTable"
+)]
 pub enum MotionSpec {
     /// `V_wo ≡ 0`.
     Static {},
     /// `V_wo ≡ twist = [v; ω]`.
-    Constant {
-        #[serde(deserialize_with = "exact::array")]
-        twist: [f64; 6],
-    },
+    Constant { twist: Fixed<6> },
     /// One twist a piece, from each start time on (the first is 0, strictly increasing).
     Piecewise {
         times: Vec<f64>,
-        #[serde(deserialize_with = "exact::vec_of_arrays")]
-        twists: Vec<[f64; 6]>,
+        twists: Vec<Fixed<6>>,
     },
     /// `V_wo(t) = offset + amplitude · sin(2π frequency_hz t + phase)`.
     Sinusoidal {
-        #[serde(deserialize_with = "exact::array")]
-        amplitude: [f64; 6],
+        amplitude: Fixed<6>,
         frequency_hz: f64,
         #[serde(default)]
         phase: f64,
-        #[serde(default, deserialize_with = "exact::array")]
-        offset: [f64; 6],
+        #[serde(default)]
+        offset: Fixed<6>,
     },
+}
+
+/// The `kind` of a `[target.motion]` table.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MotionKind {
+    Static,
+    Constant,
+    Piecewise,
+    Sinusoidal,
+}
+
+/// `[target.motion]` as written: the union of the kinds' keys, each read by its own
+/// type; [`MotionSpec`]'s `try_from` refuses a key the kind does not take, or a missing one.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotionTable {
+    kind: MotionKind,
+    twist: Option<Fixed<6>>,
+    times: Option<Vec<f64>>,
+    twists: Option<Vec<Fixed<6>>>,
+    amplitude: Option<Fixed<6>>,
+    frequency_hz: Option<f64>,
+    phase: Option<f64>,
+    offset: Option<Fixed<6>>,
+}
+
+impl TryFrom<MotionTable> for MotionSpec {
+    type Error = String;
+
+    /// The messages are serde's (`unknown field`, `missing field`), which
+    /// `scenario::spec_error` turns into the key's path and the kind.
+    fn try_from(t: MotionTable) -> Result<Self, String> {
+        let given = [
+            ("twist", t.twist.is_some()),
+            ("times", t.times.is_some()),
+            ("twists", t.twists.is_some()),
+            ("amplitude", t.amplitude.is_some()),
+            ("frequency_hz", t.frequency_hz.is_some()),
+            ("phase", t.phase.is_some()),
+            ("offset", t.offset.is_some()),
+        ];
+        let takes: &[&str] = match t.kind {
+            MotionKind::Static => &[],
+            MotionKind::Constant => &["twist"],
+            MotionKind::Piecewise => &["times", "twists"],
+            MotionKind::Sinusoidal => &["amplitude", "frequency_hz", "phase", "offset"],
+        };
+        if let Some((key, _)) = given.iter().find(|(k, g)| *g && !takes.contains(k)) {
+            return Err(format!("unknown field `{key}`"));
+        }
+        let missing = |key: &str| format!("missing field `{key}`");
+        Ok(match t.kind {
+            MotionKind::Static => MotionSpec::Static {},
+            MotionKind::Constant => MotionSpec::Constant {
+                twist: t.twist.ok_or_else(|| missing("twist"))?,
+            },
+            MotionKind::Piecewise => MotionSpec::Piecewise {
+                times: t.times.ok_or_else(|| missing("times"))?,
+                twists: t.twists.ok_or_else(|| missing("twists"))?,
+            },
+            MotionKind::Sinusoidal => MotionSpec::Sinusoidal {
+                amplitude: t.amplitude.ok_or_else(|| missing("amplitude"))?,
+                frequency_hz: t.frequency_hz.ok_or_else(|| missing("frequency_hz"))?,
+                phase: t.phase.unwrap_or(0.0),
+                offset: t.offset.unwrap_or_default(),
+            },
+        })
+    }
 }
 
 #[skip_serializing_none]
@@ -112,11 +181,8 @@ pub enum MotionSpec {
 pub struct TargetSpec {
     /// Feature points `p_oi` in the object frame (m ≥ 4). Left out (empty) when
     /// `tags` gives the target: the points are then the tags' corners.
-    #[serde(
-        skip_serializing_if = "Vec::is_empty",
-        deserialize_with = "exact::vec_of_arrays"
-    )]
-    pub points: Vec<[f64; 3]>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub points: Vec<Fixed<3>>,
     /// AprilTags (tag36h11) on the target, in place of `points`: the features are each
     /// tag's 4 black-square corners in pupil-apriltags' order, tag after tag.
     pub tags: Option<Vec<TagSpec>>,
@@ -144,10 +210,10 @@ pub struct TargetSpec {
 pub struct TagSpec {
     pub id: u32,
     pub size: f64,
-    #[serde(default, deserialize_with = "exact::array")]
-    pub position: [f64; 3],
-    #[serde(default, deserialize_with = "exact::array")]
-    pub rotation_vector: [f64; 3],
+    #[serde(default)]
+    pub position: Fixed<3>,
+    #[serde(default)]
+    pub rotation_vector: Fixed<3>,
 }
 
 /// The target-twist estimator's Kalman filter (`crate::target_estimator`); every key
@@ -171,16 +237,14 @@ pub struct EstimatorSpec {
 #[serde(deny_unknown_fields)]
 pub struct InitialSpec {
     /// `p_co(0)`.
-    #[serde(deserialize_with = "exact::array")]
-    pub position: [f64; 3],
+    pub position: Fixed<3>,
     /// `ξθ_co(0)`.
-    #[serde(deserialize_with = "exact::array")]
-    pub rotation_vector: [f64; 3],
+    pub rotation_vector: Fixed<3>,
     /// `ḡ_co(0)` position; the true pose when absent.
-    #[serde(default, deserialize_with = "exact::opt_array")]
-    pub estimate_position: Option<[f64; 3]>,
-    #[serde(default, deserialize_with = "exact::opt_array")]
-    pub estimate_rotation_vector: Option<[f64; 3]>,
+    #[serde(default)]
+    pub estimate_position: Option<Fixed<3>>,
+    #[serde(default)]
+    pub estimate_rotation_vector: Option<Fixed<3>>,
     /// Require every initial feature inside `D` (default true).
     #[serde(default = "default_true")]
     pub require_in_view: bool,
@@ -190,11 +254,9 @@ pub struct InitialSpec {
 #[serde(deny_unknown_fields)]
 pub struct GoalSpec {
     /// `p_cdf`.
-    #[serde(deserialize_with = "exact::array")]
-    pub position: [f64; 3],
+    pub position: Fixed<3>,
     /// `ξθ_cdf`.
-    #[serde(deserialize_with = "exact::array")]
-    pub rotation_vector: [f64; 3],
+    pub rotation_vector: Fixed<3>,
 }
 
 #[skip_serializing_none]
@@ -258,12 +320,7 @@ pub struct RenderSpec {
 }
 
 /// The input weight `R`: one number for all twelve, or the twelve diagonal entries.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
-pub enum InputWeights {
-    Scalar(f64),
-    Diagonal(Vec<f64>),
-}
+pub type InputWeights = OneOrEach<12>;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -286,7 +343,7 @@ pub struct CostSpec {
 #[serde(default, deny_unknown_fields)]
 pub struct PassivitySpec {
     /// The twelve diagonal gains of `K` (eq. 15); `(ρ/2) R⁻¹` when absent.
-    pub gains: Option<Vec<f64>>,
+    pub gains: Option<Fixed<12>>,
 }
 
 /// The receding horizon controller and its C/GMRES solver (Sec. IV).
@@ -372,7 +429,7 @@ pub struct VpcSpec {
     /// `Q = q I` on the normalised image error.
     pub q: Option<f64>,
     /// The six diagonal entries of `R` on the camera twist `[v; ω]`.
-    pub r: Option<Vec<f64>>,
+    pub r: Option<Fixed<6>>,
     /// `w_T` (s), the weight of the terminal image cost.
     pub terminal_weight: Option<f64>,
     /// `μ`, the weight of the field-of-view barrier.
@@ -413,8 +470,8 @@ pub struct PlannerSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FrameSpec {
-    pub position: [f64; 3],
-    pub rotation_vector: [f64; 3],
+    pub position: Fixed<3>,
+    pub rotation_vector: Fixed<3>,
 }
 
 /// The damped least-squares settings of `[robot.dls]` (defaults of
@@ -449,12 +506,7 @@ pub struct RobotSpec {
 }
 
 /// A bound of `[limits]`: one number for the three axes, or one per axis.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
-pub enum AxisBound {
-    Scalar(f64),
-    PerAxis(Vec<f64>),
-}
+pub type AxisBound = OneOrEach<3>;
 
 /// `[limits]`: box bounds on the camera command `V_wc` (issue 13, item 1;
 /// `control::limits`).

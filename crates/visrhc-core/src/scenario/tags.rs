@@ -70,7 +70,7 @@ pub(super) fn check_tag_id(path: &str, id: u32) -> Result<u32, FieldError> {
 /// `target.tags`, 4 a tag) and the checked tags (none with `target.points`).
 pub(super) fn target_points(target: &TargetSpec) -> Result<(Vec<[f64; 3]>, Vec<Tag>), FieldError> {
     let Some(specs) = &target.tags else {
-        return Ok((target.points.clone(), Vec::new()));
+        return Ok((target.points.iter().map(|p| p.0).collect(), Vec::new()));
     };
     if !target.points.is_empty() {
         return Err(FieldError::new(
