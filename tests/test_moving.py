@@ -68,4 +68,8 @@ def test_bad_feedforward_settings_name_the_field():
     with pytest.raises(visrhc.ScenarioError, match=r"target\.feedforward"):
         s.with_overrides({"target.feedforward": "maybe"})
     with pytest.raises(visrhc.ScenarioError, match=r"target\.estimator\.measurement_std_v"):
-        s.with_overrides({"target.estimator.measurement_std_v": 0.0})
+        s.with_overrides({"target.feedforward": "estimated", "target.estimator.measurement_std_v": 0.0})
+    # The filter's settings with a feed-forward that runs no filter would be unused: refused.
+    unused = r'^target\.estimator: applies only with target\.feedforward = "estimated", got "none"$'
+    with pytest.raises(visrhc.ScenarioError, match=unused):
+        s.with_overrides({"target.estimator.measurement_std_v": 0.1})

@@ -58,10 +58,22 @@ def tracking_figures(outcome: Any) -> dict[str, Any]:
     }
 
 
+def _with_feedforward(s: Scenario, ff: str) -> Scenario:
+    """``s`` with ``target.feedforward = ff``; its ``[target.estimator]`` is kept for ``estimated``
+    only, the one kind it applies to (the reader refuses it with any other)."""
+    d = s.to_dict()
+    d["target"]["feedforward"] = ff
+    if ff != "estimated":
+        d["target"].pop("estimator", None)
+    out = Scenario.from_dict(d)
+    out.path = s.path
+    return out
+
+
 def compare_feedforward(scenarios: Sequence[Scenario], jobs: int = 1) -> dict[str, dict[str, dict[str, Any]]]:
     """``{scenario name: {feedforward: figures}}`` for every scenario × :data:`FEEDFORWARD`."""
     cells = [
-        Cell(s.with_overrides({"target.feedforward": ff}), "rhc", "navigation", tag=(s.name, ff))
+        Cell(_with_feedforward(s, ff), "rhc", "navigation", tag=(s.name, ff))
         for s in scenarios
         for ff in FEEDFORWARD
     ]

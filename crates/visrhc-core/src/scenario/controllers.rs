@@ -7,12 +7,13 @@ use nalgebra::DMatrix;
 
 use super::checks::*;
 use super::spec::*;
-use super::FeedforwardKind;
+use super::{ControllerKind, FeedforwardKind};
 use crate::control::ibvs::{AdaptiveGain, IbvsSettings, SpeedCap};
 use crate::control::limits::{LimitMode, TwistLimits, DEFAULT_DUMMY_WEIGHT, DEFAULT_PLANNER_SHARE};
 use crate::control::pbvs::PbvsSettings;
 use crate::control::rhc::RhcSettings;
 use crate::control::vpc::VpcSettings;
+use crate::control::vpc_problem::VPC_POINTS;
 use crate::control::CostWeights;
 use crate::error::{num, FieldError};
 use crate::error_system::Vector12;
@@ -41,9 +42,9 @@ pub(super) fn check_cost(
         }
     }
     let r = match &c.r {
-        InputWeights::Scalar(v) => Vector12::repeat(weight("cost.r", *v)?),
-        InputWeights::Diagonal(v) => {
-            let r = twelve("cost.r", v)?;
+        InputWeights::One(v) => Vector12::repeat(weight("cost.r", *v)?),
+        InputWeights::Each(v) => {
+            let r = Vector12::from_column_slice(&v.0);
             each("cost.r", r.as_slice(), weight)?;
             r
         }
@@ -191,6 +192,17 @@ pub(super) fn check_feedforward(
     t: &TargetSpec,
 ) -> Result<(FeedforwardKind, TargetEstimatorSettings), FieldError> {
     let kind = t.feedforward.unwrap_or(FeedforwardKind::None);
+    // The filter runs only when its estimate is fed forward: its settings would be
+    // silently unused with any other kind.
+    if t.estimator.is_some() && kind != FeedforwardKind::Estimated {
+        return Err(FieldError::new(
+            "target.estimator",
+            format!(
+                "applies only with target.feedforward = \"estimated\", got {:?}",
+                kind.name()
+            ),
+        ));
+    }
     let d = TargetEstimatorSettings::default();
     let settings = match &t.estimator {
         None => d,
@@ -205,6 +217,24 @@ pub(super) fn check_feedforward(
         .validate()
         .map_err(|e| e.within("target.estimator"))?;
     Ok((kind, settings))
+}
+
+/// The VPC's prediction model is written for four points (its state is their
+/// camera-frame positions, 12 numbers): with `controller = "vpc"` any other count of
+/// feature points (`m`; from `target.tags` when `tags`) cannot run and is refused.
+pub(super) fn check_vpc_points(
+    controller: ControllerKind,
+    m: usize,
+    tags: bool,
+) -> Result<(), FieldError> {
+    if controller == ControllerKind::Vpc && m != VPC_POINTS {
+        let field = if tags { "target.tags" } else { "target.points" };
+        return Err(FieldError::new(
+            field,
+            format!("controller = \"vpc\" predicts exactly {VPC_POINTS} feature points, got {m}"),
+        ));
+    }
+    Ok(())
 }
 
 /// The checked `[ibvs]` table; the defaults of [`IbvsSettings`] where it is absent or silent.
@@ -266,16 +296,7 @@ pub(super) fn check_vpc(spec: Option<&VpcSpec>, period: f64) -> Result<VpcSettin
     let w = &mut s.weights;
     w.q = t.q.unwrap_or(w.q);
     if let Some(r) = &t.r {
-        if r.len() != 6 {
-            return Err(FieldError::new(
-                "vpc.r",
-                format!(
-                    "must have 6 entries (one per input of V_wc = [v; ω]), got {}",
-                    r.len()
-                ),
-            ));
-        }
-        w.r = nalgebra::Vector6::from_column_slice(r);
+        w.r = nalgebra::Vector6::from_column_slice(&r.0);
     }
     w.terminal = t.terminal_weight.unwrap_or(w.terminal);
     w.barrier = t.barrier_weight.unwrap_or(w.barrier);
@@ -311,19 +332,10 @@ pub(super) fn check_limits(spec: Option<&LimitsSpec>) -> Result<Option<TwistLimi
     for (o, name, b) in [(0, "v_max", &t.v_max), (3, "w_max", &t.w_max)] {
         match b {
             None => {}
-            Some(AxisBound::Scalar(m)) => {
+            Some(AxisBound::One(m)) => {
                 max.fixed_rows_mut::<3>(o).fill(positive(name, *m)?);
             }
-            Some(AxisBound::PerAxis(v)) => {
-                if v.len() != 3 {
-                    return Err(FieldError::new(
-                        format!("limits.{name}"),
-                        format!(
-                            "must be a number or 3 numbers (x, y, z), got {} numbers",
-                            v.len()
-                        ),
-                    ));
-                }
+            Some(AxisBound::Each(v)) => {
                 for (j, m) in v.iter().enumerate() {
                     max[o + j] = positive(&format!("{name}[{j}]"), *m)?;
                 }

@@ -10,7 +10,7 @@
 
 mod checks;
 mod controllers;
-mod exact;
+pub mod exact;
 mod measurement;
 mod robot;
 pub mod spec;
@@ -203,19 +203,17 @@ fn kinds_of<T: serde::de::DeserializeOwned>() -> String {
 }
 
 /// serde's words for a type mismatch in the user's terms: `invalid type: string "a",
-/// expected f64` → `must be a number, got the string "a"`; the untagged `cost.r` →
-/// one number or twelve.
+/// expected f64` → `must be a number, got the string "a"`; the typed array reader's own
+/// expectation (`a list of exactly 3 numbers`, `exact::Fixed`) is kept as it is.
 fn plain_words(msg: &str) -> String {
-    if msg.contains("untagged enum InputWeights") {
-        return "must be one number > 0 (all twelve input weights) or a list of 12 numbers > 0"
-            .into();
-    }
-    let expected = |e: &str| -> Option<&'static str> {
-        Some(match e.trim() {
-            "f64" => "a number",
-            "u64" | "usize" | "u32" => "a whole number ≥ 0",
-            "a boolean" => "true or false",
-            "a string" => "a string",
+    let expected = |e: &str| -> Option<String> {
+        let e = e.trim();
+        Some(match e {
+            "f64" => "a number".into(),
+            "u64" | "usize" | "u32" => "a whole number ≥ 0".into(),
+            "a boolean" => "true or false".into(),
+            "a string" => "a string".into(),
+            _ if e.starts_with("a finite number") || e.starts_with(exact::EXPECTING) => e.into(),
             _ => return None,
         })
     };
@@ -240,7 +238,7 @@ fn plain_words(msg: &str) -> String {
             _ => got,
         };
         // A JSON value has no NaN: Python's float("nan") arrives as null.
-        if want == "a number" && got == "null" {
+        if (want == "a number" || want.starts_with("a finite number")) && got == "null" {
             return "must be a finite number, got NaN or None".into();
         }
         return format!("must be {want}, got {got}");
@@ -307,11 +305,13 @@ impl Scenario {
         let est_p = spec
             .initial
             .estimate_position
-            .unwrap_or(spec.initial.position);
+            .unwrap_or(spec.initial.position)
+            .0;
         let est_r = spec
             .initial
             .estimate_rotation_vector
-            .unwrap_or(spec.initial.rotation_vector);
+            .unwrap_or(spec.initial.rotation_vector)
+            .0;
         all_at_most("initial.estimate_position", &est_p, MAX_LENGTH_M, " m")?;
         all_at_most(
             "initial.estimate_rotation_vector",
@@ -398,7 +398,7 @@ impl Scenario {
         let passivity_gains = match spec.passivity.as_ref().and_then(|p| p.gains.as_ref()) {
             None => weights.clf_law(&Vector12::repeat(1.0)),
             Some(g) => {
-                let g = twelve("passivity.gains", g)?;
+                let g = Vector12::from_column_slice(&g.0);
                 each_weight("passivity.gains", g.as_slice())?;
                 g
             }
@@ -453,6 +453,7 @@ impl Scenario {
                 "the rhc controller needs an [rhc] table",
             ));
         }
+        check_vpc_points(controller, points.len(), !tags.is_empty())?;
 
         let measurement = measurement::check_measurement(
             &spec,
@@ -580,13 +581,16 @@ impl Scenario {
         }
         let e = &self.target_estimator;
         v["target"]["feedforward"] = json!(self.feedforward.name());
+        let estimated = self.feedforward == FeedforwardKind::Estimated;
         for (key, value) in [
             ("jerk_std_v", e.jerk_std_v),
             ("jerk_std_w", e.jerk_std_w),
             ("measurement_std_v", e.measurement_std_v),
             ("measurement_std_w", e.measurement_std_w),
         ] {
-            v["target"]["estimator"][key] = json!(value);
+            if estimated {
+                v["target"]["estimator"][key] = json!(value);
+            }
         }
         if v["passivity"]["gains"].is_null() {
             v["passivity"]["gains"] = json!(self.passivity_gains.as_slice());

@@ -43,6 +43,10 @@ fn shipped(name: &str) -> &'static str {
         "seed" => SEED,
         "seed_pixels" => SEED_PIXELS,
         "seed_tag" => SEED_TAG,
+        "ur5e_seed" => include_str!("../../../../scenarios/ur5e_seed.toml"),
+        "panda_seed" => include_str!("../../../../scenarios/panda_seed.toml"),
+        "moving_target" => include_str!("../../../../scenarios/moving_target.toml"),
+        "fast_target" => include_str!("../../../../scenarios/fast_target.toml"),
         _ => panic!("no shipped scenario {name:?} in the tests"),
     }
 }
@@ -368,8 +372,14 @@ fn target_feedforward_and_estimator_settings_are_read_with_their_defaults() {
     );
     let s = with(pts, "[target]\nfeedforward = \"known\"\n").unwrap();
     assert_eq!(s.feedforward, FeedforwardKind::Known);
-    let s = with(base, &t("jerk_std_v = 2.5")).unwrap();
+    // The filter's settings with the estimated feed-forward, the one kind that runs it.
+    let estimated = SEED.replacen(pts, "[target]\nfeedforward = \"estimated\"\n", 1);
+    let s = edited(&estimated, base, &t("jerk_std_v = 2.5")).unwrap();
     assert_eq!(s.target_estimator.jerk_std_v, 2.5);
+    assert_eq!(
+        with(base, &t("jerk_std_v = 2.5")).unwrap_err().to_string(),
+        "target.estimator: applies only with target.feedforward = \"estimated\", got \"none\""
+    );
     assert_eq!(
         s.value_in_effect("target.estimator.measurement_std_w")
             .unwrap(),
@@ -459,4 +469,32 @@ fn choices_name_the_key_and_every_name_the_enum_knows() {
     assert_eq!(s.navigation.kappa, 3.0);
     let e = Scenario::from_toml_str(&constant.replacen("kappa = 1.0", "kappa = -1.0", 1));
     assert_eq!(e.unwrap_err().path, "planner.kappa");
+}
+
+#[test]
+fn the_vpc_refuses_any_number_of_points_but_four() {
+    // The VPC's state is the four points' camera-frame positions (12 numbers): five or
+    // eight points cannot run, so the scenario is refused rather than failing at the run.
+    let five = SEED
+        .replacen("controller = \"rhc\"", "controller = \"vpc\"", 1)
+        .replacen(
+            "[0.1, -0.1, 0.0]]",
+            "[0.1, -0.1, 0.0], [0.0, 0.0, 0.05]]",
+            1,
+        );
+    assert_field_error(
+        Scenario::from_toml_str(&five),
+        "target.points",
+        "controller = \"vpc\" predicts exactly 4 feature points, got 5",
+        "five points",
+    );
+    // The same five points with the RHC are a scenario: the refusal is the VPC's.
+    assert!(Scenario::from_toml_str(&five.replacen(
+        "controller = \"vpc\"",
+        "controller = \"rhc\"",
+        1
+    ))
+    .is_ok());
+    // The seed's four points with the VPC are one too.
+    assert!(edited(SEED, "controller = \"rhc\"", "controller = \"vpc\"").is_ok());
 }
