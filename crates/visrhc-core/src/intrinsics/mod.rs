@@ -60,6 +60,9 @@ pub const MIN_DEPTH: f64 = 1e-6;
 /// enough that the innermost point of a smoothly curved edge is found to ~1e-5 px.
 const EDGE_SAMPLES: usize = 1024;
 
+/// How far inside the sensor (px) every border sample of a distorted `D` must lie.
+const BORDER_INSET_PX: f64 = 1e-3;
+
 /// Newton iterations of [`Intrinsics::undistort`] before it reports no convergence.
 const NEWTON_MAX_ITER: usize = 50;
 
@@ -489,11 +492,18 @@ impl Intrinsics {
         ))
     }
 
-    /// Do the distorted border samples of the normalized rectangle lie in the sensor
-    /// (to 1e-6 px)?
+    /// Do the distorted border samples of the normalized rectangle lie in the sensor?
+    /// Without distortion the border maps onto the sensor edge itself (to rounding,
+    /// 1e-6 px allowed). With distortion the border between two samples bends by up to
+    /// ~1e-5 px past the line through them, so every sample must lie [`BORDER_INSET_PX`]
+    /// inside: the whole border, not only its samples, is then strictly inside.
     fn border_in_sensor(&self, ((xm, xmax), (ym, ymax)): Rect) -> bool {
         let s = &self.spec;
-        let tol = 1e-6;
+        let tol = if s.distortion.is_zero() {
+            1e-6
+        } else {
+            -BORDER_INSET_PX
+        };
         let lo = -0.5 + s.margin_px - tol;
         let hu = f64::from(s.width) - 0.5 - s.margin_px + tol;
         let hv = f64::from(s.height) - 0.5 - s.margin_px + tol;

@@ -122,8 +122,8 @@ fn distorted_fov_is_inscribed_in_the_sensor() {
     })
     .unwrap();
     let ((xm, xmax), (ym, ymax)) = cam.normalized_fov();
-    // Dense samples (finer than the construction's) of D's border: inside the sensor
-    // less the margin to 1e-4 px, and each side touching it to 1e-2 px (tight).
+    // Dense samples (finer than the construction's) of D's border: strictly inside the
+    // sensor less the margin, and each side within 1e-2 px of it (tight).
     let n = 4001;
     let (mut umin, mut umax, mut vmin, mut vmax) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for i in 0..n {
@@ -142,10 +142,7 @@ fn distorted_fov_is_inscribed_in_the_sensor() {
         (vmax, 469.5, -1.0),
     ] {
         let inside_by = (got - edge) * inward;
-        assert!(
-            inside_by > -1e-4 && inside_by < 1e-2,
-            "{got} vs edge {edge}"
-        );
+        assert!(inside_by > 0.0 && inside_by < 1e-2, "{got} vs edge {edge}");
     }
     // Interior points of D are inside too.
     for i in 0..=20 {
