@@ -65,7 +65,10 @@ pub enum Proceed {
     Interrupt,
 }
 
-fn planner_metrics(d: &DesiredMotion) -> Option<PlannerMetrics> {
+/// The planner's figures; `final_phi` is ϕ of the last sample the run completed (the
+/// value its log row carries), whatever the planner evaluated in a step that faulted
+/// after it.
+fn planner_metrics(d: &DesiredMotion, last: Option<&LastSample>) -> Option<PlannerMetrics> {
     d.status().map(|st| PlannerMetrics {
         stalled: st.stalled.is_some(),
         stall_time_s: st.stalled.map(|s| s.0),
@@ -74,11 +77,18 @@ fn planner_metrics(d: &DesiredMotion) -> Option<PlannerMetrics> {
         refused_steps: st.refused_steps,
         first_refusal_time_s: st.fault.map(|f| f.0),
         first_refusal_reason: st.fault.map(|f| f.1.to_string()),
-        final_phi: st.phi,
+        final_phi: last.map_or(st.phi, |l| l.nav_phi),
         phi_monotone: st.phi_monotone,
         desired_always_in_view: st.always_in_view,
         time_scale_min: st.time_scale_min,
     })
+}
+
+/// What the metrics read of the last sample a run completed (and logged, when it logs
+/// that sample).
+#[derive(Debug, Clone, Copy)]
+struct LastSample {
+    nav_phi: f64,
 }
 
 /// The run status of a fault of the servo loop.
@@ -218,6 +228,9 @@ pub fn run_measured(
     let known_target = s.known_target;
 
     let mut status = (RunStatus::Ok, String::new());
+    // The last completed sample: the metrics' final values are read from it, as its log
+    // row is, so a run that ends early reports what its log ends with.
+    let mut last: Option<LastSample> = None;
     let mut last_check = Instant::now();
     // The clock as the last step's servo call left it: the interrupt check reads it
     // instead of the clock, so a step reads the clock once (twice with a solver, whose
@@ -307,6 +320,9 @@ pub fn run_measured(
             acc.solver_update(micros, out.control.residual, out.control.fallback);
         }
         let l = servo.weights().stage_cost(&out.error, &out.control.u);
+        last = Some(LastSample {
+            nav_phi: out.nav_phi,
+        });
         acc.sample(t, plant.pose(), servo.estimate(), camera.truth());
         acc.visibility(seen);
         if let Some(measures) = &out.arm {
@@ -396,7 +412,7 @@ pub fn run_measured(
         warnings: labels.warnings,
         target_lost_time_s,
         solver: has_solver,
-        planner: planner_metrics(servo.desired()),
+        planner: planner_metrics(servo.desired(), last.as_ref()),
         robot: s.robot.map(|r| r.arm.name()),
         robot_fault,
     });
