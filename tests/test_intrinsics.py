@@ -168,3 +168,48 @@ def test_the_numbers_read_back_as_given():
     np.testing.assert_array_equal(cam.distortion, [LENSES[1][k] for k in ("k1", "k2", "p1", "p2", "k3")])
     with pytest.raises(AttributeError):
         cam.fx = 1.0  # frozen
+
+
+# A strongly distorted lens: wide barrel with tangential terms that bend D's corners.
+STRONG = [dict(k1=-0.42, k2=0.21, p1=3e-3, p2=-2.5e-3, k3=-0.05),
+          dict(k1=-0.28, k2=0.09, p1=1.2e-3, p2=-8e-4, k3=-0.012)]
+
+
+@pytest.mark.parametrize("lens", STRONG)
+@pytest.mark.parametrize("margin", [0.0, 7.5])
+def test_d_of_a_strongly_distorted_sensor_is_strictly_inside_it_by_opencv(lens, margin):
+    """Every point of D's border, mapped to pixels by OpenCV's projectPoints, lies strictly inside
+    the sensor less its margin; each side still comes within 1e-2 px of it (D is tight)."""
+    cam = Intrinsics(612.3, 608.9, 318.2, 243.7, 640, 480, margin_px=margin, **lens)
+    (xm, xM), (ym, yM) = cam.normalized_fov
+    t = np.linspace(0.0, 1.0, 40001)
+    sides = {
+        "left": np.c_[np.full_like(t, xm), ym + t * (yM - ym)],
+        "right": np.c_[np.full_like(t, xM), ym + t * (yM - ym)],
+        "top": np.c_[xm + t * (xM - xm), np.full_like(t, ym)],
+        "bottom": np.c_[xm + t * (xM - xm), np.full_like(t, yM)],
+    }
+    lo, hu, hv = -0.5 + margin, 640 - 0.5 - margin, 480 - 0.5 - margin
+    for side, m in sides.items():
+        pts = np.c_[m, np.ones(len(m))].reshape(-1, 1, 3)
+        uv, _ = cv2.projectPoints(pts, np.zeros(3), np.zeros(3), cam.camera_matrix, cam.distortion)
+        uv = uv.reshape(-1, 2)
+        inside_by = np.min(np.c_[uv[:, 0] - lo, hu - uv[:, 0], uv[:, 1] - lo, hv - uv[:, 1]], axis=1)
+        assert inside_by.min() > 0.0, f"{side}: {inside_by.min():.3e} px past the sensor"
+        edge = {"left": uv[:, 0] - lo, "right": hu - uv[:, 0], "top": uv[:, 1] - lo, "bottom": hv - uv[:, 1]}[side]
+        assert edge.min() < 1e-2, f"{side}: {edge.min():.3e} px from its edge"
+        # And OpenCV's undistortion of those pixels gives D's border back.
+        back = cv_undistort(uv, cam)
+        np.testing.assert_allclose(back, m, atol=1e-10)
+
+
+@pytest.mark.parametrize("arg", ["fx", "fy", "cx", "cy", "width", "height", "k1", "margin_px"])
+def test_a_bool_is_not_a_number_for_any_intrinsics_argument(arg):
+    values = dict(fx=612.3, fy=608.9, cx=318.2, cy=243.7, width=640, height=480, k1=0.0, margin_px=0.0)
+    values[arg] = True
+    with pytest.raises(TypeError, match=rf"\b{arg}\b.*must be a number, got the bool True"):
+        Intrinsics(**values)
+    with pytest.raises(TypeError, match=r"width.*got the bool False"):
+        Intrinsics.from_metric(visrhc.Scenario.seed().camera, False, 480)
+    with pytest.raises(TypeError, match=r"focal_length.*bool"):
+        visrhc.Camera(True, (-1.0, 1.0), (-1.0, 1.0))

@@ -10,7 +10,7 @@ use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
     PyUntypedArrayMethods,
 };
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
 use visrhc_core::lie::{Pose, Twist};
@@ -27,6 +27,53 @@ pub(crate) type Mat<'py> = Bound<'py, PyArray2<f64>>;
 pub(crate) type Vector<'py> = Bound<'py, PyArray1<f64>>;
 /// A 1-d boolean array result (one flag a row: seen, in view, on the sensor).
 pub(crate) type Mask<'py> = Bound<'py, PyArray1<bool>>;
+
+/// A number argument `name`: an int or a float, never a bool (Python's `True` is an
+/// `int`, so a plain `f64` argument would take it as 1.0). The one reader of the
+/// bindings' scalar number arguments; a `TypeError` naming the argument otherwise.
+pub(crate) fn number(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
+    refuse_bool(name, obj)?;
+    obj.extract::<f64>()
+        .map_err(|_| type_error(name, "a number", obj))
+}
+
+/// A whole-number argument (`u32`: a sensor size), never a bool.
+pub(crate) fn whole(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<u32> {
+    refuse_bool(name, obj)?;
+    obj.extract::<u32>()
+        .map_err(|_| type_error(name, "a whole number ≥ 0", obj))
+}
+
+/// A signed whole-number argument (a depth sign), never a bool.
+pub(crate) fn signed(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<i64> {
+    refuse_bool(name, obj)?;
+    obj.extract::<i64>()
+        .map_err(|_| type_error(name, "a whole number", obj))
+}
+
+/// An optional [`number`] with its default.
+pub(crate) fn number_or(name: &str, obj: Option<&Bound<'_, PyAny>>, default: f64) -> PyResult<f64> {
+    obj.map_or(Ok(default), |o| number(name, o))
+}
+
+fn type_error(name: &str, what: &str, obj: &Bound<'_, PyAny>) -> PyErr {
+    let got = obj
+        .repr()
+        .map(|r| r.to_string())
+        .unwrap_or_else(|_| "?".into());
+    PyTypeError::new_err(format!("{name}: must be {what}, got {got}"))
+}
+
+fn refuse_bool(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<()> {
+    if obj.is_instance_of::<pyo3::types::PyBool>() {
+        Err(PyTypeError::new_err(format!(
+            "{name}: must be a number, got the bool {}",
+            if obj.is_truthy()? { "True" } else { "False" }
+        )))
+    } else {
+        Ok(())
+    }
+}
 
 /// Runs `f`, turning a panic of the core into a `RuntimeError`.
 pub(crate) fn guard<T>(

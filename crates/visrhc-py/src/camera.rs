@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use visrhc_core::camera::{Camera, FeatureModel};
 use visrhc_core::lie::Pose;
 
-use crate::args::{mat_out, points_arg, pose_arg, value_error, Arr2, Mask, Mat};
+use crate::args::{mat_out, number, points_arg, pose_arg, signed, value_error, Arr2, Mask, Mat};
 
 /// A pinhole camera (eq. 3) with the field of view `D`.
 #[pyclass(name = "Camera", module = "visrhc._core", frozen, from_py_object)]
@@ -42,12 +42,15 @@ impl PyCamera {
     #[new]
     #[pyo3(signature = (focal_length, fov_x, fov_y, depth_sign=None))]
     fn new(
-        focal_length: f64,
-        fov_x: (f64, f64),
-        fov_y: (f64, f64),
-        depth_sign: Option<i64>,
+        focal_length: &Bound<'_, PyAny>,
+        fov_x: (Bound<'_, PyAny>, Bound<'_, PyAny>),
+        fov_y: (Bound<'_, PyAny>, Bound<'_, PyAny>),
+        depth_sign: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let depth_sign = match depth_sign {
+        let focal_length = number("focal_length", focal_length)?;
+        let fov_x = (number("fov_x[0]", &fov_x.0)?, number("fov_x[1]", &fov_x.1)?);
+        let fov_y = (number("fov_y[0]", &fov_y.0)?, number("fov_y[1]", &fov_y.1)?);
+        let depth_sign = match depth_sign.map(|d| signed("depth_sign", d)).transpose()? {
             None => None,
             Some(1) => Some(1.0),
             Some(-1) => Some(-1.0),

@@ -13,7 +13,7 @@ use visrhc_core::intrinsics::{
     model_normalized, opencv_point, Distortion, Intrinsics, IntrinsicsSpec, UndistortFault,
 };
 
-use crate::args::pixels_arg;
+use crate::args::{number, number_or, pixels_arg, whole};
 use crate::args::{Arr2, Mask, Mat, Vector};
 use crate::{guard, mat_out, points_arg, value_error, PyCamera};
 
@@ -83,22 +83,32 @@ spec_getters!(fx: f64, fy: f64, cx: f64, cy: f64, width: u32, height: u32, margi
 #[pymethods]
 impl PyIntrinsics {
     #[new]
-    #[pyo3(signature = (fx, fy, cx, cy, width, height, k1=0.0, k2=0.0, p1=0.0, p2=0.0, k3=0.0, margin_px=0.0))]
+    #[pyo3(signature = (fx, fy, cx, cy, width, height, k1=None, k2=None, p1=None, p2=None, k3=None, margin_px=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
-        fx: f64,
-        fy: f64,
-        cx: f64,
-        cy: f64,
-        width: u32,
-        height: u32,
-        k1: f64,
-        k2: f64,
-        p1: f64,
-        p2: f64,
-        k3: f64,
-        margin_px: f64,
+        fx: &Bound<'_, PyAny>,
+        fy: &Bound<'_, PyAny>,
+        cx: &Bound<'_, PyAny>,
+        cy: &Bound<'_, PyAny>,
+        width: &Bound<'_, PyAny>,
+        height: &Bound<'_, PyAny>,
+        k1: Option<&Bound<'_, PyAny>>,
+        k2: Option<&Bound<'_, PyAny>>,
+        p1: Option<&Bound<'_, PyAny>>,
+        p2: Option<&Bound<'_, PyAny>>,
+        k3: Option<&Bound<'_, PyAny>>,
+        margin_px: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
+        let (fx, fy) = (number("fx", fx)?, number("fy", fy)?);
+        let (cx, cy) = (number("cx", cx)?, number("cy", cy)?);
+        let (width, height) = (whole("width", width)?, whole("height", height)?);
+        let (k1, k2, k3) = (
+            number_or("k1", k1, 0.0)?,
+            number_or("k2", k2, 0.0)?,
+            number_or("k3", k3, 0.0)?,
+        );
+        let (p1, p2) = (number_or("p1", p1, 0.0)?, number_or("p2", p2, 0.0)?);
+        let margin_px = number_or("margin_px", margin_px, 0.0)?;
         guard("Intrinsics", || {
             Intrinsics::new(IntrinsicsSpec {
                 fx,
@@ -118,9 +128,15 @@ impl PyIntrinsics {
     /// The pixel equivalent of a metric camera (zero distortion, the sensor covering
     /// its image-plane bounds); `depth_sign` is the model frame's (−1 in the seed).
     #[staticmethod]
-    #[pyo3(signature = (camera, width, height, depth_sign=-1.0))]
-    fn from_metric(camera: &PyCamera, width: u32, height: u32, depth_sign: f64) -> PyResult<Self> {
-        let s = depth_sign_arg(depth_sign)?;
+    #[pyo3(signature = (camera, width, height, depth_sign=None))]
+    fn from_metric(
+        camera: &PyCamera,
+        width: &Bound<'_, PyAny>,
+        height: &Bound<'_, PyAny>,
+        depth_sign: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let (width, height) = (whole("width", width)?, whole("height", height)?);
+        let s = depth_sign_arg(number_or("depth_sign", depth_sign, -1.0)?)?;
         Intrinsics::from_metric(&camera.inner, width, height, s)
             .map(Self::from)
             .map_err(|e| PyValueError::new_err(e.to_string()))
@@ -148,9 +164,9 @@ impl PyIntrinsics {
 
     /// The metric block the loop uses after undistortion: λ = 1 and `D` in the model
     /// frame's normalized coordinates.
-    #[pyo3(signature = (depth_sign=-1.0))]
-    fn normalized_camera(&self, depth_sign: f64) -> PyResult<PyCamera> {
-        let sign = depth_sign_arg(depth_sign)?;
+    #[pyo3(signature = (depth_sign=None))]
+    fn normalized_camera(&self, depth_sign: Option<&Bound<'_, PyAny>>) -> PyResult<PyCamera> {
+        let sign = depth_sign_arg(number_or("depth_sign", depth_sign, -1.0)?)?;
         Ok(PyCamera {
             inner: self.inner.normalized_camera(sign),
             depth_sign: Some(sign),
@@ -240,9 +256,13 @@ impl PyIntrinsics {
 
 /// Model-frame points (`depth_sign` ±1) → OpenCV's camera frame, `(m, 3)`.
 #[pyfunction]
-#[pyo3(signature = (points, depth_sign=-1.0))]
-fn opencv_points<'py>(py: Python<'py>, points: Arr2<'py>, depth_sign: f64) -> PyResult<Mat<'py>> {
-    let s = depth_sign_arg(depth_sign)?;
+#[pyo3(signature = (points, depth_sign=None))]
+fn opencv_points<'py>(
+    py: Python<'py>,
+    points: Arr2<'py>,
+    depth_sign: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Mat<'py>> {
+    let s = depth_sign_arg(number_or("depth_sign", depth_sign, -1.0)?)?;
     let pts = points_arg("points", &points)?;
     let v: Vec<f64> = pts
         .iter()
@@ -256,13 +276,13 @@ fn opencv_points<'py>(py: Python<'py>, points: Arr2<'py>, depth_sign: f64) -> Py
 
 /// OpenCV normalized coordinates ↔ the model frame's `m = (x/z, y/z)`, `(m, 2)`.
 #[pyfunction]
-#[pyo3(signature = (normalized, depth_sign=-1.0))]
+#[pyo3(signature = (normalized, depth_sign=None))]
 fn model_normalized_points<'py>(
     py: Python<'py>,
     normalized: Arr2<'py>,
-    depth_sign: f64,
+    depth_sign: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Mat<'py>> {
-    let s = depth_sign_arg(depth_sign)?;
+    let s = depth_sign_arg(number_or("depth_sign", depth_sign, -1.0)?)?;
     let m = pixels_arg("normalized", &normalized)?;
     let out: Vec<Vector2<f64>> = m.iter().map(|p| model_normalized(p, s)).collect();
     rows2_out(py, &out)
