@@ -64,10 +64,15 @@ def compare(arm: Arm, ref: rtb.DHRobot, q: np.ndarray):
 
 @pytest.mark.parametrize("model,table", [("ur5", UR5_TABLE), ("ur5e", UR5E_TABLE)])
 def test_ur_forward_kinematics_and_jacobian_match_rtb_on_the_makers_table(model, table):
+    """The core's UR preset against rtb's ``DHRobot`` built from the same maker's table (the
+    preset's own d, a, alpha, d1 = 0.089159 m for the UR5): flange pose, camera pose and body
+    Jacobian to 1e-9. This is not rtb's stock ``models.DH.UR5`` (d1 = 0.089459 m): see the
+    next test for that 0.3 mm difference."""
     ref = ur_reference(table)
     bare = Arm(model)
     for q in random_configurations(bare.lower, bare.upper, 50, seed=1):
-        np.testing.assert_allclose(bare.flange_pose(q), ref.fkine(q).A, atol=TOL, rtol=0)
+        np.testing.assert_allclose(bare.flange_pose(q), ref.fkine(q).A, atol=TOL, rtol=0,
+                                   err_msg=f"{model} preset vs rtb DHRobot on the preset's own table")
         compare(bare, ref, q)
     he = random_hand_eye(2)
     ref.tool = SE3(he)
@@ -78,13 +83,20 @@ def test_ur_forward_kinematics_and_jacobian_match_rtb_on_the_makers_table(model,
 
 
 def test_rtbs_stock_ur5_differs_from_urs_table_by_its_base_height_only():
+    """rtb's stock ``models.DH.UR5`` (d1 = 0.089459 m) is *not* the core's UR5 preset
+    (d1 = 0.089159 m): their flange poses differ by exactly Tz(0.3 mm) on the left, to 1e-9,
+    and their body Jacobians agree to 1e-9 (a base offset does not change the body twist)."""
     stock = rtb.models.DH.UR5()
-    assert stock.links[0].d == pytest.approx(0.089459)
+    assert stock.links[0].d == pytest.approx(0.089459), "rtb's stock UR5 d1"
     arm = Arm("ur5")
+    assert arm.flange_pose(np.zeros(6))[2, 3] != pytest.approx(stock.fkine(np.zeros(6)).A[2, 3], abs=1e-4), (
+        "the preset and rtb's stock UR5 should differ by 0.3 mm in height")
     shift = SE3.Tz(0.089459 - 0.089159).A
     for q in random_configurations(arm.lower, arm.upper, 30, seed=4):
-        np.testing.assert_allclose(stock.fkine(q).A, shift @ arm.flange_pose(q), atol=TOL, rtol=0)
-        np.testing.assert_allclose(stock.jacobe(q), arm.jacobian(q), atol=TOL, rtol=0)
+        np.testing.assert_allclose(stock.fkine(q).A, shift @ arm.flange_pose(q), atol=TOL, rtol=0,
+                                   err_msg="rtb stock DH.UR5 = Tz(0.3 mm) · UR5 preset")
+        np.testing.assert_allclose(stock.jacobe(q), arm.jacobian(q), atol=TOL, rtol=0,
+                                   err_msg="rtb stock DH.UR5 body Jacobian vs the UR5 preset's")
 
 
 def test_panda_matches_rtbs_model_at_the_flange_and_through_its_tool():
