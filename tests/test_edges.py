@@ -168,7 +168,7 @@ def test_booleans_are_not_numbers_and_seeds_have_a_range(seed) -> None:
         seed.with_overrides({"simulation.duration": True})
     with pytest.raises(ScenarioError, match=r"simulation.seed: must be between 0 and 2\^53"):
         seed.with_overrides({"simulation.seed": 2**60})
-    with pytest.raises(ScenarioError, match=r"cost.r: must be one number > 0 .* or a list of 12"):
+    with pytest.raises(ScenarioError, match=r"cost.r: must be a finite number \(for all 12\) or a list of exactly 12 "):
         seed.with_overrides({"cost.r": "big"})
 
 
