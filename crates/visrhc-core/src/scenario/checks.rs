@@ -406,10 +406,20 @@ pub(super) fn check_visibility(s: &SimulationSpec, m: usize) -> Result<Visibilit
             }
         }
     }
+    let gate_px = s
+        .detection_gate_px
+        .unwrap_or(crate::sim::gate::DEFAULT_GATE_PX);
+    if !(gate_px > 0.0 && gate_px.is_finite()) {
+        return Err(FieldError::new(
+            "simulation.detection_gate_px",
+            format!("must be a finite number of pixels > 0, got {gate_px}"),
+        ));
+    }
     Ok(Visibility {
         sensor,
         min_visible,
         lost_timeout,
+        gate_px,
     })
 }
 

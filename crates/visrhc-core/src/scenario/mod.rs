@@ -350,6 +350,12 @@ impl Scenario {
             CheckedCamera::Metric(_) => None,
             CheckedCamera::Pixel(i) => Some(i),
         };
+        if intrinsics.is_none() && spec.simulation.detection_gate_px.is_some() {
+            return Err(FieldError::new(
+                "simulation.detection_gate_px",
+                "applies only to a pixel camera ([camera] with fx, fy, cx, cy, width, height)",
+            ));
+        }
         if spec.initial.require_in_view {
             check_view(
                 &camera,
@@ -546,6 +552,9 @@ impl Scenario {
         sim["visibility"] = json!(if vis.sensor { "sensor" } else { "ideal" });
         sim["min_visible"] = json!(vis.min_visible);
         sim["lost_timeout"] = json!(vis.lost_timeout);
+        if self.intrinsics.is_some() {
+            sim["detection_gate_px"] = json!(vis.gate_px);
+        }
         sim["latency"] = json!(self.latency.seconds);
         sim["latency_compensation"] = json!(self.latency.compensate);
         sim["measurement"] = json!(self.measurement.name());

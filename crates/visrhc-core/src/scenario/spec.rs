@@ -230,6 +230,10 @@ pub struct SimulationSpec {
     /// With a latency: run the observer at the capture time and predict over the delay
     /// by replaying the stored commands (default false).
     pub latency_compensation: Option<bool>,
+    /// A pixel camera's detection gate (px, default [`crate::sim::gate::DEFAULT_GATE_PX`],
+    /// `inf` for none): a detection farther than this from the observer's prediction is
+    /// not a measurement ([`crate::sim::gate`]).
+    pub detection_gate_px: Option<f64>,
     /// `exact` (the features projected by eq. 3, the default) or `rendered` (drawn into
     /// a sensor image and found by a detector; issue 9, item 4; [`RenderSpec`]).
     pub measurement: Option<String>,

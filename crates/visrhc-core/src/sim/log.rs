@@ -24,6 +24,8 @@ pub enum Shape {
     Vector(usize),
     /// One value per joint of the arm, `(dof,)` (`dof = 0` for the free camera).
     Joints,
+    /// One value per feature, `(m,)`.
+    PerFeature,
 }
 
 impl Shape {
@@ -35,6 +37,7 @@ impl Shape {
             Self::Pose => 16,
             Self::Vector(k) => k,
             Self::Joints => dof,
+            Self::PerFeature => m,
         }
     }
 
@@ -46,6 +49,7 @@ impl Shape {
             Self::Pose => vec![4, 4],
             Self::Vector(k) => vec![k],
             Self::Joints => vec![dof],
+            Self::PerFeature => vec![m],
         }
     }
 
@@ -59,6 +63,7 @@ impl Shape {
             Self::Vector(12) => "(n, 12)",
             Self::Vector(_) => "(n, k)",
             Self::Joints => "(n, dof)",
+            Self::PerFeature => "(n, m)",
         }
     }
 }
@@ -82,6 +87,8 @@ pub struct Sample<'a> {
     pub arm: Option<&'a StepMeasures>,
     /// The plant's true target twist `V_wo(t)`.
     pub v_wo_true: &'a nalgebra::Vector6<f64>,
+    /// Which features reached the loop as measurements (after the detection gate).
+    pub visible: &'a [bool],
 }
 
 /// A logged channel.
@@ -328,6 +335,19 @@ pub const CHANNELS: &[Channel] = &[
         description:
             "factor applied to q̇ to respect the joint-speed limits (NaN for the free camera)",
         fill: |s, v| v[0] = s.arm.map_or(f64::NAN, |a| a.scale),
+    },
+    Channel {
+        name: "visible",
+        shape: Shape::PerFeature,
+        flag: true,
+        unit: "",
+        description:
+            "feature measured at the sample: seen by the camera and passed by the detection gate",
+        fill: |s, v| {
+            for (x, seen) in v.iter_mut().zip(s.visible) {
+                *x = f64::from(u8::from(*seen));
+            }
+        },
     },
 ];
 

@@ -13,9 +13,10 @@
 //!   `ḡ_co` (eq. 4, for matching dots), and returns a [`Detection`] per model point:
 //!   the pixel where it was found, if it was. [`RenderedCamera`] turns those pixels
 //!   back into what the loop uses, the model frame's undistorted normalized coordinates
-//!   (eq. 3 with `λ = 1`, see [`crate::intrinsics`]); a feature not found, or whose
-//!   pixel does not undistort, is not visible, and the loop goes on with the visibility
-//!   mask of item 2.
+//!   (eq. 3 with `λ = 1`, see [`crate::intrinsics`]); a feature not found is not
+//!   visible, and one whose pixel is not finite, is off the sensor, does not undistort or
+//!   is far from its prediction is refused by the loop's gate ([`super::gate`]); the
+//!   loop goes on with the visibility mask.
 //! * **Faults.** A detector that fails (an exception in Python) is a
 //!   [`MeasureFault::Failed`]: the run ends with status `measurement_error` and keeps
 //!   the data so far. [`MeasureFault::Interrupted`] (Ctrl-C during the callback) ends it
@@ -147,6 +148,7 @@ pub struct RenderedCamera<'m> {
     truth_px: Vec<Vector2<f64>>,
     predicted_px: Vec<Vector2<f64>>,
     found: Vec<Detection>,
+    pixels: Vec<Vector2<f64>>,
     features: Vec<Vector2<f64>>,
     visible: Vec<bool>,
 }
@@ -162,6 +164,7 @@ impl<'m> RenderedCamera<'m> {
             truth_px: vec![Vector2::zeros(); m],
             predicted_px: vec![Vector2::zeros(); m],
             found: vec![None; m],
+            pixels: vec![Vector2::repeat(f64::NAN); m],
             features: vec![Vector2::repeat(f64::NAN); m],
             visible: vec![false; m],
         }
@@ -194,16 +197,20 @@ impl<'m> RenderedCamera<'m> {
             predicted_px: &self.predicted_px,
         };
         self.detector.measure(&frame, &mut self.found)?;
-        for ((found, f), v) in self
+        for (((found, f), v), px) in self
             .found
             .iter()
             .zip(self.features.iter_mut())
             .zip(self.visible.iter_mut())
+            .zip(self.pixels.iter_mut())
         {
+            *px = found.unwrap_or(nan);
             let m = found
                 .filter(|uv| uv.x.is_finite() && uv.y.is_finite())
                 .and_then(|uv| self.intrinsics.undistort(&uv).ok());
-            *v = m.is_some();
+            // Found is what the detector says; whether it is a measurement (finite, on
+            // the sensor, near the prediction) the loop's gate decides (`super::gate`).
+            *v = found.is_some();
             *f = m.map_or(nan, |m| model_normalized(&m, ds));
         }
         Ok(())
@@ -214,7 +221,14 @@ impl<'m> RenderedCamera<'m> {
         &self.features
     }
 
-    /// Which features the detector found (and undistorted).
+    /// The detector's pixels of the last measurement (NaN where it found nothing),
+    /// which the loop's gate checks against the sensor (`super::gate`).
+    pub fn pixels(&self) -> &[Vector2<f64>] {
+        &self.pixels
+    }
+
+    /// Which features the detector reported found (NaN features where the pixel was
+    /// not finite or did not undistort: the gate refuses those).
     pub fn visible(&self) -> &[bool] {
         &self.visible
     }

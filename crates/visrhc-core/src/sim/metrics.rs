@@ -228,6 +228,9 @@ pub struct Metrics {
     pub features_lost_fraction: f64,
     /// The fewest features measured at one sample.
     pub min_visible: usize,
+    /// Feature samples the detection gate refused (`crate::sim::gate`), counted in
+    /// `features_lost_fraction` too.
+    pub rejected_detections: RejectedDetections,
     /// When the run was declared `target_lost`; `null` otherwise.
     pub target_lost_time_s: Option<f64>,
     pub warnings: Vec<String>,
@@ -238,6 +241,17 @@ pub struct Metrics {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub robot: Option<RobotMetrics>,
     pub limits: Option<LimitsMetrics>,
+}
+
+/// The detection gate's refusals over a run, by reason.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq, Eq)]
+pub struct RejectedDetections {
+    /// Coordinates or pixel not finite.
+    pub non_finite: usize,
+    /// A detected pixel off the sensor.
+    pub off_sensor: usize,
+    /// Farther than `simulation.detection_gate_px` from the observer's prediction.
+    pub gate: usize,
 }
 
 /// What the run itself knows at its end, beside the accumulated figures.
@@ -258,6 +272,8 @@ pub struct RunSummary {
     pub robot: Option<&'static str>,
     /// The arm's fault that stopped the run, and when (s).
     pub robot_fault: Option<(f64, RobotFault)>,
+    /// The detection gate's refusals.
+    pub rejected: crate::sim::gate::RejectionCounts,
 }
 
 /// The running extremes of the arm's [`StepMeasures`].
@@ -473,6 +489,7 @@ impl MetricsAccumulator {
             planner,
             robot,
             robot_fault,
+            rejected,
         } = run;
         let n = self.update_us.len();
         // The element a sort would put at `n / 2`, without the sort (O(n), where the sort
@@ -564,6 +581,11 @@ impl MetricsAccumulator {
                 0
             } else {
                 self.min_visible
+            },
+            rejected_detections: RejectedDetections {
+                non_finite: rejected.non_finite,
+                off_sensor: rejected.off_sensor,
+                gate: rejected.gate,
             },
             target_lost_time_s,
             warnings,

@@ -12,6 +12,7 @@
 //! a singular arm) stops the run; the result still carries the log and the metrics up
 //! to the fault, with the fault named in `status`.
 
+pub mod gate;
 pub mod latency;
 pub mod log;
 pub mod measure;
@@ -207,6 +208,8 @@ pub fn run_measured(
     }
     // What reaches the loop: the measurement captured `latency.periods` samples ago.
     let mut delayed = latency::DelayLine::new(s.latency_periods, m);
+    // Every measurement passes the detection gate on its way in (`gate`).
+    let mut gate = gate::DetectionGate::new(m, s.intrinsics, vis.gate_px);
     // Consecutive coasting samples, and when the target was declared lost.
     let mut coasting_since: Option<f64> = None;
     let mut target_lost_time_s = None;
@@ -267,11 +270,12 @@ pub fn run_measured(
                 break;
             }
         }
-        // What the loop receives: the exact camera's, or the detector's.
-        let (measured, seen) = match &rendered {
-            None => (camera.measured(), camera.visible()),
-            Some(r) => (r.measured(), r.visible()),
+        // What the loop receives: the exact camera's, or the detector's, gated.
+        let (measured, seen, pixels) = match &rendered {
+            None => (camera.measured(), camera.visible(), None),
+            Some(r) => (r.measured(), r.visible(), Some(r.pixels())),
         };
+        let seen = gate.admit(s.features, servo.estimate(), measured, seen, pixels);
         let v_wo_true = plant.target_velocity(t);
         if known_target {
             // A conveyor's user: the true twist of the period about to start.
@@ -282,7 +286,9 @@ pub fn run_measured(
         // The image reaches the loop late (`simulation.latency`); an arm's joint state is
         // read now, as a driver reads its encoders.
         let (f, visible) = (delayed.features(), delayed.visible());
-        let stepped = match (plant.joints(), vis.sensor) {
+        // An ideal camera's run uses the mask only once the gate has refused a feature.
+        let masked = vis.sensor || visible.iter().any(|v| !v);
+        let stepped = match (plant.joints(), masked) {
             (None, false) => servo.step(t, f),
             (None, true) => servo.step_visible(t, f, visible, vis.min_visible),
             (Some(q), false) => servo.joint_step(t, f, q, &mut qdot[..dof]),
@@ -346,6 +352,7 @@ pub fn run_measured(
                 qdot: &qdot[..dof],
                 arm: out.arm.as_ref(),
                 v_wo_true: &v_wo_true,
+                visible: seen,
             });
         }
         if out.coasting {
@@ -399,6 +406,7 @@ pub fn run_measured(
         planner: planner_metrics(servo.desired()),
         robot: s.robot.map(|r| r.arm.name()),
         robot_fault,
+        rejected: gate.counts(),
     });
     Ok(SimResult {
         metrics,

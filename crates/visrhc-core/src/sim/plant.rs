@@ -167,6 +167,9 @@ pub struct Visibility {
     pub min_visible: usize,
     /// Coasting this long (s) loses the target.
     pub lost_timeout: f64,
+    /// A pixel camera's detection gate (px): farther from the prediction is not a
+    /// measurement ([`super::gate`]).
+    pub gate_px: f64,
 }
 
 impl Default for Visibility {
@@ -175,6 +178,7 @@ impl Default for Visibility {
             sensor: false,
             min_visible: 4,
             lost_timeout: 0.5,
+            gate_px: super::gate::DEFAULT_GATE_PX,
         }
     }
 }
