@@ -379,7 +379,10 @@ def test_ctrl_c_stops_reproduce(tmp_path):
     assert code == 130, err
     assert len(err.strip().splitlines()) == 1 and "interrupted" in err and "Traceback" not in err, err
     assert took < 3.0  # the finished runs' data only: their figures would take seconds
-    for d in (tmp_path / "o").iterdir():
+    mark = json.loads((tmp_path / "o" / "interrupted.json").read_text())
+    dirs = sorted(d for d in (tmp_path / "o").iterdir() if d.is_dir())
+    assert mark["status"] == "interrupted" and mark["finished_runs"] == [d.name for d in dirs]
+    for d in dirs:
         assert json.loads((d / "metrics.json").read_text())["status"] == "ok"
         assert (d / "trajectory.npz").is_file() and not list(d.glob("*.png"))
 

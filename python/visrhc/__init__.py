@@ -14,6 +14,8 @@ Three lines from import to a figure::
 Poses are 4x4 homogeneous numpy arrays, twists are ``[v, w]`` 6-arrays (translation first).
 """
 
+# First of all: the command line's Ctrl-C during its imports (visrhc._startup).
+from visrhc import _startup  # noqa: F401
 from visrhc._core import (
     CONTROLLERS,
     DESIRED_MOTIONS,

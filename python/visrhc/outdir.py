@@ -6,6 +6,11 @@ temporary directory beside the target and moves it into place at the end, so a r
 directory always holds the complete, consistent files of one run or study: never the
 metrics of one run beside the trajectory or figures of another.
 
+A Ctrl-C during the write is deferred until the stage is in place
+(:func:`visrhc.interrupts.critical`). While a process writes a target it holds a lock
+beside it (``.NAME.lock``, holding its pid): another process is refused, naming that pid;
+the lock of a process that no longer runs is taken over.
+
 A target that already holds results (a ``metrics.json``, ``comparison.json`` or
 ``summary.json``) is refused unless ``force`` is given, which replaces it whole. A
 non-empty directory that holds no results, the current directory, one of its parents,
@@ -15,6 +20,7 @@ what is not ours.
 
 from __future__ import annotations
 
+import atexit
 import os
 import shutil
 import tempfile
@@ -22,18 +28,24 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-#: The files whose presence marks a directory as a visrhc result (a run, a reproduction, a sweep).
-RESULT_MARKERS = ("metrics.json", "comparison.json", "summary.json")
+from visrhc.interrupts import critical, test_hook
+
+#: The files whose presence marks a directory as a visrhc result (a run, a reproduction, a sweep,
+#: an interrupted reproduction's finished runs).
+RESULT_MARKERS = ("metrics.json", "comparison.json", "summary.json", "interrupted.json")
 
 
 class OutputError(ValueError):
     """An output directory that cannot or may not be written; the message names it."""
 
 
-def check_output_dir(out: str | os.PathLike[str], force: bool = False, name: str = "out") -> Path:
+def check_output_dir(out: str | os.PathLike[str], force: bool = False, name: str = "out",
+                     lock: bool = False) -> Path:
     """Checks that ``out`` may receive a result and that its parent is writable, creating
     the parent if missing. Returns the target as an absolute path; raises
-    :class:`OutputError` (one line, naming ``name`` and the path) otherwise."""
+    :class:`OutputError` (one line, naming ``name`` and the path) otherwise. With ``lock``
+    the target's lock is taken for this process (:func:`lock_output`) and held until
+    :func:`release_locks` or the process's end."""
     if isinstance(out, bool) or not isinstance(out, str | os.PathLike):
         raise OutputError(f"{name}: expected a path, got {type(out).__name__}")
     if os.fspath(out) == "":
@@ -61,29 +73,117 @@ def check_output_dir(out: str | os.PathLike[str], force: bool = False, name: str
         os.rmdir(tempfile.mkdtemp(prefix=f".{target.name}.probe-", dir=parent))
     except OSError as e:
         raise OutputError(f"{name}: {out}: cannot write into {parent} ({e.strerror})") from None
+    if lock:
+        lock_output(target, name, display=out)
     return target
+
+
+#: The locks this process holds: lock file → how many holders in this process.
+_held: dict[Path, int] = {}
+
+
+def _lock_path(target: Path) -> Path:
+    return target.parent / f".{target.name}.lock"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def lock_output(target: Path, name: str = "out", display: str | os.PathLike[str] | None = None) -> bool:
+    """Takes the lock of ``target`` for this process (again, if it holds it already).
+    Another live process's lock is an :class:`OutputError` naming its pid; a dead one's
+    is taken over. Returns True when this call took it (its caller releases it)."""
+    path = _lock_path(target)
+    shown = target if display is None else display
+    if path in _held:
+        _held[path] += 1
+        return True
+    for _ in range(8):
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.lock-", dir=target.parent)
+        with os.fdopen(fd, "w") as f:
+            f.write(f"{os.getpid()}\n")
+        try:
+            os.link(tmp, path)  # atomic, and the lock is never seen without its pid
+        except FileExistsError:
+            pass
+        else:
+            _held[path] = 1
+            return True
+        finally:
+            os.unlink(tmp)
+        try:
+            pid = int(path.read_text(encoding="utf-8").split()[0])
+        except (OSError, ValueError, IndexError):
+            pid = None  # vanished meanwhile, or not ours: try again / take over
+        if pid is not None and pid != os.getpid() and _alive(pid):
+            raise OutputError(f"{name}: {shown}: being written by another process (pid {pid}); "
+                              "wait for it to finish or give another directory")
+        try:  # a dead process's lock: move it aside (one taker wins), then try again
+            os.rename(path, f"{path}.stale-{os.getpid()}")
+            os.unlink(f"{path}.stale-{os.getpid()}")
+        except FileNotFoundError:
+            pass
+    raise OutputError(f"{name}: {shown}: cannot take its lock {path}")
+
+
+def unlock_output(target: Path) -> None:
+    """Gives back one hold of ``target``'s lock (:func:`lock_output`)."""
+    path = _lock_path(target)
+    if path not in _held:
+        return
+    _held[path] -= 1
+    if _held[path] <= 0:
+        del _held[path]
+        try:
+            if int(path.read_text(encoding="utf-8").split()[0]) == os.getpid():
+                path.unlink()
+        except (OSError, ValueError, IndexError):
+            pass
+
+
+def release_locks() -> None:
+    """Gives back every lock this process holds."""
+    for path in list(_held):
+        _held[path] = 1
+        unlock_output(path.parent / path.name[1:].removesuffix(".lock"))
+
+
+atexit.register(release_locks)
 
 
 @contextmanager
 def staged_output(out: str | os.PathLike[str], force: bool = False, name: str = "out") -> Iterator[Path]:
     """``with staged_output(out) as stage:`` write every file into ``stage``; at the end of
     the block the stage replaces ``out`` (checked by :func:`check_output_dir`). An
-    exception in the block removes the stage and leaves ``out`` as it was."""
-    target = check_output_dir(out, force, name)
+    exception in the block removes the stage and leaves ``out`` as it was. Ctrl-C is
+    deferred until the stage is in place, and the target's lock is held meanwhile."""
+    target = check_output_dir(out, force, name, lock=True)
     try:
-        stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
-    except OSError as e:
-        raise OutputError(f"{name}: {out}: cannot write into {target.parent} ({e.strerror})") from None
-    try:
-        yield stage
-    except BaseException:
-        shutil.rmtree(stage, ignore_errors=True)
-        raise
-    # mkdtemp makes the directory 0700; a result directory is as readable as any other.
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(stage, 0o777 & ~umask)
-    _replace(stage, target)
+        with critical():
+            try:
+                stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
+            except OSError as e:
+                raise OutputError(f"{name}: {out}: cannot write into {target.parent} ({e.strerror})") from None
+            try:
+                test_hook("writing")
+                yield stage
+            except BaseException:
+                shutil.rmtree(stage, ignore_errors=True)
+                raise
+            # mkdtemp makes the directory 0700; a result directory is as readable as any other.
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(stage, 0o777 & ~umask)
+            _replace(stage, target)
+    finally:
+        unlock_output(target)
 
 
 def _replace(stage: Path, target: Path) -> None:
@@ -105,4 +205,7 @@ def _replace(stage: Path, target: Path) -> None:
         shutil.rmtree(old, ignore_errors=True)
 
 
-__all__ = ["RESULT_MARKERS", "OutputError", "check_output_dir", "staged_output"]
+__all__ = [
+    "RESULT_MARKERS", "OutputError", "check_output_dir", "lock_output", "release_locks", "staged_output",
+    "unlock_output",
+]

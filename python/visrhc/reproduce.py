@@ -425,11 +425,17 @@ def reproduce_seed(
     ) or not all(arm_key_of(c) in runs for c in extra) or (
         bounded and not all(k in runs for k in limits_keys())
     ) or (tagged and not all(k in runs for k in tag_keys())):  # Ctrl-C: keep the runs that finished
+        if not runs:  # nothing to keep: what out_dir held stays
+            raise ReproductionInterrupted(f"interrupted before a run finished; {out_dir} left as it was")
         with staged_output(out_dir, force) as stage:
             # Data only: drawing each run's figures would hold a Ctrl-C up for seconds.
             for r in runs.values():
                 (stage / run_dir(r)).mkdir()
                 r.result.write_files(stage / run_dir(r), figures=False)
+            # The mark of an interrupted comparison (and of a result directory --force replaces).
+            (stage / "interrupted.json").write_text(json.dumps(
+                {"status": "interrupted", "finished_runs": sorted(run_dir(r) for r in runs.values())},
+                indent=2) + "\n", encoding="utf-8")
         raise ReproductionInterrupted(
             f"interrupted; wrote the {len(runs)} finished runs to {out_dir} (metrics and trajectories, no figures)")
     with staged_output(out_dir, force) as stage:

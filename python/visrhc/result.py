@@ -142,7 +142,9 @@ class SimulationResult:
         """Writes ``metrics.json`` (byte-identical for the same scenario and seed),
         ``timings.json`` (with a solver), ``trajectory.npz`` and (with ``figures``)
         ``image_plane.png`` and ``errors.png`` into ``out``, all at once (see
-        :mod:`visrhc.outdir`): earlier results there are refused unless ``force``."""
+        :mod:`visrhc.outdir`): earlier results there are refused unless ``force``. A
+        Ctrl-C during the write is held until the files are in place; one received by a
+        command before (:mod:`visrhc.interrupts`) leaves the figures out."""
         from visrhc.outdir import staged_output
 
         with staged_output(out, force) as stage:
@@ -155,22 +157,68 @@ class SimulationResult:
         if self.timings is not None:
             (out / "timings.json").write_text(json.dumps(self.timings, indent=2) + "\n", encoding="utf-8")
         save_npz(out / "trajectory.npz", self.arrays)
-        if figures:
+        from visrhc.interrupts import stop_requested
+
+        # After a Ctrl-C the figures (seconds of matplotlib) are left out: the data is whole.
+        if figures and not stop_requested():
             from visrhc import plots
 
             plots.save_run_figures(self, out)
 
 
+#: Bytes handed to the compressor at a time, between two looks for a Ctrl-C.
+NPZ_CHUNK = 1 << 20
+
+
+class _Stopped(Exception):
+    """A Ctrl-C came while compressing: the file is written again, stored."""
+
+
+class _Chunked:
+    """A file that takes a large write in chunks, looking for a Ctrl-C between them."""
+
+    def __init__(self, f: Any, watch: bool) -> None:
+        self.f, self.watch = f, watch
+
+    def write(self, b: Any) -> int:
+        from visrhc.interrupts import stop_requested
+
+        mv = memoryview(b).cast("B")
+        for i in range(0, len(mv), NPZ_CHUNK):
+            if self.watch and stop_requested():
+                raise _Stopped
+            self.f.write(mv[i : i + NPZ_CHUNK])
+        return len(mv)
+
+
 def save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
     """``np.savez_compressed`` with a fixed timestamp on every member, so the same arrays
     give the same bytes (``np.load`` reads it as any ``.npz``): numpy stamps the time of
-    writing, which would make two identical runs' files differ."""
+    writing, which would make two identical runs' files differ.
+
+    Compressing a long log takes seconds (17 s for 342 000 rows of the seed run here);
+    after a Ctrl-C (:func:`visrhc.interrupts.stop_requested`, looked for every
+    :data:`NPZ_CHUNK` bytes) the file is written stored instead, uncompressed, which
+    ``np.load`` reads the same."""
+    from visrhc.interrupts import stop_requested
+
+    if stop_requested():
+        _write_npz(path, arrays, compress=False)
+        return
+    try:
+        _write_npz(path, arrays, compress=True)
+    except _Stopped:
+        _write_npz(path, arrays, compress=False)
+
+
+def _write_npz(path: Path, arrays: dict[str, np.ndarray], compress: bool) -> None:
     import zipfile
 
-    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as z:
+    kind = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
+    with zipfile.ZipFile(path, "w", compression=kind) as z:
         for name, a in arrays.items():
             info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
+            info.compress_type = kind
             info.external_attr = 0o644 << 16
             with z.open(info, "w", force_zip64=True) as f:
-                np.lib.format.write_array(f, np.asanyarray(a), allow_pickle=False)
+                np.lib.format.write_array(_Chunked(f, watch=compress), np.asanyarray(a), allow_pickle=False)

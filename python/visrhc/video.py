@@ -275,14 +275,23 @@ def write_video(result: Run, path: str | Path, fps: float = 20.0, max_frames: in
         title.set_text(f"{name}: t = {t[n]:.3f} s" + ("" if speed == 1.0 else f"  (×{speed:.2g} speed)")
                        + f", {int(seen[n].sum())} of {m} features in view")
 
+    from visrhc.interrupts import critical, stop_requested
+
+    # Drawn into a file beside the target and renamed over it at the end: a Ctrl-C stops
+    # at the next frame and leaves what was at ``p`` before.
+    tmp = p.with_name(f".{p.stem}.part{p.suffix}")
     writer = _writer(p, fps)
     try:
-        with writer.saving(fig, str(p), dpi):
+        with writer.saving(fig, str(tmp), dpi):
             for k in range(len(idx)):
+                if stop_requested():
+                    raise KeyboardInterrupt
                 draw(k)
                 writer.grab_frame()
+        with critical():
+            tmp.replace(p)
     except BaseException:
-        p.unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
     finally:
         plt.close(fig)

@@ -4,8 +4,10 @@
 
 User mistakes (a bad scenario, a missing file, a wrong or out-of-range option, an
 ``--out`` that may not be written) print one line on stderr and exit with code 2; no
-traceback. A run that faults exits 1 with its files written; Ctrl-C stops a command
-within half a second, writes what was computed and exits 130 with one line. The command modules import the library
+traceback. A run that faults exits 1 with its files written; Ctrl-C (once or twice) stops a
+command within half a second, writes what was computed and exits 130 with one line
+(:mod:`visrhc.interrupts`: a write is never broken, ``--out`` holds either the new result
+whole or what it held before). The command modules import the library
 inside their ``cmd`` functions, so ``visrhc run --help`` loads no plotting stack.
 """
 
@@ -51,8 +53,22 @@ def _version() -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from visrhc.interrupts import handling_sigint
+    from visrhc.outdir import release_locks
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    try:
+        with handling_sigint(raising=getattr(args, "sigint_raising", True)):
+            return _run(args)
+    except KeyboardInterrupt:  # one that came as the handler was put back
+        print("visrhc: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        release_locks()
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         _core.check_simd_env()  # a misspelt VISRHC_SIMD, before any work
         with warnings.catch_warnings():

@@ -87,11 +87,12 @@ def add_out(p: argparse.ArgumentParser) -> None:
 
 def check_out(args: argparse.Namespace) -> None:
     """Checks ``--out`` before any simulation (see :mod:`visrhc.outdir`): a user error if the
-    directory may not receive the results."""
+    directory may not receive the results or another process is writing it (its lock is
+    taken here, for the whole command)."""
     from visrhc.outdir import OutputError, check_output_dir
 
     try:
-        check_output_dir(args.out, args.force, name="--out")
+        check_output_dir(args.out, args.force, name="--out", lock=True)
     except OutputError as e:
         raise UserError(str(e)) from None
 

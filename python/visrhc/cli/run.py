@@ -19,8 +19,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     DIR/image_plane.png and DIR/errors.png, all at once at the end (earlier results in DIR are
     refused without --force). SCENARIO is a file or the name of a shipped scenario (seed). Exit
     code 0 when the run completed, 1 when it stopped at a fault (the files still hold the run up
-    to the fault), 2 on a user error, 130 on Ctrl-C (the run so far is written).
+    to the fault), 2 on a user error, 130 on Ctrl-C, pressed once or twice (the run so far is
+    written whole, status interrupted, without its figures; a Ctrl-C during the write lets it
+    finish).
     """
+    from visrhc.interrupts import current, test_hook
     from visrhc.scenario import Scenario
     from visrhc.simulate import simulate
     from visrhc.study import interrupt_options
@@ -40,9 +43,16 @@ def cmd_run(args: argparse.Namespace) -> int:
             video_image = check_image(args.video_image or default_image(scenario), scenario)
         except VideoError as e:
             raise UserError(f"--video-image: {e}") from None
+    ints = current()
+    if ints is not None and ints.interrupted:  # before the run started: nothing to keep
+        raise KeyboardInterrupt
     progress = None if args.quiet else progress_bar(Path(args.scenario).stem)
+    test_hook("simulating")
+    # The first Ctrl-C cancels the token, and the run ends as interrupted (the CLI's
+    # handler raises nothing during `run`: no KeyboardInterrupt can fall between the end
+    # of the simulation and its write).
     result = simulate(scenario, controller=args.controller, desired=args.desired, progress=progress,
-                      **interrupt_options())
+                      **interrupt_options(None if ints is None else ints.token))
     if progress is not None:
         progress.done()  # type: ignore[attr-defined]
     out = result.save(args.out, figures=not args.no_plots, force=args.force)
@@ -52,6 +62,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if status_text(m["status"]) == "interrupted":
         print(f"visrhc: interrupted at t = {num(_last_time(result))} s; wrote the run so far to {out}",
               file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if ints is not None and ints.interrupted:
+        print(f"visrhc: interrupted after the run had finished; wrote it whole to {out}"
+              + ("" if args.no_plots else " (without its figures)"), file=sys.stderr)
         return EXIT_INTERRUPTED
     if args.video is not None:
         from visrhc.video import write_video
@@ -123,6 +137,8 @@ def summary(result: Any) -> str:
 def register(sub: argparse._SubParsersAction) -> None:
     """Adds ``visrhc run SCENARIO --out DIR [--controller C] [--desired D] ...``."""
     r = add_command(sub, "run", cmd_run)
+    # Ctrl-C cancels the run rather than raising (visrhc.interrupts).
+    r.set_defaults(sigint_raising=False)
     r.add_argument("scenario", help="scenario TOML file, or the name of a shipped one (seed)")
     add_out(r)
     r.add_argument("--controller", choices=list(CONTROLLERS),
