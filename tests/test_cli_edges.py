@@ -379,6 +379,9 @@ def test_ctrl_c_stops_reproduce(tmp_path):
     assert code == 130, err
     assert len(err.strip().splitlines()) == 1 and "interrupted" in err and "Traceback" not in err, err
     assert took < 3.0  # the finished runs' data only: their figures would take seconds
+    if not (tmp_path / "o").exists():  # no run had finished: --out left as it was (absent)
+        assert "left as it was" in err
+        return
     mark = json.loads((tmp_path / "o" / "interrupted.json").read_text())
     dirs = sorted(d for d in (tmp_path / "o").iterdir() if d.is_dir())
     assert mark["status"] == "interrupted" and mark["finished_runs"] == [d.name for d in dirs]
