@@ -507,10 +507,16 @@ def _write_data_only(out_dir: str | Path, force: bool, runs: dict[str, Outcome])
     """Every run's data files, no figure: what Ctrl-C keeps (drawing would hold it up for seconds)."""
     from visrhc.outdir import staged_output
 
+    if not runs:  # nothing to keep: what out_dir held stays
+        raise ReproductionInterrupted(f"interrupted before a run finished; {out_dir} left as it was")
     with staged_output(out_dir, force) as stage:
         for r in runs.values():
             (stage / run_dir(r)).mkdir()
             r.result.write_files(stage / run_dir(r), figures=False)
+        # The mark of an interrupted comparison (and of a result directory --force replaces).
+        (stage / "interrupted.json").write_text(json.dumps(
+            {"status": "interrupted", "finished_runs": sorted(run_dir(r) for r in runs.values())},
+            indent=2) + "\n", encoding="utf-8")
 
 
 def _run_entry(r: Outcome, **extra: Any) -> dict[str, Any]:

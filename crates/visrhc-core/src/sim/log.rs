@@ -24,6 +24,8 @@ pub enum Shape {
     Vector(usize),
     /// One value per joint of the arm, `(dof,)` (`dof = 0` for the free camera).
     Joints,
+    /// One value per feature, `(m,)`.
+    PerFeature,
 }
 
 impl Shape {
@@ -35,6 +37,7 @@ impl Shape {
             Self::Pose => 16,
             Self::Vector(k) => k,
             Self::Joints => dof,
+            Self::PerFeature => m,
         }
     }
 
@@ -46,6 +49,7 @@ impl Shape {
             Self::Pose => vec![4, 4],
             Self::Vector(k) => vec![k],
             Self::Joints => vec![dof],
+            Self::PerFeature => vec![m],
         }
     }
 
@@ -59,6 +63,7 @@ impl Shape {
             Self::Vector(12) => "(n, 12)",
             Self::Vector(_) => "(n, k)",
             Self::Joints => "(n, dof)",
+            Self::PerFeature => "(n, m)",
         }
     }
 }
@@ -85,6 +90,8 @@ pub struct Sample<'a> {
     /// The capture instant of the camera frame that reached the loop at this sample
     /// (NaN between frames).
     pub frame_t: f64,
+    /// Which features reached the loop as measurements (after the detection gate).
+    pub visible: &'a [bool],
 }
 
 /// A logged channel.
@@ -340,6 +347,19 @@ pub const CHANNELS: &[Channel] = &[
             "factor applied to q̇ to respect the joint-speed limits (NaN for the free camera)",
         fill: |s, v| v[0] = s.arm.map_or(f64::NAN, |a| a.scale),
     },
+    Channel {
+        name: "visible",
+        shape: Shape::PerFeature,
+        flag: true,
+        unit: "",
+        description:
+            "feature measured at the sample: seen by the camera and passed by the detection gate",
+        fill: |s, v| {
+            for (x, seen) in v.iter_mut().zip(s.visible) {
+                *x = f64::from(u8::from(*seen));
+            }
+        },
+    },
 ];
 
 /// Bytes one logged row takes for `m` features and `dof` joints (the scenario's
@@ -461,11 +481,11 @@ mod tests {
         assert_eq!(names.len(), CHANNELS.len());
         // 3 feature sets, 3 poses, x, u, two twists, six scalars (the pre-table count),
         // the target twist and its estimate (V_wo, V_wo_est), the arm's q and q̇ with
-        // three scalars, and the solver's GMRES iterations.
+        // three scalars, the solver's GMRES iterations and the m visibility flags.
         let m = 4;
         assert_eq!(
             row_bytes(m, 0),
-            8 * (6 * m + 3 * 16 + 24 + 12 + 6 + 12 + 3 + 1)
+            8 * (6 * m + 3 * 16 + 24 + 12 + 6 + 12 + 3 + 1 + m)
         );
         assert_eq!(row_bytes(m, 6) - row_bytes(m, 0), 8 * 12);
         assert!(Log::with_capacity(m, 0, 3).column("nav_phi").is_some());
