@@ -1,36 +1,48 @@
 # The two entry points of the README: `make reproduce` and `make test`.
-# Both set up a local virtual environment (.venv) with the package built in release mode.
+# Both set up a local virtual environment (.venv) with the package installed as a user installs
+# it: one release wheel, built once into target/wheels and installed (not editable); the
+# install check installs that same wheel into a scratch venv.
 
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 OUT    ?= results/seed
+WHEELS := target/wheels
+# The Rust tests, clippy and the docs build under one profile (`release-tests` in Cargo.toml:
+# the release arithmetic, no LTO) so that they share their artifacts.
+RUST_PROFILE := --profile release-tests
+# pytest-xdist workers (one per core).
+JOBS   ?= auto
 
-.PHONY: setup reproduce test test-rust test-python test-install lint bench fuzz soak clean
+.PHONY: setup reproduce test test-rust test-python test-install lint bench bench-check fuzz soak clean
 
 setup:
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	@$(BIN)/python -m pip install -q --upgrade pip
-	@$(BIN)/python -m pip install -q -e '.[test]'
+	@rm -f $(WHEELS)/visrhc-*.whl
+	@$(BIN)/python -m pip wheel -q --no-deps . -w $(WHEELS)
+	@$(BIN)/python -m pip install -q "$$(echo $(WHEELS)/visrhc-*.whl)[test]"
+	@$(BIN)/python -m pip install -q --force-reinstall --no-deps $(WHEELS)/visrhc-*.whl
 
 reproduce: setup
 	$(BIN)/visrhc reproduce seed --out $(OUT) --force
 
 lint: setup
 	cargo fmt --all --check
-	cargo clippy --workspace --all-targets --release -- -D warnings
-	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps -p visrhc-core
+	cargo clippy --workspace --all-targets $(RUST_PROFILE) -- -D warnings
+	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps -p visrhc-core $(RUST_PROFILE)
 	$(BIN)/ruff check python tests
 
+# The binding crate (visrhc-py) has no Rust tests: the Python suite tests it, on the wheel.
 test-rust:
-	cargo test --workspace --release
+	cargo test --workspace --exclude visrhc-py $(RUST_PROFILE)
 
 test-python: setup
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(JOBS) --durations=15
 
-# A wheel installed into a scratch venv, run from outside the checkout (shipped scenarios).
+# The wheel of `setup` installed into a scratch venv, run from outside the checkout (shipped scenarios).
 test-install: setup
-	.ci/install-check
+	WHEEL="$$(echo $(WHEELS)/visrhc-*.whl)" .ci/install-check
 
 test: lint test-rust test-python test-install
 
@@ -47,6 +59,11 @@ soak:
 bench: setup
 	cargo bench -p visrhc-core
 	$(BIN)/visrhc bench
+
+# Instruction counts (valgrind's callgrind) against bench/instructions.json: fails when an
+# update's count grew by more than 2 %. Not in `make test` (it needs valgrind).
+bench-check: setup
+	$(BIN)/visrhc bench --instructions --check bench/instructions.json
 
 clean:
 	rm -rf $(VENV) target results
