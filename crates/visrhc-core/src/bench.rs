@@ -198,3 +198,74 @@ pub fn time_planner_steps(s: &Scenario, steps: usize) -> Result<Vec<f64>, FieldE
     std::hint::black_box(sink);
     Ok(out)
 }
+
+/// Instruction counting (`visrhc bench --instructions`): each workload runs its unit of
+/// work inside one `#[inline(never)]` function, named in [`COUNTED`], that callgrind's
+/// `--toggle-collect` selects, so that the count covers that unit and everything it calls
+/// and nothing of the set-up (the closed loop that makes the states, the solver's `init`).
+/// The functions return how many units ran, to divide the count by.
+pub mod counted {
+    use super::*;
+    use crate::control::rhc::RhcStep;
+
+    /// `(workload, function)`: the name of the function holding each workload's unit.
+    pub const COUNTED: [(&str, &str); 3] = [
+        ("rhc_update", "counted_rhc_update"),
+        ("planner_step", "counted_planner_step"),
+        ("seed_run", "counted_simulation"),
+    ];
+
+    // Each counted function does work after its call (`black_box` of the result): a tail
+    // jump out of it would leave callgrind's toggle at the jump.
+    #[inline(never)]
+    fn counted_rhc_update(ctrl: &mut RhcController, t: f64, x: &ErrorState) -> f64 {
+        let step: RhcStep = ctrl.update(t, x);
+        std::hint::black_box(step.u[0])
+    }
+
+    /// One replay of `states` (as a pass of [`time_rhc_updates`]): the solver's `init` at
+    /// the first state, then one counted update per state.
+    pub fn rhc_updates(s: &Scenario, states: &[(f64, ErrorState)]) -> Result<usize, FieldError> {
+        let mut ctrl = diagram::rhc_controller(s)?;
+        let Some((t0, x0)) = states.first() else {
+            return Ok(0);
+        };
+        ctrl.init(*t0, x0);
+        let mut sink = 0.0;
+        for (t, x) in states {
+            sink += counted_rhc_update(&mut ctrl, *t, x);
+        }
+        std::hint::black_box(sink);
+        Ok(states.len())
+    }
+
+    #[inline(never)]
+    fn counted_planner_step(p: &mut crate::planner::NavigationPlanner, dt: f64) -> f64 {
+        p.advance(dt);
+        std::hint::black_box(p.current().1[0])
+    }
+
+    /// `steps` counted planner steps, as [`time_planner_steps`] times them.
+    pub fn planner_steps(s: &Scenario, steps: usize) -> Result<usize, FieldError> {
+        let mut p = diagram::navigation_planner(s)?;
+        let dt = s.spec.simulation.period;
+        let mut sink = 0.0;
+        for _ in 0..steps {
+            sink += counted_planner_step(&mut p, dt);
+        }
+        std::hint::black_box(sink);
+        Ok(steps)
+    }
+
+    #[inline(never)]
+    fn counted_simulation(s: &Scenario, opts: Choices) -> Result<f64, FieldError> {
+        let r = simulate(s, opts)?;
+        Ok(std::hint::black_box(r.metrics.integrated_cost))
+    }
+
+    /// One counted whole run of `s` under `opts`, with its log (as `visrhc run` makes it).
+    pub fn simulation(s: &Scenario, opts: Choices) -> Result<usize, FieldError> {
+        std::hint::black_box(counted_simulation(s, opts)?);
+        Ok(1)
+    }
+}

@@ -92,6 +92,32 @@ fn bench_planner_steps<'py>(
     })
 }
 
+/// Runs the workload `name` of `visrhc bench --instructions` once (its unit inside the
+/// function that callgrind's `--toggle-collect` selects, [`bench::counted::COUNTED`]) and
+/// returns how many units ran: the seed's RHC updates over the benchmark states, the
+/// planner steps of one run, or one whole run (RHC with the navigation planner).
+#[pyfunction]
+fn run_counted<'py>(py: Python<'py>, scenario: &PyScenario, name: &str) -> PyResult<usize> {
+    use bench::counted;
+    let s = &scenario.inner;
+    let run = || match name {
+        "rhc_update" => counted::rhc_updates(s, &bench::rhc_benchmark_states(s)?),
+        "planner_step" => counted::planner_steps(s, s.num_steps()),
+        "seed_run" => counted::simulation(s, visrhc_core::diagram::Choices::default()),
+        _ => Err(visrhc_core::error::FieldError::new(
+            "workload",
+            format!("unknown {name:?}; expected one of rhc_update, planner_step, seed_run"),
+        )),
+    };
+    guard("run_counted", || py.detach(|| run().map_err(scenario_err)))
+}
+
+/// `(workload, function)` pairs of [`run_counted`]'s workloads.
+#[pyfunction]
+fn counted_functions() -> Vec<(&'static str, &'static str)> {
+    bench::counted::COUNTED.to_vec()
+}
+
 /// `(t, z)` arrays of a replayed loop.
 type TimedStates<'py> = (Vector<'py>, Bound<'py, numpy::PyArray2<f64>>);
 
@@ -140,6 +166,8 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
         bench_rhc_updates,
         bench_vpc_updates,
         bench_simulations,
-        bench_planner_steps
+        bench_planner_steps,
+        run_counted,
+        counted_functions
     )
 }

@@ -23,6 +23,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     discretized problem is timed too, as a ratio. Exit 0; 130 on Ctrl-C (with
     ``--processes K``, the figures of the processes that finished are printed first).
     """
+    if args.instructions or args.check is not None:
+        return _instructions(args)
     if args.engine is not None:
         return _engine(args)
     if args.campaign is not None:
@@ -42,6 +44,35 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(f"visrhc: interrupted after {i['processes_done']} of {i['processes_requested']} processes; "
               "the figures above are over those", file=sys.stderr)
         return EXIT_INTERRUPTED
+    return 0
+
+
+def _instructions(args: argparse.Namespace) -> int:
+    """``--instructions``: callgrind's counts; with ``--check FILE``, exit 1 when the update's
+    count grew by more than 2 % over FILE's."""
+    from visrhc import instructions
+    from visrhc.scenario import Scenario
+
+    if not args.instructions:
+        raise UserError("--check: needs --instructions")
+    baseline = None
+    if args.check is not None:
+        try:
+            baseline = instructions.load_baseline(args.check)
+            baseline["instructions"]["rhc_update"]["per_unit"]
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise UserError(f"--check: cannot read a baseline from {args.check}: {e}") from None
+    scenario = Scenario.load(args.scenario) if args.scenario else Scenario.seed()
+    try:
+        r = instructions.run_instructions(scenario)
+    except instructions.InstructionCountError as e:
+        raise UserError(f"--instructions: {e}") from None
+    print(json.dumps(r, indent=2) if args.json else instructions.table(r, baseline))
+    if baseline is not None:
+        failures = instructions.check(r, baseline)
+        for f in failures:
+            print(f"visrhc: instruction count regression: {f}", file=sys.stderr)
+        return 1 if failures else 0
     return 0
 
 
@@ -74,6 +105,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--processes", type=bounded_int(1, MAX_PROCESSES), default=1, metavar="K",
                    help="repeat the whole benchmark in K fresh processes and report the median and range of "
                         "their p50 and p99 (the memory layout moves a process's p50 by up to ~30 %%); default 1")
+    b.add_argument("--instructions", action="store_true",
+                   help="instead: count instructions under valgrind's callgrind (a figure load cannot move) "
+                        "of one C/GMRES update over the benchmark states, one planner step and one whole run")
+    b.add_argument("--check", metavar="FILE",
+                   help="with --instructions: exit 1 when the update's count grew by more than 2 %% over FILE's "
+                        "(a result of --instructions --json)")
     b.add_argument("--engine", type=int, metavar="RUNS",
                    help="instead: time RUNS seed-length runs (RHC + planner) direct in Rust, sequentially and on "
                         "one thread per worker, against the same through the Dask LocalCluster engine")
