@@ -97,7 +97,7 @@ fn bench_planner_steps<'py>(
 /// returns how many units ran: the seed's RHC updates over the benchmark states, the
 /// planner steps of one run, or one whole run (RHC with the navigation planner).
 #[pyfunction]
-fn run_counted<'py>(py: Python<'py>, scenario: &PyScenario, name: &str) -> PyResult<usize> {
+fn run_counted(py: Python<'_>, scenario: &PyScenario, name: &str) -> PyResult<usize> {
     use bench::counted;
     let s = &scenario.inner;
     let run = || match name {
