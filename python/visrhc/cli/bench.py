@@ -25,6 +25,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
     """
     if args.rendered:
         return _rendered(args)
+    if args.instructions or args.check is not None:
+        return _instructions(args)
     if args.engine is not None:
         return _engine(args)
     if args.mujoco:
@@ -66,6 +68,35 @@ def _rendered(args: argparse.Namespace) -> int:
     return 0
 
 
+def _instructions(args: argparse.Namespace) -> int:
+    """``--instructions``: callgrind's counts; with ``--check FILE``, exit 1 when the update's
+    count grew by more than 2 % over FILE's."""
+    from visrhc import instructions
+    from visrhc.scenario import Scenario
+
+    if not args.instructions:
+        raise UserError("--check: needs --instructions")
+    baseline = None
+    if args.check is not None:
+        try:
+            baseline = instructions.load_baseline(args.check)
+            baseline["instructions"]["rhc_update"]["per_unit"]
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise UserError(f"--check: cannot read a baseline from {args.check}: {e}") from None
+    scenario = Scenario.load(args.scenario) if args.scenario else Scenario.seed()
+    try:
+        r = instructions.run_instructions(scenario)
+    except instructions.InstructionCountError as e:
+        raise UserError(f"--instructions: {e}") from None
+    print(json.dumps(r, indent=2) if args.json else instructions.table(r, baseline))
+    if baseline is not None:
+        failures = instructions.check(r, baseline)
+        for f in failures:
+            print(f"visrhc: instruction count regression: {f}", file=sys.stderr)
+        return 1 if failures else 0
+    return 0
+
+
 def _engine(args: argparse.Namespace) -> int:
     from visrhc.engine_bench import benchmark, summary_line
 
@@ -101,6 +132,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--rendered", action="store_true",
                    help="instead: the rendered camera's cost per frame (render; render, detect and match) on the "
                         "frames of a run of seed_tag and seed_pixels_rendered (or of --scenario)")
+    b.add_argument("--instructions", action="store_true",
+                   help="instead: count instructions under valgrind's callgrind (a figure load cannot move) "
+                        "of one C/GMRES update over the benchmark states, one planner step and one whole run")
+    b.add_argument("--check", metavar="FILE",
+                   help="with --instructions: exit 1 when the update's count grew by more than 2 %% over FILE's "
+                        "(a result of --instructions --json)")
     b.add_argument("--engine", type=int, metavar="RUNS",
                    help="instead: time RUNS seed-length runs (RHC + planner) direct in Rust, sequentially and on "
                         "one thread per worker, against the same through the Dask LocalCluster engine")
