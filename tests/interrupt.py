@@ -15,8 +15,8 @@ import psutil
 
 STUDY = textwrap.dedent("""
     import sys
-    from visrhc.campaign import CampaignSpec, run_campaign
-    from visrhc.engine import StudyInterrupted
+    from visrhc.studies.campaign import CampaignSpec, run_campaign
+    from visrhc.studies.engine import StudyInterrupted
 
     def main():
         spec = CampaignSpec.from_dict({SPEC})

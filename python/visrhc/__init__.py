@@ -34,6 +34,7 @@ from visrhc._core import (
     se3_log,
     vee,
 )
+from visrhc._version import __version__ as __version__
 from visrhc.result import RunStatus, SimulationResult
 from visrhc.scenario import Scenario
 from visrhc.servo import JointStep, PlannedPath, ServoFaultError, ServoLoop, ServoStep, plan_path
@@ -69,4 +70,3 @@ __all__ = [
     "simulate",
     "vee",
 ]
-__version__ = "0.1.0"

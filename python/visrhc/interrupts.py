@@ -40,6 +40,9 @@ from typing import Any
 
 from visrhc import _startup
 
+#: The exit code of a command stopped by Ctrl-C (128 + SIGINT), as shells report it.
+EXIT_INTERRUPTED = 130
+
 __all__ = [
     "Interrupts", "critical", "current", "handling_sigint", "stop_requested", "test_hook",
 ]

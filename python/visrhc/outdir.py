@@ -1,7 +1,7 @@
 """Result directories: checked before a run, written whole or not at all.
 
-Every writer of results (:meth:`SimulationResult.save`, :func:`visrhc.reproduce.reproduce_seed`,
-:meth:`visrhc.sweep.SweepResult.write`, and so every command) writes into a fresh
+Every writer of results (:meth:`SimulationResult.save`, :func:`visrhc.reproduce.comparison.reproduce_seed`,
+:meth:`visrhc.studies.sweep.SweepResult.write`, and so every command) writes into a fresh
 temporary directory beside the target and moves it into place at the end, so a result
 directory always holds the complete, consistent files of one run or study: never the
 metrics of one run beside the trajectory or figures of another.

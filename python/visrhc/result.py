@@ -3,7 +3,7 @@ its errors against g_cdf, its plots and files.
 
 A result keeps of its scenario only what reading the history needs (:class:`RunSetup`:
 the goal pose, the camera, the points, the period), so this module imports no scenario;
-the figures live in :mod:`visrhc.plots`, imported inside the plot methods.
+the figures live in :mod:`visrhc.figures.runs`, imported inside the plot methods.
 """
 
 from __future__ import annotations
@@ -127,13 +127,13 @@ class SimulationResult:
     # -- plots -------------------------------------------------------------------------
     def plot_image_plane(self, ax: Axes | None = None, **kw: Any) -> Axes:
         """Feature trajectories on the image plane with the field of view (paper Fig. 4)."""
-        from visrhc import plots
+        from visrhc.figures import runs as plots
 
         return plots.image_plane(self, ax=ax, **kw)
 
     def plot_errors(self, axes: Any = None) -> Any:
         """Position and rotation error against g_cdf over time."""
-        from visrhc import plots
+        from visrhc.figures import runs as plots
 
         return plots.errors(self, axes=axes)
 
@@ -161,7 +161,7 @@ class SimulationResult:
 
         # After a Ctrl-C the figures (seconds of matplotlib) are left out: the data is whole.
         if figures and not stop_requested():
-            from visrhc import plots
+            from visrhc.figures import runs as plots
 
             plots.save_run_figures(self, out)
 

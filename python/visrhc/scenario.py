@@ -154,7 +154,7 @@ def _resolve_calibration(text: str, path: Path) -> _core.Scenario:
             "camera.calibration_file: the file gives the camera; the table may add only margin_px, "
             f"got {', '.join(others)}"
         )
-    from visrhc.calibration import CalibrationError, load_calibration
+    from visrhc.camera.calibration import CalibrationError, load_calibration
 
     try:
         cal = load_calibration(path.parent / name)

@@ -9,7 +9,7 @@ from typing import Literal
 
 from visrhc import _core
 from visrhc._core import CancelToken
-from visrhc.measure import RenderedMeasurement, is_rendered
+from visrhc.camera.rendered import RenderedMeasurement, is_rendered
 from visrhc.result import RunSetup, RunStatus, SimulationResult
 from visrhc.scenario import Scenario
 
@@ -56,7 +56,7 @@ def simulate(
     thread only: runs on other threads stop through a shared ``cancel`` token.
 
     A scenario with ``simulation.measurement = "rendered"`` renders and detects its
-    features each sample (:class:`visrhc.measure.RenderedMeasurement`, which needs the
+    features each sample (:class:`visrhc.camera.rendered.RenderedMeasurement`, which needs the
     ``camera`` extra); ``measure`` replaces that detector with another callable
     ``measure(t, points_cv, truth_px, predicted_px) -> (pixels, found)``. An exception in
     it ends the run with status ``measurement_error`` (the data so far kept).

@@ -13,7 +13,7 @@ from visrhc.mujoco.camera import frame_steps
 
 def frame_and_truth(ms, data, q, renderer, mujoco):
     """The detected corners of every tag and their projections, at joints ``q``."""
-    from visrhc.detect import detect_tags, match_tag
+    from visrhc.camera.detect import detect_tags, match_tag
     from visrhc.mujoco.run import _project
 
     data.qpos[ms.arm.qpos] = q

@@ -1,6 +1,6 @@
 //! The rendered camera's detector as a Python callable (issue 9, item 4): the core's
 //! [`Measure`] trait, implemented by calling `measure(t, points_cv, truth_px,
-//! predicted_px) -> (pixels, found)` once per control sample (`visrhc.measure`
+//! predicted_px) -> (pixels, found)` once per control sample (`visrhc.camera.rendered`
 //! renders and detects there).
 //!
 //! The callback runs with the GIL taken for the call only, so a run without a progress

@@ -30,15 +30,15 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.engine is not None:
         return _engine(args)
     if args.mujoco:
-        from visrhc.mujoco.bench import bench_mujoco
-        from visrhc.mujoco.bench import table as mujoco_table
+        from visrhc.bench.mujoco import bench_mujoco
+        from visrhc.bench.mujoco import table as mujoco_table
 
         r = bench_mujoco(args.scenario or "mujoco_ur5e_tag", repeats=args.repeats)
         print(json.dumps(r, indent=2) if args.json else mujoco_table(r))
         return 0
     if args.campaign is not None:
         raise UserError("--campaign: needs --engine RUNS")
-    from visrhc.bench import run_bench, steady_bench, table
+    from visrhc.bench.timing import run_bench, steady_bench, table
     from visrhc.scenario import Scenario
 
     scenario = Scenario.load(args.scenario) if args.scenario else Scenario.seed()
@@ -57,7 +57,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _rendered(args: argparse.Namespace) -> int:
-    from visrhc.camera.bench import SCENARIOS, bench_rendered, table
+    from visrhc.bench.rendered import SCENARIOS, bench_rendered, table
 
     names = [args.scenario] if args.scenario else list(SCENARIOS)
     try:
@@ -71,7 +71,7 @@ def _rendered(args: argparse.Namespace) -> int:
 def _instructions(args: argparse.Namespace) -> int:
     """``--instructions``: callgrind's counts; with ``--check FILE``, exit 1 when the update's
     count grew by more than 2 % over FILE's."""
-    from visrhc import instructions
+    from visrhc.bench import instructions
     from visrhc.scenario import Scenario
 
     if not args.instructions:
@@ -98,12 +98,12 @@ def _instructions(args: argparse.Namespace) -> int:
 
 
 def _engine(args: argparse.Namespace) -> int:
-    from visrhc.engine_bench import benchmark, summary_line
+    from visrhc.bench.engine import benchmark, summary_line
 
     for name, v in (("--engine", args.engine), ("--workers", args.workers), ("--chunk-size", args.chunk_size)):
         if v is not None and v < 1:
             raise UserError(f"{name}: must be ≥ 1, got {v}")
-    from visrhc.campaign_fields import CampaignError
+    from visrhc.studies.campaign_spec import CampaignError
 
     try:
         r = benchmark(args.engine, args.workers, args.chunk_size or 20, args.campaign or "random_starts")

@@ -1,5 +1,5 @@
 """``visrhc campaign CAMPAIGN --out DIR``: a random-start campaign (issue 11) on Dask, resumable,
-summarized per method with Wilson intervals (see :mod:`visrhc.campaign`, :mod:`visrhc.engine`)."""
+summarized per method with Wilson intervals (see :mod:`visrhc.studies.campaign`, :mod:`visrhc.studies.engine`)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import argparse
 import sys
 
 from visrhc.cli.common import EXIT_CHUNK_FAILED, EXIT_INTERRUPTED, UserError, add_command
-from visrhc.engine import CONNECT_TIMEOUT_S, WORKERS_PER_CORE
-from visrhc.report import command_line, text_table
+from visrhc.studies.engine import CONNECT_TIMEOUT_S, WORKERS_PER_CORE
+from visrhc.tables import command_line, text_table
 
 #: The longest --connect-timeout (s): a scheduler that does not answer within an hour is not there.
 MAX_CONNECT_TIMEOUT_S = 3600.0
@@ -49,8 +49,8 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     holding another study, no scheduler at ADDR); 1 when a chunk raised; 130 on Ctrl-C (finished
     chunks kept).
     """
-    from visrhc.campaign import CampaignError, run_campaign
-    from visrhc.engine import (
+    from visrhc.studies.campaign import CampaignError, run_campaign
+    from visrhc.studies.engine import (
         WORKERS_PER_CORE,
         ChunkFailed,
         EngineError,
@@ -58,7 +58,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         check_scheduler_address,
         max_workers,
     )
-    from visrhc.store import StoreError
+    from visrhc.studies.store import StoreError
 
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers: must be ≥ 1, got {args.workers}")

@@ -13,9 +13,9 @@ import time
 from collections.abc import Callable
 from typing import Any, NoReturn
 
+from visrhc.interrupts import EXIT_INTERRUPTED as EXIT_INTERRUPTED  # the exit code, re-exported
+
 EXIT_USAGE = 2
-#: The exit code of a command stopped by Ctrl-C (128 + SIGINT), as shells report it.
-EXIT_INTERRUPTED = 130
 #: Exit code of a study stopped by a run that raised on a worker (finished work kept where it is kept).
 EXIT_CHUNK_FAILED = 1
 #: The width a command's description is filled to when its help keeps an epilog's layout.

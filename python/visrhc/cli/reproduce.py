@@ -11,12 +11,12 @@ from pathlib import Path
 from visrhc.cli.common import EXIT_INTERRUPTED, add_command, add_out, bounded_int, check_out
 from visrhc.registry import CONTROLLERS, DESIRED, is_ok
 
-#: The choices of ``--figures`` (:data:`visrhc.reproduce.FIGURES`, restated to keep the CLI's import light).
+#: The choices of ``--figures`` (:data:`visrhc.reproduce.comparison.FIGURES`, restated to keep the CLI's import light).
 FIGURES = ("summary", "all")
 
 
 def cmd_moving(out: Path) -> int:
-    from visrhc.moving import reproduce_moving, table
+    from visrhc.reproduce.moving import reproduce_moving, table
 
     comparison = reproduce_moving(out)
     print(table(comparison))
@@ -30,7 +30,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     (The description of ``visrhc reproduce --help`` names the registry's controllers: see
     :func:`register`.)
     """
-    from visrhc.reproduce import ReproductionInterrupted, reproduce_seed, summary_table
+    from visrhc.reproduce.comparison import ReproductionInterrupted, reproduce_seed, summary_table
 
     out = Path(args.out)
     check_out(args)

@@ -9,7 +9,7 @@ from typing import Any
 
 from visrhc.cli.common import EXIT_INTERRUPTED, UserError, add_command, add_out, check_out, progress_bar
 from visrhc.registry import CONTROLLERS, DESIRED, is_ok, status_text
-from visrhc.report import num
+from visrhc.tables import num
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -27,7 +27,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from visrhc.mujoco import is_mujoco_scenario
     from visrhc.scenario import Scenario
     from visrhc.simulate import simulate
-    from visrhc.study import interrupt_options
+    from visrhc.studies.grid import interrupt_options
 
     if is_mujoco_scenario(args.scenario):
         from visrhc.cli.run_mujoco import cmd_run_mujoco
@@ -38,7 +38,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.video_image is not None and args.video is None:
         raise UserError("--video-image: needs --video PATH")
     if args.video is not None:
-        from visrhc.video import VideoError, check_image, check_video_path, default_image
+        from visrhc.figures.video import VideoError, check_image, check_video_path, default_image
 
         try:
             check_video_path(args.video)
@@ -73,7 +73,7 @@ def cmd_run(args: argparse.Namespace) -> int:
               + ("" if args.no_plots else " (without its figures)"), file=sys.stderr)
         return EXIT_INTERRUPTED
     if args.video is not None:
-        from visrhc.video import write_video
+        from visrhc.figures.video import write_video
 
         write_video(result, args.video, fps=args.video_fps, scenario=scenario, image=video_image)
     if not args.quiet:
@@ -100,7 +100,7 @@ def _last_time(result: Any) -> float | None:
 
 def summary(result: Any) -> str:
     """The figures of a run, a line each, for the terminal."""
-    from visrhc.study import solver_timings
+    from visrhc.studies.grid import solver_timings
 
     m = result.metrics
     fov = m.get("fov_violation_fraction")

@@ -1,5 +1,5 @@
 """``visrhc sweep SCENARIO --out DIR --runs N [--vary SPEC ...]``: Monte Carlo variants of a
-scenario, every controller x desired motion, their statistics (see :mod:`visrhc.sweep`)."""
+scenario, every controller x desired motion, their statistics (see :mod:`visrhc.studies.sweep`)."""
 
 from __future__ import annotations
 
@@ -18,9 +18,9 @@ from visrhc.cli.common import (
     check_out,
     progress_count,
 )
-from visrhc.engine import WORKERS_PER_CORE
 from visrhc.registry import CONTROLLERS, DESIRED
-from visrhc.report import command_line
+from visrhc.studies.engine import WORKERS_PER_CORE
+from visrhc.tables import command_line
 
 #: The bounds of sweep's numbers: a sweep's records stay in memory, its threads on one machine.
 MAX_RUNS = 100_000
@@ -53,11 +53,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     statuses; 2 on a user error (bad scenario, bad --vary spec); 130 on Ctrl-C, after writing the
     runs that finished (summary.json says interrupted; queued runs are not run).
     """
-    from visrhc.engine import ChunkFailed, EngineError, check_scheduler_address, max_workers
     from visrhc.files import read_bounded_text
     from visrhc.scenario import Scenario
-    from visrhc.sweep import summary_table, sweep
-    from visrhc.vary import Variation, VariationError, check_variations
+    from visrhc.studies.engine import ChunkFailed, EngineError, check_scheduler_address, max_workers
+    from visrhc.studies.sweep import summary_table, sweep
+    from visrhc.studies.vary import Variation, VariationError, check_variations
 
     if args.jobs > max_workers():
         raise UserError(f"--jobs: at most {max_workers()} ({WORKERS_PER_CORE} per core of this machine), "

@@ -1,1 +1,7 @@
-"""The figures of a run, a comparison and a study, and the processes that draw them."""
+"""Figures of runs (matplotlib, Agg backend: no display needed).
+
+- :mod:`visrhc.figures.runs`: Figs. 4–5, every method on one image plane, per-run and sweep figures.
+- :mod:`visrhc.figures.arm`: the joints against their limits and the 3-D arm view.
+- :mod:`visrhc.figures.video`: the animation of a run (``visrhc run … --video``);
+  :mod:`visrhc.figures.frames`: the camera's images re-rendered from the logged poses for it.
+"""

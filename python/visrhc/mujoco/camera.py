@@ -7,7 +7,7 @@ resolution W × H, the focal length in pixels is ``fx = fy = (H/2) / tan(fovy/2)
 principal point is the image centre: ``W/2, H/2`` where pixel centres sit at half
 integers (OpenGL's and AprilTag's convention), so ``(W − 1)/2, (H − 1)/2`` in OpenCV's
 convention of pixel centres at integers, which :class:`visrhc.Camera` intrinsics and
-:func:`visrhc.detect.detect_tags` use. (Taking W/2 in OpenCV's convention would shift
+:func:`visrhc.camera.detect.detect_tags` use. (Taking W/2 in OpenCV's convention would shift
 every corner by half a pixel.)
 """
 

@@ -44,7 +44,7 @@ for _m in SHIPPED.values():
 #: A model file larger than this is refused before it is parsed.
 MAX_MODEL_BYTES = 4 * 1024 * 1024
 
-# Bits across a tag36h11 texture of visrhc.render.tag_texture: the 8-bit black square in
+# Bits across a tag36h11 texture of visrhc.camera.render.tag_texture: the 8-bit black square in
 # a 2-bit white quiet zone each side.
 _TEXTURE_BITS = 12
 _SQUARE_BITS = 8
@@ -111,13 +111,13 @@ def _quat_of_matrix(r: np.ndarray) -> list[float]:
 
 def add_tags(spec: Any, tags: list[TagBody], g_wo: np.ndarray, px_per_bit: int = 16) -> None:
     """Adds the target as a mocap body ``target`` at ``g_wo`` (world = arm base) carrying
-    one textured plane per tag: the texture of :func:`visrhc.render.tag_texture` (black
+    one textured plane per tag: the texture of :func:`visrhc.camera.render.tag_texture` (black
     square, quiet zone) set as the texture's pixels, whose first row MuJoCo puts at the
     plane's +y edge, the top of the printed face; the plane's x, y, z are the tag frame's
     (x right, y up, z out of the face). The material is emissive, so the tag's white is
     white whatever the lighting."""
     mujoco = import_mujoco()
-    from visrhc.render import tag_texture
+    from visrhc.camera.render import tag_texture
 
     target = spec.worldbody.add_body(
         name="target", mocap=True, pos=g_wo[:3, 3].tolist(), quat=_quat_of_matrix(g_wo[:3, :3])

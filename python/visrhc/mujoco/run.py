@@ -66,7 +66,7 @@ class MujocoScenario:
 
 
 def _pose(table: dict[str, Any]) -> np.ndarray:
-    from visrhc import se3_exp
+    from visrhc._core import se3_exp
 
     g = se3_exp(np.r_[np.zeros(3), np.asarray(table.get("rotation_vector", [0.0, 0.0, 0.0]), dtype=float)])
     g[:3, 3] = table.get("position", [0.0, 0.0, 0.0])
@@ -166,7 +166,7 @@ def load_scenario(
         _set_resolution(spec, cam_name, resolution)
     bare = compile_model(spec)
     arm = ArmModel.check(bare, cam_name, joints, acts, arm_model.dof, robot["model"])
-    from visrhc import se3_log
+    from visrhc._core import se3_log
     from visrhc.mujoco.camera import camera_fields
 
     fields = camera_fields(bare, arm.camera)
@@ -298,8 +298,8 @@ def run(
     ms: MujocoScenario, *, controller: str | None = None, progress: Any = None, between: str = BETWEEN_FRAMES
 ) -> MujocoRun:
     """The closed loop on the MuJoCo plant (module docstring)."""
-    from visrhc import se3_log
-    from visrhc.detect import detect_tags, match_tag
+    from visrhc._core import se3_log
+    from visrhc.camera.detect import detect_tags, match_tag
     from visrhc.mujoco.camera import CameraRenderer, frame_steps
     from visrhc.mujoco.plant import MujocoArmPlant
     from visrhc.servo import ServoLoop

@@ -203,7 +203,7 @@ fn check_tag_faces_camera(
         .map(|p| opencv_point(&g_co0.act(p), depth_sign))
         .collect();
     // The face's normal (first edge reversed × second edge) points away from a viewer
-    // who sees it; `visrhc.render.render_tag` uses the same rule.
+    // who sees it; `visrhc.camera.render.render_tag` uses the same rule.
     let normal = (pc[0] - pc[1]).cross(&(pc[2] - pc[1]));
     let centre = (pc[0] + pc[1] + pc[2] + pc[3]) / 4.0;
     if normal.dot(&centre) > 0.0 {

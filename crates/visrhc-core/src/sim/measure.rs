@@ -6,7 +6,7 @@
 //!   ([`super::plant::Measurement`], with its seeded noise), bitwise the seed's path.
 //! * **Rendered**: at each sample a [`Measure`] draws the target as the camera sees it
 //!   into a sensor image and detects it (in this project the Python renderer and
-//!   detector of `visrhc.render` / `visrhc.detect`, reached through the PyO3 layer; the
+//!   detector of `visrhc.camera.render` / `visrhc.camera.detect`, reached through the PyO3 layer; the
 //!   core stays Python-free). It works in pixels, as a real detector does: it is handed
 //!   the model points in OpenCV's camera frame at the true pose, their true pixels
 //!   (distortion included) and the pixels predicted from the observer's estimate

@@ -1,0 +1,355 @@
+"""Feature detection in the camera's image and matching to the model (issue 9, item 4).
+
+Design note
+-----------
+The measurement of a real camera: the image of :mod:`visrhc.camera.render` (or of a real sensor)
+in, the model points' pixels and a visibility mask out. Nothing here raises on a bad frame:
+a dot or a tag that is not found, or not found unambiguously, is a *lost* measurement
+(``found[i] = False``, its pixel NaN), which the observer treats as not visible.
+
+* **Dots.** Threshold (Otsu's by default, or a fixed level), 8-connected components
+  (``cv2.connectedComponentsWithStats``), then for each component an intensity-weighted
+  centroid over its bounding box grown by 2 px, with the local background (the median of
+  the box's border) subtracted and pixels of other components left out; a blob touching
+  the image border is cut by the sensor and left out (lost). The weighted
+  centroid uses the anti-aliased edge pixels that the binary mask cuts, which is what
+  makes it sub-pixel (a binary centroid is off by up to ~0.1 px on a 3 px dot).
+* **Tracking** (:func:`detect_dots_near`): the same, only in a window around each predicted
+  dot, with a local threshold; a 640 x 480 frame then costs the windows, not the frame.
+* **Matching dots** to model points needs a prediction (the observer's ``f̄`` in pixels):
+  model point ``i`` takes its nearest detection when that one is within ``gate_px``, no
+  other detection is within ``ambiguity`` times that distance (at least 1 px), and no
+  other predicted point claims the same detection; otherwise ``i`` is lost.
+* **Tags.** ``pupil_apriltags.Detector`` (family tag36h11), which returns each tag's id,
+  its 4 corners (counter-clockwise in the image, in a fixed order on the tag;
+  :meth:`visrhc.camera.render.TagTarget.points` lists the model points in that order) and its
+  centre. The AprilTag library puts pixel centres at (0.5, 0.5) (AprilRobotics/apriltag
+  issue 121; our renders show the same +0.5 px), so its coordinates are shifted by -0.5 px
+  into OpenCV's convention. A tag id detected twice is ambiguous and lost.
+"""
+
+from __future__ import annotations
+
+import atexit
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from visrhc.optional import require
+
+__all__ = [
+    "DotDetection",
+    "bench_render_detect",
+    "detect_dots",
+    "detect_dots_near",
+    "detect_tags",
+    "match_dots",
+    "match_tag",
+    "tag_roi",
+]
+
+
+@dataclass(frozen=True)
+class DotDetection:
+    """Detected blobs: ``centroids`` ``(k, 2)`` pixels, ``areas`` ``(k,)`` in pixels above threshold."""
+
+    centroids: np.ndarray
+    areas: np.ndarray
+
+
+def _ring(a: np.ndarray) -> np.ndarray:
+    """The border pixels of a 2-D array."""
+    return np.concatenate([a[0], a[-1], a[1:-1, 0], a[1:-1, -1]])
+
+
+def _median(v: np.ndarray) -> float:
+    """The (upper) median of a small array, without ``np.median``'s overhead."""
+    v = np.sort(v, kind="stable")
+    return float(v[len(v) // 2])
+
+
+def _centroids(img, bw, x_off, y_off, min_area, max_area, cents, areas, background=None) -> None:
+    """Intensity-weighted centroids of the 8-connected components of ``bw`` (``img`` is the
+    image or a crop of it at ``(x_off, y_off)``), appended to ``cents``/``areas`` in image
+    pixels. A blob touching the edge of ``img`` is cut (by the sensor's border or the
+    window's), so its centroid would be biased: it is left out. The background grey level
+    is ``background``, or the median of the free pixels around each blob."""
+    cv2 = require("cv2", "detecting dots")
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(bw, connectivity=8, ltype=cv2.CV_32S)
+    h, w = img.shape
+    for lab in range(1, n):
+        x, y, bw_, bh, area = (int(v) for v in stats[lab])
+        if area < min_area or (max_area is not None and area > max_area):
+            continue
+        if x == 0 or y == 0 or x + bw_ == w or y + bh == h:
+            continue
+        x0, y0 = max(0, x - 2), max(0, y - 2)
+        x1, y1 = min(w, x + bw_ + 2), min(h, y + bh + 2)
+        patch = img[y0:y1, x0:x1].astype(np.float64)
+        lp = labels[y0:y1, x0:x1]
+        if background is None:
+            ring, ring_lab = _ring(patch), _ring(lp)
+            free = ring[ring_lab == 0]
+            bg = _median(free) if free.size else _median(ring)
+        else:
+            bg = background
+        wgt = patch - bg
+        np.clip(wgt, 0.0, None, out=wgt)
+        if n > 2:
+            wgt[(lp != 0) & (lp != lab)] = 0.0
+        s = wgt.sum()
+        if not s > 0:
+            continue
+        cx = wgt.sum(axis=0) @ np.arange(x0, x1, dtype=np.float64)
+        cy = wgt.sum(axis=1) @ np.arange(y0, y1, dtype=np.float64)
+        cents.append((cx / s + x_off, cy / s + y_off))
+        areas.append(area)
+
+
+def _image_arg(image) -> np.ndarray:
+    img = np.asarray(image)
+    if img.ndim != 2 or img.dtype != np.uint8:
+        raise ValueError(f"image: must be a 2-D uint8 array, got {img.dtype} of shape {img.shape}")
+    return img
+
+
+def detect_dots(
+    image: np.ndarray,
+    *,
+    threshold: float | None = None,
+    min_area: int = 2,
+    max_area: int | None = None,
+) -> DotDetection:
+    """Bright blobs of a whole uint8 ``(h, w)`` image with sub-pixel intensity-weighted
+    centroids (acquisition: no prediction needed). Otsu's threshold unless given."""
+    cv2 = require("cv2", "detecting dots")
+    img = _image_arg(image)
+    if threshold is None:
+        _, bw = cv2.threshold(img, 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
+    else:
+        _, bw = cv2.threshold(img, float(threshold), 255, cv2.THRESH_BINARY)
+    cents: list = []
+    areas: list = []
+    _centroids(img, bw, 0, 0, min_area, max_area, cents, areas)
+    return DotDetection(np.array(cents, dtype=float).reshape(-1, 2), np.array(areas, dtype=int))
+
+
+def detect_dots_near(
+    image: np.ndarray,
+    predicted: np.ndarray,
+    *,
+    window_px: int = 24,
+    min_contrast: float = 30.0,
+    min_area: int = 2,
+    max_area: int | None = None,
+) -> DotDetection:
+    """Tracking: the blobs within ``window_px`` of each predicted pixel ``(n, 2)`` (NaN rows
+    skipped), as a servo loop sees its dots with the observer's prediction.
+
+    Each window is thresholded halfway between its border's median (the local background)
+    and its brightest pixel; a window whose contrast is below ``min_contrast`` grey levels
+    holds no dot. A blob cut by a window edge is left out (its centroid would be biased),
+    so ``window_px`` should exceed the gate of :func:`match_dots` by the dot radius. Blobs
+    seen by two overlapping windows are reported once. Work is proportional to the
+    windows' area, not the frame's.
+    """
+    img = _image_arg(image)
+    h, w = img.shape
+    pred = np.asarray(predicted, dtype=float).reshape(-1, 2)
+    cents: list = []
+    areas: list = []
+    for u, v in pred:
+        if not (math.isfinite(u) and math.isfinite(v)):
+            continue
+        x0, x1 = max(0, int(u) - window_px), min(w, int(u) + window_px + 1)
+        y0, y1 = max(0, int(v) - window_px), min(h, int(v) + window_px + 1)
+        if x1 - x0 < 3 or y1 - y0 < 3:
+            continue
+        win = img[y0:y1, x0:x1]
+        bg, peak = _median(_ring(win)), float(win.max())
+        if peak - bg < min_contrast:
+            continue
+        bw = (win > 0.5 * (bg + peak)).view(np.uint8)
+        found: list = []
+        found_areas: list = []
+        _centroids(win, bw, x0, y0, min_area, max_area, found, found_areas, background=bg)
+        for c, a in zip(found, found_areas, strict=True):
+            if all((c[0] - q[0]) ** 2 + (c[1] - q[1]) ** 2 > 0.25 for q in cents):
+                cents.append(c)
+                areas.append(a)
+    return DotDetection(np.array(cents, dtype=float).reshape(-1, 2), np.array(areas, dtype=int))
+
+
+def match_dots(
+    detections: np.ndarray,
+    predicted: np.ndarray,
+    *,
+    expected: np.ndarray | None = None,
+    gate_px: float = 10.0,
+    ambiguity: float = 2.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Assigns detections ``(k, 2)`` to predicted model pixels ``(n, 2)``.
+
+    Returns ``(pixels (n, 2), found (n,))``; a lost point's pixel is NaN. ``expected``
+    (``(n,)`` booleans) skips points predicted off the sensor or behind the camera.
+    """
+    det = np.asarray(detections, dtype=float).reshape(-1, 2)
+    pred = np.asarray(predicted, dtype=float).reshape(-1, 2)
+    n = len(pred)
+    exp = np.ones(n, dtype=bool) if expected is None else np.asarray(expected, dtype=bool).reshape(n)
+    exp &= np.isfinite(pred).all(axis=1)
+    out = np.full((n, 2), np.nan)
+    found = np.zeros(n, dtype=bool)
+    if len(det) == 0 or not exp.any():
+        return out, found
+    dist = np.linalg.norm(pred[:, None, :] - det[None, :, :], axis=2)  # (n, k)
+    dist[~exp] = np.inf
+    best = np.argmin(dist, axis=1)
+    order = np.sort(dist, axis=1)
+    d1 = order[:, 0]
+    d2 = order[:, 1] if det.shape[0] > 1 else np.full(n, np.inf)
+    ok = exp & (d1 <= gate_px) & (d2 >= ambiguity * np.maximum(d1, 1.0))
+    # A detection claimed by two predicted points belongs to neither.
+    for j in set(best[ok].tolist()):
+        claim = ok & (best == j)
+        if claim.sum() > 1:
+            ok &= ~claim
+    out[ok] = det[best[ok]]
+    found[ok] = True
+    return out, found
+
+
+_DETECTORS: dict[tuple, object] = {}
+
+
+def _detector(family: str, quad_decimate: float, nthreads: int):
+    key = (family, quad_decimate, nthreads)
+    if key not in _DETECTORS:
+        apriltags = require("pupil_apriltags", "detecting AprilTags")
+        if not _DETECTORS:
+            atexit.register(_release_detectors)
+        _DETECTORS[key] = apriltags.Detector(
+            families=family, nthreads=nthreads, quad_decimate=quad_decimate, refine_edges=True
+        )
+    return _DETECTORS[key]
+
+
+def _release_detectors() -> None:
+    """Frees the cached detectors in the C library's order: the detector, then its families.
+
+    pupil-apriltags 1.0.4's ``Detector.__del__`` frees the families first, and then
+    ``apriltag_detector_destroy`` reads them again (pupil-labs/apriltags#65, open): a heap
+    corruption that glibc reports at interpreter exit ("corrupted size vs. prev_size").
+    Clearing ``tag_detector_ptr`` makes the library's own ``__del__`` a no-op.
+    """
+    for det in _DETECTORS.values():
+        ptr = getattr(det, "tag_detector_ptr", None)
+        if ptr is None:
+            continue
+        libc = det.libc
+        libc.apriltag_detector_destroy.restype = None
+        libc.apriltag_detector_destroy(ptr)
+        for family, tf in det.tag_families.items():
+            destroy = getattr(libc, f"{family}_destroy")
+            destroy.restype = None
+            destroy(tf)
+        det.tag_detector_ptr = None
+    _DETECTORS.clear()
+
+
+def detect_tags(
+    image: np.ndarray, *, family: str = "tag36h11", quad_decimate: float = 1.0, nthreads: int = 1
+) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    """Every tag in the image: ``(id, corners (4, 2), centre (2,))`` in pixels."""
+    img = np.ascontiguousarray(_image_arg(image))
+    dets = _detector(family, quad_decimate, nthreads).detect(img)
+    # AprilTag's pixel centres are at +0.5: shift into OpenCV's (centres at integers).
+    return [
+        (int(d.tag_id), np.asarray(d.corners, dtype=float) - 0.5, np.asarray(d.center, dtype=float) - 0.5)
+        for d in dets
+    ]
+
+
+#: The region of interest's grid: the detector's 4-pixel threshold tiles on a 2x decimated image.
+_ROI_GRID = 8
+
+
+def tag_roi(predicted_px: np.ndarray, shape: tuple[int, ...], grow: float = 0.25, pad_px: float = 16.0):
+    """``(x0, y0, x1, y1)``: the box of the predicted corners grown by ``grow`` times its
+    larger side and ``pad_px`` (room for the quiet zone and the prediction's error), on the
+    detector's tile grid and cut by the image; None when a prediction is not finite or the box
+    is the whole frame (nothing to save)."""
+    p = np.asarray(predicted_px, dtype=float).reshape(-1, 2)
+    if len(p) == 0 or not np.isfinite(p).all():
+        return None
+    h, w = shape[0], shape[1]
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    m = grow * float((hi - lo).max()) + pad_px
+    g = _ROI_GRID
+    x0, y0 = (max(0, math.floor((v - m) / g) * g) for v in lo)
+    x1, y1 = min(w, math.ceil((hi[0] + m) / g) * g), min(h, math.ceil((hi[1] + m) / g) * g)
+    if x1 - x0 < 2 * g or y1 - y0 < 2 * g or (x0, y0, x1, y1) == (0, 0, w, h):
+        return None
+    return x0, y0, x1, y1
+
+
+def match_tag(detections: list[tuple[int, np.ndarray, np.ndarray]], tag_id: int) -> tuple[np.ndarray, np.ndarray]:
+    """The tag's 4 corners and centre ``(5, 2)`` with a ``found`` mask ``(5,)``: all or nothing.
+
+    Matching is by id and the detector's corner order; a missing or duplicated id is lost.
+    """
+    hits = [d for d in detections if d[0] == tag_id]
+    if len(hits) != 1:
+        return np.full((5, 2), np.nan), np.zeros(5, dtype=bool)
+    _, corners, centre = hits[0]
+    return np.vstack([corners, centre[None, :]]), np.ones(5, dtype=bool)
+
+
+def bench_render_detect(
+    frames: int = 2000,
+    *,
+    width: int = 640,
+    height: int = 480,
+    noise_sigma: float = 0.0,
+    tracking: bool = True,
+    seed: int = 0,
+) -> dict:
+    """Frames per second of render-then-detect-then-match of 4 dots at ``width x height``.
+
+    Each frame draws the 4 dots at fresh random sub-pixel positions, detects them (in
+    windows around the prediction with ``tracking``, else over the whole frame) and
+    matches them to the truth as prediction; returns the rate's p50 and its spread (p10,
+    p90) over blocks of 50 frames, and the largest centroid error seen.
+    """
+    from visrhc.camera.render import DotStyle, Photometry, render_dots
+
+    rng = np.random.default_rng(seed)
+    phot = Photometry(noise_sigma=noise_sigma)
+    style = DotStyle(4.0)
+    block, rates, worst = 50, [], 0.0
+    centres = np.array([[0.3, 0.3], [0.7, 0.3], [0.7, 0.7], [0.3, 0.7]]) * [width, height]
+    for _ in range(max(1, frames // block)):
+        jitter = rng.uniform(-60, 60, size=(block, 4, 2))
+        t0 = time.perf_counter()
+        for b in range(block):
+            truth = centres + jitter[b]
+            img = render_dots(truth, width, height, style=style, photometry=phot, rng=rng)
+            det = detect_dots_near(img, truth) if tracking else detect_dots(img)
+            px, found = match_dots(det.centroids, truth)
+            if found.all():
+                worst = max(worst, float(np.abs(px - truth).max()))
+        rates.append(block / (time.perf_counter() - t0))
+    r = np.array(rates)
+    return {
+        "frames": int(len(rates) * block),
+        "width": width,
+        "height": height,
+        "noise_sigma": noise_sigma,
+        "tracking": tracking,
+        "fps_p50": float(np.median(r)),
+        "fps_p10": float(np.percentile(r, 10)),
+        "fps_p90": float(np.percentile(r, 90)),
+        "max_centroid_error_px": worst if math.isfinite(worst) else None,
+    }

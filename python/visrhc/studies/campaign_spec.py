@@ -1,0 +1,114 @@
+"""Field checks of campaign specs, and the only place campaigns build rotations.
+
+Design note
+-----------
+Block: the checking half of :mod:`visrhc.studies.campaign` (issue 11, item 3), kept apart so that
+module reads as the campaign itself. Every check raises :class:`CampaignError` with a message
+that starts with the field path (``start.roll_max: must be ≤ 3.14159, got 4``), like the
+scenario checks; phase 2 of the architecture issue may fold it into the one field-error type.
+Rotations come from the core's ``se3_exp``/``se3_log`` (twist ``[v; ω]``, translation first),
+so the conventions are those of SPEC.md.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from visrhc._core import se3_exp, se3_log
+
+
+class CampaignError(ValueError):
+    """A campaign spec that cannot run: one line starting with the field path."""
+
+
+def fail(path: str, why: str) -> CampaignError:
+    return CampaignError(f"{path}: {why}")
+
+
+# -- field checks ---------------------------------------------------------------------------------
+
+
+def is_num(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def number(path: str, v: Any, lo: float | None = None, hi: float | None = None, lo_open: bool = False) -> float:
+    if not is_num(v) or not math.isfinite(v):
+        raise fail(path, f"must be a finite number, got {v!r}")
+    v = float(v)
+    if lo is not None and (v < lo or (lo_open and v == lo)):
+        raise fail(path, f"must be {'>' if lo_open else '≥'} {lo:g}, got {v:g}")
+    if hi is not None and v > hi:
+        raise fail(path, f"must be ≤ {hi:g}, got {v:g}")
+    return v
+
+
+def integer(path: str, v: Any, lo: int, hi: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise fail(path, f"must be an integer, got {v!r}")
+    if not lo <= v <= hi:
+        raise fail(path, f"must be an integer in [{lo}, {hi}], got {v}")
+    return v
+
+
+#: The fixed-length array fields the reader has read, ``{path: length}``: :func:`fixed`
+#: enters every field it reads, so the property test finds the campaign schema's arrays by
+#: reading a full spec once (tests/test_fuzz_scenario.py), not from a list kept beside it.
+ARRAY_FIELDS: dict[str, int] = {}
+
+
+def fixed(path: str, v: Any, n: int) -> list[float]:
+    """The one reader of a campaign spec's fixed-length arrays (the core's ``Fixed<N>``):
+    exactly ``n`` finite numbers; a bool, a string, NaN or ±inf is refused at its index."""
+    ARRAY_FIELDS[path] = n
+    if not isinstance(v, list | tuple):
+        raise fail(path, f"must be a list of exactly {n} numbers, got {v!r}")
+    if len(v) != n:
+        extra = " (extra entries are not ignored)" if len(v) > n else ""
+        raise fail(path, f"must have exactly {n} numbers, got {len(v)}{extra}")
+    return [number(f"{path}[{k}]", x) for k, x in enumerate(v)]
+
+
+def vec3(path: str, v: Any) -> list[float]:
+    return fixed(path, v, 3)
+
+
+def table(path: str, v: Any, allowed: Sequence[str]) -> dict[str, Any]:
+    if not isinstance(v, Mapping):
+        raise fail(path, f"must be a table, got {v!r}")
+    for k in v:
+        if k not in allowed:
+            where = f"{path}.{k}" if path else str(k)
+            raise fail(where, f"unknown field; expected one of {', '.join(allowed)}")
+    return dict(v)
+
+
+def choices(path: str, v: Any, allowed: Sequence[str]) -> tuple[str, ...]:
+    if isinstance(v, str):
+        v = [v]
+    if not isinstance(v, list | tuple) or not v:
+        raise fail(path, f"must be a non-empty array out of {', '.join(allowed)}, got {v!r}")
+    for x in v:
+        if x not in allowed:
+            raise fail(path, f"{x!r} is not one of {', '.join(allowed)}")
+    if len(set(v)) != len(v):
+        raise fail(path, f"lists a value twice: {list(v)}")
+    return tuple(v)
+
+
+def rotation(rv: Sequence[float]) -> np.ndarray:
+    return np.asarray(se3_exp(np.array([0.0, 0.0, 0.0, *map(float, rv)])))[:3, :3]
+
+
+def rotation_vector(r: np.ndarray) -> np.ndarray:
+    g = np.eye(4)
+    g[:3, :3] = r
+    return np.asarray(se3_log(g))[3:]
+
+
+def angle(r: np.ndarray) -> float:
+    return float(math.acos(max(-1.0, min(1.0, (np.trace(r) - 1.0) / 2.0))))

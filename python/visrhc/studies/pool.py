@@ -1,0 +1,126 @@
+"""Worker processes for the reproduction: its simulations and its figures, on every core.
+
+Design note
+-----------
+* **Tasks.** A simulation, a figure (or the figures of one run) or one run's data files.
+* **Processes, spawned.** Each worker is a fresh interpreter (the ``spawn`` context): no lock
+  or thread of the parent is copied into it, and it imports only what it draws or runs. A
+  simulation travels as plain data (the scenario as a dict, controller, desired motion; back:
+  the core's raw result, :func:`visrhc.studies.grid.grid_chunk`), a figure as the arrays and metrics
+  of its runs with their scenario as a dict, from which the worker rebuilds the
+  :class:`visrhc.result.RunSetup` (the core's camera does not pickle).
+* **Deterministic.** A run's numbers do not depend on the process it ran in, and matplotlib's
+  Agg backend draws the same pixels for the same data, so the files do not depend on the
+  number of workers; each task returns its outputs, and the parent collects them in the
+  order it submitted them.
+* **Ctrl-C.** The workers ignore SIGINT (the terminal sends it to the whole process group):
+  the parent alone decides. It cancels the tasks not started, terminates the workers it
+  started (by their process ids) and keeps what finished.
+* **One BLAS/OpenCV thread per worker**: the workers already fill the cores.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import time
+from concurrent.futures import Future, ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+__all__ = ["FigurePool", "draw", "payload"]
+
+
+def _init_worker() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    try:
+        import cv2
+
+        cv2.setNumThreads(1)
+    except ImportError:  # the core runs need no OpenCV
+        pass
+
+
+class FigurePool:
+    """A pool of ``workers`` spawned processes (a context manager); :meth:`stop` ends them."""
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self.executor = ProcessPoolExecutor(
+            max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker
+        )
+
+    def submit(self, fn: Any, *args: Any) -> Future:
+        return self.executor.submit(fn, *args)
+
+    def stop(self) -> None:
+        """Cancels the tasks not started and terminates the workers (Ctrl-C in the parent)."""
+        procs = list((getattr(self.executor, "_processes", None) or {}).values())
+        self.executor.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+        for p in procs:
+            p.join(timeout=2)
+
+    def __enter__(self) -> FigurePool:
+        return self
+
+    def __exit__(self, kind: Any, *_: Any) -> None:
+        if kind is None:
+            self.executor.shutdown(wait=True)
+        else:
+            self.stop()
+
+
+def payload(result: Any, scenario: Any) -> tuple[dict[str, Any], dict[str, Any], Any, dict[str, Any] | None]:
+    """What a worker needs of a run to draw it: metrics, arrays, timings and its scenario (a dict)."""
+    return (result.metrics, result.arrays, result.timings, scenario.to_dict() if result.setup is not None else None)
+
+
+def _result(p: tuple) -> Any:
+    from visrhc.result import RunSetup, SimulationResult
+    from visrhc.scenario import Scenario
+
+    metrics, arrays, timings, scenario = p
+    setup = RunSetup.of(Scenario.from_dict(scenario)) if scenario is not None else None
+    return SimulationResult(metrics, arrays, setup, timings)
+
+
+def draw(kind: str, out: str, runs: list[tuple], options: dict[str, Any]) -> tuple[list[str], float]:
+    """Draws one task's figures (or writes its files) into ``out``; returns the names of the
+    files written and how long it took (s).
+
+    ``kind``: ``"comparison"`` (Figs. 4–5 of two runs, :func:`visrhc.figures.runs.save_comparison_figures`),
+    ``"methods"`` (every run on one image plane), ``"run"`` (one run's own figures) or ``"data"``
+    (one run's ``metrics.json``, ``timings.json`` and ``trajectory.npz``)."""
+    t0 = time.perf_counter()
+    names = _draw(kind, out, runs, options)
+    return names, time.perf_counter() - t0
+
+
+def _draw(kind: str, out: str, runs: list[tuple], options: dict[str, Any]) -> list[str]:
+    import warnings
+
+    import numpy as np
+
+    from visrhc.figures import runs as plots
+
+    results = [_result(p) for p in runs]
+    where = Path(out)
+    if kind == "comparison":
+        paths = plots.save_comparison_figures(results[0], results[1], where, **options)
+        return [p.name for p in paths]
+    if kind == "methods":
+        return [plots.methods_figure(dict(zip(options["keys"], results, strict=True)), where / "methods.png").name]
+    if kind == "run":
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            plots.save_run_figures(results[0], where)
+        return sorted(p.name for p in where.glob("*.png"))
+    if kind == "data":
+        results[0].write_files(where, figures=False)
+        return sorted(p.name for p in where.iterdir() if p.suffix != ".png")
+    raise ValueError(f"kind: must be comparison, methods, run or data, got {kind!r}")
