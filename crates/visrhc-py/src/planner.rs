@@ -52,6 +52,9 @@ fn plan_path<'py>(
     status.set_item("always_in_view", st.always_in_view)?;
     status.set_item("min_margin", st.min_margin)?;
     status.set_item("stalled", st.stalled.is_some())?;
+    status.set_item("escapes", st.escapes)?;
+    status.set_item("escaping", st.escaping)?;
+    status.set_item("held", st.refusing)?;
     status.set_item("stall_time_s", st.stalled.map(|s| s.0))?;
     status.set_item("stall_phi", st.stalled.map(|s| s.1))?;
     status.set_item("converged_time_s", st.converged)?;

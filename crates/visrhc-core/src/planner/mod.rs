@@ -47,6 +47,7 @@
 // `!(x > 0.0)` is used on purpose throughout: it rejects NaN, `x <= 0.0` would not.
 
 mod desired;
+pub mod escape;
 mod monitors;
 pub mod navigation;
 mod settings;
@@ -63,6 +64,8 @@ use crate::control::limits::TwistLimits;
 use crate::error::FieldError;
 use crate::lie::{Pose, Twist};
 use crate::linalg::{is_rotation, pinv_sym6_apply};
+
+use escape::{Escape, Search, VIA_REACHED};
 
 /// The navigation-function path planner of Sec. V: `g_cd(t)` and `V_cd(t)` (eq. 34).
 #[derive(Clone, Debug)]
@@ -86,6 +89,12 @@ pub struct NavigationPlanner {
     /// `s ≡ 1`).
     window_flow: f64,
     status: PlannerStatus,
+    /// The escape from spurious minima ([`escape`]): the via-goal potential, the search.
+    escape: Escape,
+    /// A lookahead search for a via-goal is in progress (`g_cd` held meanwhile).
+    searching: bool,
+    /// The stall the present search started from, restored if every try fails.
+    stall_record: Option<(f64, f64)>,
 }
 
 fn check_pose(field: &'static str, g: &Pose) -> Result<(), FieldError> {
@@ -167,6 +176,7 @@ impl NavigationPlanner {
                 ),
             ));
         }
+        let escape = Escape::new(&nav, m, settings.escape_seed);
         let mut planner = Self {
             model,
             nav,
@@ -197,7 +207,13 @@ impl NavigationPlanner {
                 fault: None,
                 time_scale: 1.0,
                 time_scale_min: None,
+                escapes: 0,
+                escaping: false,
+                refusing: false,
             },
+            escape,
+            searching: false,
+            stall_record: None,
         };
         let ev = planner.admissible(&g_cd0).map_err(|fault| {
             FieldError::new(
@@ -257,8 +273,12 @@ impl NavigationPlanner {
         self.status.steps += 1;
         // The step is taken with V_cd = s V_cd of the last commit: τ advances by s dt.
         self.window_flow += self.status.time_scale * dt;
-        if self.status.fault.is_some() {
+        if self.status.refusing {
             self.status.refused_steps += 1;
+        }
+        if self.searching {
+            self.search_step();
+            return;
         }
         if self.holding() {
             return;
@@ -283,7 +303,10 @@ impl NavigationPlanner {
                 self.commit(ev);
             }
             Err(fault) => {
-                self.status.fault = Some((self.status.t, fault));
+                if self.status.fault.is_none() {
+                    self.status.fault = Some((self.status.t, fault));
+                }
+                self.status.refusing = true;
                 self.status.refused_steps += 1;
                 self.v_cd = Twist::zeros();
                 // Restore f_cd, ∇ϕ at the held g_cd (admissible when it was committed).
@@ -291,11 +314,86 @@ impl NavigationPlanner {
                 let _ = self.admissible(&g);
             }
         }
+        self.after_step(dt);
     }
 
-    /// Is `g_cd` held (after a stall or a rejected step)?
+    /// Is `g_cd` held (after a stall or a rejected step, or while an escape is searched)?
     pub fn holding(&self) -> bool {
-        self.status.stalled.is_some() || self.status.fault.is_some()
+        self.searching || self.status.stalled.is_some() || self.status.refusing
+    }
+
+    /// After a sample: end a via leg that has arrived, or start a search for a via-goal
+    /// when the planner has just stalled or refused a step and tries remain ([`escape`]).
+    fn after_step(&mut self, dt: f64) {
+        if !(self.status.stalled.is_some() || self.status.refusing) {
+            if self.status.escaping && self.status.phi <= VIA_REACHED {
+                self.switch_potential(false);
+            }
+            return;
+        }
+        if self.escape.tried >= self.settings.escape_tries {
+            return;
+        }
+        if self.status.escaping {
+            std::mem::swap(&mut self.nav, &mut self.escape.via);
+            self.status.escaping = false;
+            let g = self.g_cd;
+            let _ = self.admissible(&g);
+        }
+        self.stall_record = self.status.stalled.take();
+        self.searching = true;
+        self.v_cd = Twist::zeros();
+        self.escape.begin(self.g_cd, dt);
+    }
+
+    /// One slice of the via-goal search (at most [`escape::STEPS_PER_UPDATE`] lookahead
+    /// steps), and the switch to the via potential when a candidate has passed.
+    fn search_step(&mut self) {
+        match self
+            .escape
+            .search(&self.model, &self.nav, &self.settings, &self.g_cdf)
+        {
+            Search::Pending => {}
+            Search::Exhausted => {
+                self.searching = false;
+                self.status.stalled = self.stall_record.take();
+            }
+            Search::Found => {
+                self.searching = false;
+                self.switch_potential(true);
+            }
+        }
+    }
+
+    /// Swaps to the via potential (`to_via`) or back to `ϕ`, and restarts `V_cd` and the
+    /// monitors on it at the present `g_cd` (in `D`: it was committed). `ϕ` is not
+    /// monotone across the switch ([`escape`]), so the monotonicity monitor says so.
+    fn switch_potential(&mut self, to_via: bool) {
+        std::mem::swap(&mut self.nav, &mut self.escape.via);
+        self.status.escaping = to_via;
+        self.status.phi_monotone = false;
+        if to_via {
+            self.status.escapes += 1;
+        }
+        let g = self.g_cd;
+        match self.admissible(&g) {
+            Ok(ev) => {
+                self.status.refusing = false;
+                self.stall_record = None;
+                self.status.phi = ev.phi;
+                self.status.window_start = (self.status.t, ev.phi);
+                self.window_flow = 0.0;
+                self.commit(ev);
+            }
+            Err(fault) => {
+                // Unreachable in exact arithmetic (the held f_cd is in D): hold.
+                if self.status.fault.is_none() {
+                    self.status.fault = Some((self.status.t, fault));
+                }
+                self.status.refusing = true;
+                self.v_cd = Twist::zeros();
+            }
+        }
     }
 
     /// `f(g)` and `∇ϕ(f(g))` into the buffers, and `ϕ`, if `f(g)` is strictly inside `D`.
@@ -355,7 +453,7 @@ impl NavigationPlanner {
             1.0
         };
         if ev.phi <= self.settings.stall_phi_goal {
-            if st.stalled.is_none() && st.converged.is_none() {
+            if st.stalled.is_none() && st.converged.is_none() && !st.escaping {
                 st.converged = Some(t);
             }
         } else {

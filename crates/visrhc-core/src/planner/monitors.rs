@@ -101,4 +101,10 @@ pub struct PlannerStatus {
     pub time_scale: f64,
     /// The smallest `s` so far; `None` when the planner is not scaled to bounds.
     pub time_scale_min: Option<f64>,
+    /// Via-goals followed so far (the escape from spurious minima, `planner::escape`).
+    pub escapes: usize,
+    /// `V_cd` descends the via-goal potential `ϕ_v` at present (`phi` is `ϕ_v` then).
+    pub escaping: bool,
+    /// A step was refused and `g_cd` is held since (until an escape is found).
+    pub refusing: bool,
 }

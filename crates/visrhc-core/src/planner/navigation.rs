@@ -296,6 +296,27 @@ impl NavigationFunction {
         Ok(nav)
     }
 
+    /// Re-targets `ϕ` to the goal image `goal` in place (the escape's via-goal potential),
+    /// without allocating. Returns `false` and leaves `ϕ` unchanged when `goal` has the
+    /// wrong length or a coordinate is not strictly inside `D`.
+    pub fn set_goal(&mut self, goal: &[Vector2<f64>]) -> bool {
+        if 2 * goal.len() != self.eta_goal.len() {
+            return false;
+        }
+        let n = self.eta_goal.len();
+        let inside = (0..n).all(|j| {
+            let v = goal[j / 2][j % 2];
+            let a = self.eta(j, v).abs();
+            v.is_finite() && a < 1.0 && 1.0 - self.powers.even(a) > 0.0
+        });
+        if inside {
+            for j in 0..n {
+                self.eta_goal[j] = self.eta(j, goal[j / 2][j % 2]);
+            }
+        }
+        inside
+    }
+
     /// The number of features `m`.
     pub fn features(&self) -> usize {
         self.eta_goal.len() / 2

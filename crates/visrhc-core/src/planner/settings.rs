@@ -44,6 +44,13 @@ pub struct NavigationSettings {
     /// `ϕ` is above its goal is ≈ 0.05 (see the tests), and ϕ falls exponentially near the
     /// goal, so only a planner that has all but stopped falls below it.
     pub stall_min_decrease: f64,
+    /// Via-goal candidates the escape from a spurious minimum may try over a run
+    /// (`planner::escape`); 0 turns the escape off (the planner then holds `g_cd` at a
+    /// stall). Default 16. The escape acts only once a stall or a refused step holds
+    /// `g_cd`, so a run that never stalls is the same with any value.
+    pub escape_tries: usize,
+    /// Seed of the escape's candidate draws (deterministic). Default 0.
+    pub escape_seed: u64,
 }
 
 impl Default for NavigationSettings {
@@ -57,6 +64,8 @@ impl Default for NavigationSettings {
             monotone_tol: 1e-12,
             stall_window_s: 0.5,
             stall_min_decrease: 1e-3,
+            escape_tries: 16,
+            escape_seed: 0,
         }
     }
 }
@@ -113,6 +122,15 @@ impl NavigationSettings {
             return Err(FieldError::new(
                 "planner.stall_min_decrease",
                 format!("must be in [0, 1), got {}", num(self.stall_min_decrease)),
+            ));
+        }
+        if self.escape_tries > 1000 {
+            return Err(FieldError::new(
+                "planner.escape_tries",
+                format!(
+                    "must be between 0 (off) and 1000, got {}",
+                    self.escape_tries
+                ),
             ));
         }
         Ok(())

@@ -170,6 +170,8 @@ pub(super) fn navigation_settings(
         monotone_tol: p.monotone_tol.unwrap_or(d.monotone_tol),
         stall_window_s: p.stall_window_s.unwrap_or(d.stall_window_s),
         stall_min_decrease: p.stall_min_decrease.unwrap_or(d.stall_min_decrease),
+        escape_tries: p.escape_tries.unwrap_or(d.escape_tries),
+        escape_seed: p.escape_seed.unwrap_or(d.escape_seed),
     };
     s.validate(m)?;
     Ok(s)

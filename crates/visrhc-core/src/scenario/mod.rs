@@ -622,6 +622,8 @@ impl Scenario {
         ] {
             planner[key] = json!(value);
         }
+        planner["escape_tries"] = json!(n.escape_tries);
+        planner["escape_seed"] = json!(n.escape_seed);
         if planner["K_s"].is_null() {
             let k = n.k_s.clone().unwrap_or_else(|| {
                 nalgebra::DMatrix::identity(2 * self.num_points(), 2 * self.num_points())

@@ -407,6 +407,10 @@ pub struct PlannerSpec {
     pub stall_window_s: Option<f64>,
     /// Stall detector: the share of itself ϕ must fall by every window.
     pub stall_min_decrease: Option<f64>,
+    /// Escape from a spurious minimum: via-goal candidates tried over a run (0: off).
+    pub escape_tries: Option<usize>,
+    /// Escape from a spurious minimum: the seed of its candidate draws.
+    pub escape_seed: Option<u64>,
 }
 
 /// A rigid transform as a translation and a rotation vector `ξθ`.

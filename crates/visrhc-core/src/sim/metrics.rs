@@ -170,6 +170,10 @@ pub struct PlannerMetrics {
     pub final_phi: f64,
     pub phi_monotone: bool,
     pub desired_always_in_view: bool,
+    /// Via-goals the planner followed to escape spurious minima (`planner::escape`).
+    pub escapes: usize,
+    /// A refused step still held `g_cd` at the end (no escape found).
+    pub held: bool,
     /// The smallest time scaling `s` of `V_cd` to the `[limits]` (`planner`, "Time
     /// scaling"); absent without `[limits]`.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -497,7 +501,7 @@ impl MetricsAccumulator {
         });
         // A run that reached its end is `ok` only if nothing held it short of the goal.
         let (status, status_detail) = match (status, &planner) {
-            (RunStatus::Ok, Some(p)) if p.first_refusal_time_s.is_some() => (
+            (RunStatus::Ok, Some(p)) if p.held && p.first_refusal_time_s.is_some() => (
                 RunStatus::PlannerHeld,
                 format!(
                     "the planner refused a step at t = {:.4} s ({}) and held the desired pose since",

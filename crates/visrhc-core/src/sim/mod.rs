@@ -77,6 +77,8 @@ fn planner_metrics(d: &DesiredMotion) -> Option<PlannerMetrics> {
         final_phi: st.phi,
         phi_monotone: st.phi_monotone,
         desired_always_in_view: st.always_in_view,
+        escapes: st.escapes,
+        held: st.refusing,
         time_scale_min: st.time_scale_min,
     })
 }
