@@ -50,8 +50,9 @@ def test_convergence_uses_the_angle_of_the_rotation_error(seed) -> None:
 
 # -- 3. a planner that holds or stops is not ok --------------------------------------------
 def test_a_refused_planner_step_is_reported_and_the_run_is_not_ok(seed) -> None:
+    # The escape off: this checks the monitor that hands the planner to it.
     sc = short(seed, **{"target.points": SQUARE, "goal.rotation_vector": [0, 0, math.pi],
-                        "goal.position": [0.2, 0.2, -1.35]})
+                        "goal.position": [0.2, 0.2, -1.35], "planner.escape_tries": 0})
     m = visrhc.simulate(sc, controller="passivity", desired="navigation").metrics
     assert m["status"] == "planner_held", m["status_detail"]
     p = m["planner"]
@@ -62,7 +63,7 @@ def test_a_refused_planner_step_is_reported_and_the_run_is_not_ok(seed) -> None:
 
 def test_phi_that_stops_falling_is_a_stall_within_a_second(seed) -> None:
     # k_cd so small that ϕ hardly moves: the cosine test cannot see it (∇ϕ is in range).
-    sc = short(seed, **{"planner.k_cd": 1e-12})
+    sc = short(seed, **{"planner.k_cd": 1e-12, "planner.escape_tries": 0})
     m = visrhc.simulate(sc, controller="passivity", desired="navigation").metrics
     assert m["status"] == "planner_stalled", m["status_detail"]
     p = m["planner"]
@@ -89,7 +90,8 @@ def test_rank_deficient_points_are_rejected_with_the_reason(seed, points) -> Non
 def test_many_points_warn_that_the_planner_will_barely_move(seed) -> None:
     rng = np.random.default_rng(0)
     pts = np.c_[rng.uniform(-0.1, 0.1, (1000, 2)), rng.uniform(-0.05, 0.05, 1000)]
-    sc = short(seed, **{"target.points": pts.tolist(), "simulation.log_every": 50})
+    sc = short(seed, **{"target.points": pts.tolist(), "simulation.log_every": 50,
+                        "planner.escape_tries": 0})
     assert any("planner will barely move" in w for w in sc.warnings), sc.warnings
     m = visrhc.simulate(sc, controller="passivity", desired="navigation").metrics
     assert any("planner will barely move" in w for w in m["warnings"])

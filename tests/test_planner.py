@@ -48,7 +48,7 @@ def test_stall_is_reported_where_gradient_is_in_null_space_of_jacobian_transpose
     assert np.linalg.norm(jl.T @ grad) < 1e-9 * np.linalg.norm(jl) * np.linalg.norm(grad)
     assert np.linalg.norm(grad) > 0.0
 
-    stalled = seed.with_overrides({"planner.K_s": k})
+    stalled = seed.with_overrides({"planner.K_s": k, "planner.escape_tries": 0})
     r = visrhc.simulate(stalled, controller="passivity", desired="navigation")
     m = r.metrics
     assert m["status"] == "planner_stalled", m["status_detail"]

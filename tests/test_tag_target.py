@@ -39,14 +39,21 @@ def test_two_rendered_tags_converge_like_their_exact_corners():
     assert rendered["min_fov_margin"] > 0.0
 
 
-def test_one_flat_tag_stalls_whatever_the_measurement():
-    # Why seed_tag has two tags: four coplanar corners leave the navigation function a spurious
-    # minimum on this path; the exact measurement stalls as the rendered one does (README).
+def test_one_flat_tag_stalls_without_the_escape_and_converges_with_it():
+    # Four coplanar corners leave the navigation function a spurious minimum on this path:
+    # with the escape off the planner holds there; with it, a via-goal takes it to the goal.
     flat = visrhc.Scenario.load("scenarios/seed_tag_flat.toml")
     d = flat.to_dict()
     del d["simulation"]["measurement"], d["target"]["texture"], d["target"]["tag_id"], d["render"]
-    m = visrhc.simulate(visrhc.Scenario.from_dict(d)).metrics
-    assert m["status"] == "planner_stalled" and m["final_position_error_m"] > 0.01
+    exact = visrhc.Scenario.from_dict(d)
+    held = visrhc.simulate(exact.with_overrides({"planner.escape_tries": 0})).metrics
+    assert held["status"] == "planner_stalled" and held["final_position_error_m"] > 0.01
+    m = visrhc.simulate(exact).metrics
+    assert m["status"] == "ok" and m["convergence_time_s"] is not None, m["status_detail"]
+    assert m["final_position_error_m"] < 1e-3 and m["final_rotation_error_rad"] < 1e-3
+    assert m["fov_violation_fraction"] == 0.0
+    p = m["planner"]
+    assert p["escapes"] >= 1 and p["desired_always_in_view"] and not p["stalled"]
 
 
 def test_the_exact_variant_is_the_same_target_measured_exactly():

@@ -21,7 +21,7 @@
 //! goal; the next ones a point `λ ~ U(0.2, 0.9)` along it, perturbed on the left by a
 //! twist with translation `~ N(0, (σ_p z̄)²)` (`z̄` the mean depth there) and rotation
 //! `~ N(0, σ_R²)`. At most `escape_tries` candidates are tried over a run; the lookahead
-//! runs at most [`STEPS_PER_UPDATE`] flow steps per control update, holding `g_cd`
+//! runs at most `⌊FEATURES_PER_UPDATE/m⌋` flow steps per control update, holding `g_cd`
 //! meanwhile, so no update takes more than that bounded work. Nothing here allocates.
 
 use nalgebra::Vector2;
@@ -35,11 +35,12 @@ use super::NavigationSettings;
 
 /// `ϕ_v` at or below which the via-goal counts as reached.
 pub const VIA_REACHED: f64 = 1e-4;
-/// Lookahead flow steps per control update.
-pub const STEPS_PER_UPDATE: usize = 400;
+/// Feature evaluations the lookahead may spend per control update: `⌊1600/m⌋` flow
+/// steps (at least one) for `m` features, 400 for the seed's four points.
+pub const FEATURES_PER_UPDATE: usize = 1600;
 /// Flow time allowed to the via leg and to the leg to the goal in the lookahead (s).
-const VIA_LEG_S: f64 = 4.0;
-const GOAL_LEG_S: f64 = 8.0;
+const VIA_LEG_S: f64 = 2.5;
+const GOAL_LEG_S: f64 = 4.0;
 /// Smallest image margin of a via-goal (share of the image size).
 const VIA_MARGIN: f64 = 0.05;
 /// Spread of the perturbations of a candidate: translation per unit depth, rotation (rad).
@@ -206,7 +207,7 @@ impl Escape {
         false
     }
 
-    /// Runs at most [`STEPS_PER_UPDATE`] lookahead steps of the present candidate (drawing
+    /// Runs at most `⌊FEATURES_PER_UPDATE/m⌋` lookahead steps of the present candidate (drawing
     /// a new one when none is in progress). `nav` is the original `ϕ`.
     pub fn search(
         &mut self,
@@ -218,7 +219,7 @@ impl Escape {
         let k = settings.k_cd;
         let via_steps = (VIA_LEG_S / self.dt).ceil() as usize;
         let goal_steps = (GOAL_LEG_S / self.dt).ceil() as usize;
-        let mut budget = STEPS_PER_UPDATE;
+        let mut budget = (FEATURES_PER_UPDATE / model.points.len().max(1)).max(1);
         while budget > 0 {
             let Some(mut look) = self.look else {
                 if self.tried >= settings.escape_tries {

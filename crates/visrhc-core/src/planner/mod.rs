@@ -346,7 +346,7 @@ impl NavigationPlanner {
         self.escape.begin(self.g_cd, dt);
     }
 
-    /// One slice of the via-goal search (at most [`escape::STEPS_PER_UPDATE`] lookahead
+    /// One slice of the via-goal search (at most `⌊escape::FEATURES_PER_UPDATE/m⌋` lookahead
     /// steps), and the switch to the via potential when a candidate has passed.
     fn search_step(&mut self) {
         match self

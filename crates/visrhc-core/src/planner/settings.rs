@@ -64,7 +64,7 @@ impl Default for NavigationSettings {
             monotone_tol: 1e-12,
             stall_window_s: 0.5,
             stall_min_decrease: 1e-3,
-            escape_tries: 16,
+            escape_tries: 64,
             escape_seed: 0,
         }
     }
