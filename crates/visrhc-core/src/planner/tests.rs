@@ -230,7 +230,11 @@ fn escape_to_infinite_depth_is_caught_not_reported_as_convergence() {
         model(seed_camera(), pts, &g0),
         gf,
         g0,
-        NavigationSettings::default(),
+        // The escape off: this checks the refusal that hands the planner to it.
+        NavigationSettings {
+            escape_tries: 0,
+            ..NavigationSettings::default()
+        },
         6.0,
         0.002,
     )
