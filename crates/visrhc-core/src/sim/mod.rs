@@ -87,6 +87,8 @@ fn planner_metrics(d: &DesiredMotion, last: Option<&LastSample>) -> Option<Plann
         final_phi: last.map_or(st.phi, |l| l.nav_phi),
         phi_monotone: st.phi_monotone,
         desired_always_in_view: st.always_in_view,
+        escapes: st.escapes,
+        held: st.refusing,
         time_scale_min: st.time_scale_min,
     })
 }
