@@ -11,7 +11,7 @@ import pytest
 
 import visrhc
 from visrhc import _core
-from visrhc.campaign import CampaignSpec
+from visrhc.studies.campaign import CampaignSpec
 
 #: The starts of ``random_starts`` whose navigation flow, without the escape, runs off to
 #: infinite depth until a ZOH step would raise ϕ and the planner holds g_cd.
