@@ -22,7 +22,11 @@ the paper's controller with the planner and every controller against the constan
   (:mod:`visrhc.reproduce_arm`): ``comparison.json``'s ``arm_runs``, a table in
   ``report.md`` and ``ur5e_seed_<controller>_<desired>/`` with the joints and 3-D arm figures;
 - on the shipped seed, the AprilTag rows of ``seed_tag.toml`` (:mod:`visrhc.reproduce_tag`):
-  ``rhc/navigation@tag``, ``rhc/navigation@tag_exact``, ``rhc/constant@tag``.
+  ``rhc/navigation@tag``, ``rhc/navigation@tag_exact``, ``rhc/constant@tag``;
+- on the shipped seed, the rows of the seed task on the MuJoCo UR5e with its camera's
+  rendered frames at 30 Hz (:mod:`visrhc.mujoco.reproduce`): ``comparison.json``'s
+  ``mujoco_runs``, a table and ``mujoco_image.png``, ``mujoco_errors.png`` in ``report.md``,
+  or the one-line reason they were left out (no ``mujoco`` or camera extra, no EGL).
 
 Figs. 4–5 compare the rhc runs (the paper's setting); the passivity pair gets its own
 ``fig4_passivity.png`` and ``fig5_passivity.png``.
@@ -351,6 +355,9 @@ def report_markdown(comparison: dict[str, Any]) -> str:
                   "plane; circles: f(0), crosses: the last sample.", "",
                   f"![every method]({comparison['methods_figure']})", ""]
     lines += arm_section(comparison)
+    from visrhc.mujoco.reproduce import mujoco_section
+
+    lines += mujoco_section(comparison)
     for c, figs in comparison["figures"].items():
         lines += [
             f"## Figures ({c})",
@@ -397,12 +404,15 @@ def reproduce_seed(
     force: bool = False,
     arm: bool | None = None,
     tags: bool = True,
+    mujoco: bool | str | Path | None = None,
 ) -> dict[str, Any]:
     """Runs the comparison on ``scenario`` (default: ``scenarios/seed.toml``), writes every
     file of the module docstring into ``out_dir`` and returns the content of
     ``comparison.json`` (with ``total_compute_time_s``). ``arm`` adds the rows of the seed
     task on a UR5e (default: only for the shipped seed, ``scenario`` None); ``tags=False`` leaves out
-    the AprilTag rows (:mod:`visrhc.reproduce_tag`). ``jobs`` > 1 runs the four
+    the AprilTag rows (:mod:`visrhc.reproduce_tag`). ``mujoco`` adds the MuJoCo rows
+    (:mod:`visrhc.mujoco.reproduce`; default: only for the shipped seed; a path or name runs
+    that MuJoCo scenario instead of ``mujoco_ur5e_tag``). ``jobs`` > 1 runs the four
     simulations on a Dask LocalCluster of that many worker processes (:func:`visrhc.study.run_grid`;
     the files but the wall-clock figures do not depend on it).
     The files are written all at once (:mod:`visrhc.outdir`): earlier results in ``out_dir``
@@ -418,23 +428,37 @@ def reproduce_seed(
     tagged = tag_cells(None if scenario is None else sc) if tags else []
     # The shipped seed's tag rows need the camera extra; without it the report says so.
     tags_left_out = missing_extra() if tags and scenario is None else None
+    from visrhc.mujoco import reproduce as mj
+
+    mj_ref = (mj.MUJOCO_SCENARIO if scenario is None else None) if mujoco is None else (
+        mj.MUJOCO_SCENARIO if mujoco is True else mujoco or None)
+    mj_left_out = mj.missing_reason() if mj_ref else None
     runs = run_comparison(sc, controllers, jobs=jobs, progress=progress, arm=extra, limits=[*bounded, *tagged])
+    mj_rows, mj_stopped = None, False
+    if mj_ref and mj_left_out is None:
+        try:
+            mj_rows = mj.run_rows(mj_ref)
+        except KeyboardInterrupt as e:
+            mj_rows, mj_stopped = getattr(e, "rows", None), True
     if not all(run_key(c, d) in runs for c in controllers for d in DESIRED) or (
         value_in_effect(sc, "simulation.visibility") != SENSOR
         and not all(f"{run_key(c, d)}@{SENSOR}" in runs for c, d in SENSOR_RUNS)
     ) or not all(arm_key_of(c) in runs for c in extra) or (
         bounded and not all(k in runs for k in limits_keys())
-    ) or (tagged and not all(k in runs for k in tag_keys())):  # Ctrl-C: keep the runs that finished
+    ) or (tagged and not all(k in runs for k in tag_keys())) or mj_stopped:  # Ctrl-C: keep what finished
         with staged_output(out_dir, force) as stage:
             # Data only: drawing each run's figures would hold a Ctrl-C up for seconds.
             for r in runs.values():
                 (stage / run_dir(r)).mkdir()
                 r.result.write_files(stage / run_dir(r), figures=False)
+            if mj_rows is not None:
+                mj.write_rows(stage, mj_rows, figures=False)
         raise ReproductionInterrupted(
             f"interrupted; wrote the {len(runs)} finished runs to {out_dir} (metrics and trajectories, no figures)")
     with staged_output(out_dir, force) as stage:
         comparison = _write_comparison(stage, sc, controllers, runs, command if command is not None
-                                       else _command(Path(out_dir), scenario), tags_left_out)
+                                       else _command(Path(out_dir), scenario), tags_left_out,
+                                       mj.write_rows(stage, mj_rows) if mj_rows is not None else {}, mj_left_out)
     return comparison
 
 
@@ -455,7 +479,7 @@ def _run_entry(r: Outcome, **extra: Any) -> dict[str, Any]:
 
 def _write_comparison(
     out: Path, sc: Scenario, controllers: Sequence[str], runs: dict[str, Outcome], command: str,
-    tags_left_out: str | None = None,
+    tags_left_out: str | None = None, mujoco_rows: dict[str, Any] | None = None, mujoco_left_out: str | None = None,
 ) -> dict[str, Any]:
 
     from visrhc import plots  # matplotlib only once the runs are done
@@ -503,6 +527,9 @@ def _write_comparison(
     }
     if tags_left_out is not None:
         comparison["tag_rows_left_out"] = tags_left_out
+    comparison.update(mujoco_rows or {})
+    if mujoco_left_out is not None:
+        comparison["mujoco_rows_left_out"] = mujoco_left_out
     (out / "comparison.json").write_text(json.dumps(comparison, indent=2, sort_keys=False) + "\n",
                                          encoding="utf-8")
     (out / "report.md").write_text(report_markdown(comparison), encoding="utf-8")

@@ -34,7 +34,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         return cmd_moving(out)
     try:
         comparison = reproduce_seed(out, args.scenario, force=args.force, jobs=args.jobs,
-                                    arm=False if args.no_arm else None)
+                                    arm=False if args.no_arm else None, mujoco=False if args.no_mujoco else None)
     except ReproductionInterrupted as e:
         print(f"visrhc: {e}", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -46,8 +46,17 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     arm_runs = comparison.get("arm_runs", {})
     if arm_runs:
         print(f"and the seed task on an arm ({comparison['arm_scenario']}): {', '.join(arm_runs)}")
+    mj_runs = comparison.get("mujoco_runs", {})
+    for key, r in mj_runs.items():
+        m = r["metrics"]
+        conv = "never" if m["convergence_time_s"] is None else f"{m['convergence_time_s']:.3f} s"
+        print(f"MuJoCo {key}: status {m['status']}, converged {conv}, every feature in view {m['all_in_view']}, "
+              f"final error {m['final_position_error_m']:.2e} m")
+    if comparison.get("mujoco_rows_left_out"):
+        print(f"MuJoCo rows left out: {comparison['mujoco_rows_left_out']}")
     every = [*runs.values(), *arm_runs.values()]
-    return 0 if all(is_ok(r["metrics"]["status"]) for r in every) else 1
+    return 0 if all(is_ok(r["metrics"]["status"]) for r in every) and all(
+        r["metrics"]["status"] == "ok" for r in mj_runs.values()) else 1
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -74,3 +83,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-arm", action="store_true",
                    help="leave out the rows of the seed task on a UR5e (scenarios/ur5e_seed.toml; run by "
                    "default when no --scenario is given)")
+    p.add_argument("--no-mujoco", action="store_true",
+                   help="leave out the rows of the seed task on the MuJoCo UR5e (scenarios/mujoco_ur5e_tag.toml; "
+                   "run by default when no --scenario is given and the mujoco and camera extras and EGL are there)")

@@ -53,6 +53,8 @@ class MujocoArmPlant:
             np.abs(self.model.jnt_actfrcrange[self._joints()]).max(axis=1),
             np.inf,
         )
+        self._target_body = self._mj.mj_name2id(self.model, self._mj.mjtObj.mjOBJ_BODY, "target")
+        self._target = int(self.model.body_mocapid[self._target_body]) if self._target_body >= 0 else -1
         self._mj.mj_forward(self.model, self.data)
         self._warnings0 = self._warning_count()
         self.timestep = float(self.model.opt.timestep)
@@ -87,13 +89,34 @@ class MujocoArmPlant:
         """The command the interface carries out: clamped to the speed limits."""
         return np.where(self._limited, np.clip(qdot, self._ctrl_lo, self._ctrl_hi), qdot)
 
-    def step(self, qdot_cmd: np.ndarray, duration: float) -> str | None:
-        """Holds the command over ``duration`` (whole physics steps); None, or why the
-        simulation diverged (the state is left as it was then, for the log)."""
+    def place_target(self, g_wo: np.ndarray) -> None:
+        """Puts the mocap body ``target`` (the tags) at ``g_wo`` (world frame); no-op for a
+        model without one."""
+        if self._target < 0:
+            return
+        self.data.mocap_pos[self._target] = g_wo[:3, 3]
+        q = np.zeros(4)
+        self._mj.mju_mat2Quat(q, np.ascontiguousarray(g_wo[:3, :3], dtype=float).ravel())
+        self.data.mocap_quat[self._target] = q
+
+    def target_pose(self) -> np.ndarray:
+        """The body ``target`` in the world frame, 4×4, of MuJoCo's state (identity without one)."""
+        g = np.eye(4)
+        if self._target_body >= 0:
+            g[:3, :3] = self.data.xmat[self._target_body].reshape(3, 3)
+            g[:3, 3] = self.data.xpos[self._target_body]
+        return g
+
+    def step(self, qdot_cmd: np.ndarray, duration: float, g_wo_next: np.ndarray | None = None) -> str | None:
+        """Holds the command over ``duration`` (whole physics steps), the target then put at
+        ``g_wo_next`` (its pose at the period's end); None, or why the simulation diverged
+        (the state is left as it was then, for the log)."""
         self.data.ctrl[self.arm.actuators] = self.clamp(np.asarray(qdot_cmd, dtype=float))
         n = max(1, round(duration / self.timestep))
         for _ in range(n):
             self._mj.mj_step(self.model, self.data)
+        if g_wo_next is not None:
+            self.place_target(g_wo_next)
         # Positions, velocities, activations and the camera poses of the new state.
         self._mj.mj_forward(self.model, self.data)
         if not (

@@ -44,7 +44,7 @@ from visrhc._core import RobotFaultError, ScenarioError, ServoFaultError
 from visrhc.mujoco.models import SHIPPED, ArmModel, TagBody, add_tags, compile_model, model_spec
 from visrhc.scenario import Scenario, _plain, read_bounded_text, resolve_scenario_path
 
-__all__ = ["MujocoRun", "MujocoScenario", "load_scenario", "measurement_at", "run"]
+__all__ = ["MujocoRun", "MujocoScenario", "load_scenario", "measurement_at", "run", "target_poses"]
 
 _PLANT_KEYS = ("kind", "model", "camera", "joints", "actuators")
 _CAMERA_KEYS = ("frame_rate", "margin_px")
@@ -154,9 +154,6 @@ def load_scenario(
     target = doc.get("target", {})
     if not (isinstance(target, dict) and target.get("texture") == "apriltag" and "tags" in target):
         raise ScenarioError('target.tags: a MuJoCo plant renders AprilTags: give texture = "apriltag" and target.tags')
-    if isinstance(target.get("motion"), dict) and target["motion"].get("kind", "none") != "none":
-        raise ScenarioError("target.motion: the MuJoCo plant holds the target still")
-
     spec = model_spec(plant["model"], base_dir)
     shipped = SHIPPED.get(plant["model"], {})
     cam_name = _names(plant, "camera", shipped.get("camera"))
@@ -294,10 +291,29 @@ def _project(intr: Any, g_co: np.ndarray, points: np.ndarray) -> tuple[np.ndarra
     return np.stack([u, v], axis=1), inside
 
 
+def target_poses(ms: MujocoScenario, times: np.ndarray) -> np.ndarray:
+    """The target's pose in the world (= base) frame at each of ``times``, as the core's
+    plant moves it under ``target.motion`` (``g_bo(t)``: ``V_wo`` held over each control
+    period); ``ms.g_wo`` at every time for a target that stands still."""
+    times = np.asarray(times, dtype=float)
+    motion = ms.scenario.to_dict().get("target", {}).get("motion")
+    if not motion or motion.get("kind") == "static":
+        return np.repeat(ms.g_wo[None], len(times), axis=0)
+    return np.asarray(ms.scenario._core.target_poses(times.tolist()))
+
+
 def run(
-    ms: MujocoScenario, *, controller: str | None = None, progress: Any = None, between: str = BETWEEN_FRAMES
+    ms: MujocoScenario,
+    *,
+    controller: str | None = None,
+    desired: str | None = None,
+    progress: Any = None,
+    between: str = BETWEEN_FRAMES,
+    renderer: Any = None,
 ) -> MujocoRun:
-    """The closed loop on the MuJoCo plant (module docstring)."""
+    """The closed loop on the MuJoCo plant (module docstring). ``desired``: the desired
+    motion (default: the scenario's). ``renderer``: a :class:`~visrhc.mujoco.camera.CameraRenderer`
+    of ``ms``'s model to use (and keep open), else one of the run's own."""
     from visrhc import se3_log
     from visrhc.detect import detect_tags, match_tag
     from visrhc.mujoco.camera import CameraRenderer, frame_steps
@@ -313,8 +329,13 @@ def run(
     tag_ids = [int(t["id"]) for t in core.value_in_effect("target.tags")]
     g_cdf = np.asarray(core.goal_pose)
     plant = MujocoArmPlant(ms.arm, ms.q0)
-    renderer = CameraRenderer(ms.arm.model, ms.arm.camera)
-    loop = ServoLoop(sc, controller=controller)
+    own_renderer = renderer is None
+    if own_renderer:
+        renderer = CameraRenderer(ms.arm.model, ms.arm.camera)
+    loop = ServoLoop(sc, controller=controller, desired=desired)
+    # The target's mocap pose at every control instant (the core's target motion).
+    g_wo_at = target_poses(ms, np.arange(n + 1) * dt)
+    plant.place_target(g_wo_at[0])
     frames = frame_steps(n, dt, ms.frame_rate)
     last_image: list[np.ndarray | None] = [None]
 
@@ -342,6 +363,7 @@ def run(
         k: []
         for k in (
             "t",
+            "g_wo",
             "q",
             "qdot",
             "qdot_cmd",
@@ -367,7 +389,8 @@ def run(
         for i in range(n):
             t = i * dt
             features, visible = measurement_at(i, frames, detect, (features, visible), between)
-            g_co = np.linalg.solve(plant.camera_pose(), ms.g_wo)
+            g_wo = plant.target_pose()
+            g_co = np.linalg.solve(plant.camera_pose(), g_wo)
             truth_px, in_view = _project(intr, g_co, points)
             q = plant.q
             c0 = time.perf_counter()
@@ -381,6 +404,7 @@ def run(
                 break
             cmd = plant.clamp(out.qdot)
             cols["t"].append(t)
+            cols["g_wo"].append(g_wo)
             cols["q"].append(q)
             cols["qdot"].append(plant.qdot)
             cols["qdot_cmd"].append(cmd)
@@ -400,7 +424,7 @@ def run(
             g_r[:3, :3] = r
             cols["rotation_error"].append(float(np.linalg.norm(se3_log(g_r)[3:])))
             c1 = time.perf_counter()
-            why = plant.step(out.qdot, dt)
+            why = plant.step(out.qdot, dt, g_wo_at[i + 1])
             c2 = time.perf_counter()
             loop.advance()
             c3 = time.perf_counter()
@@ -414,7 +438,8 @@ def run(
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted at t = {i * dt:.4f} s"
     finally:
-        renderer.close()
+        if own_renderer:
+            renderer.close()
     wall = time.perf_counter() - t0
     log = {k: np.asarray(v) for k, v in cols.items()}
     summary = _summary(log, status, message, wall, ms, dt)
