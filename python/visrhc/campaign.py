@@ -243,6 +243,7 @@ class CampaignSpec:
     perturb: dict[str, Any]
     require_in_view: bool
     source: str | None = None
+    plant: dict[str, Any] | None = None  # a MuJoCo base scenario's plant (visrhc.mujoco.campaign)
 
     # -- construction ---------------------------------------------------------------------
     @classmethod
@@ -278,7 +279,7 @@ class CampaignSpec:
         ref = d["scenario"]
         if not isinstance(ref, str) or not ref:
             raise fail("scenario", f"must be a shipped scenario name or a path, got {ref!r}")
-        base_scenario = _load_base(ref, Path(base_dir) if base_dir is not None else None)
+        base_scenario, plant = _load_base(ref, Path(base_dir) if base_dir is not None else None)
         base = base_scenario.to_dict()
         overrides = d.get("overrides", {})
         if not isinstance(overrides, Mapping):
@@ -326,7 +327,7 @@ class CampaignSpec:
             raise CampaignError(f"{prefix}{msg}") from None
         base_out = json.loads(json.dumps(checked.to_dict()))  # plain lists, as in the manifest
         return cls(name, description, ref, base_out, runs, seed, controllers, desired, chunk_size, goal, start,
-                   perturb, require_in_view, source)
+                   perturb, require_in_view, source, plant)
 
     # -- views ------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -345,13 +346,14 @@ class CampaignSpec:
             "start": self.start,
             "perturb": self.perturb,
             "require_in_view": self.require_in_view,
+            "plant": self.plant,
         }
 
     @classmethod
     def from_context(cls, c: Mapping[str, Any], chunk_size: int = DEFAULT_CHUNK_SIZE) -> CampaignSpec:
         return cls(c["name"], c["description"], c["scenario"], c["base_scenario"], c["runs"], c["seed"],
                    tuple(c["controllers"]), tuple(c["desired"]), chunk_size, c["goal"], c["start"], c["perturb"],
-                   c["require_in_view"])
+                   c["require_in_view"], plant=c.get("plant"))
 
     def methods(self) -> list[tuple[str, str]]:
         """Every (controller, desired) each start runs with, in record order."""
@@ -524,20 +526,25 @@ def _resolve_campaign(ref: str | Path) -> Path:
     return p
 
 
-def _load_base(ref: str, base_dir: Path | None) -> Scenario:
+def _load_base(ref: str, base_dir: Path | None) -> tuple[Scenario, dict[str, Any] | None]:
     """A shipped scenario by name (:func:`visrhc.scenario.shipped_scenarios`), or a path
-    (relative to the campaign file)."""
+    (relative to the campaign file), and its MuJoCo plant (None for the core's own)."""
+    from visrhc.mujoco import is_mujoco_scenario
+
     try:
         if "/" not in ref and not ref.endswith(".toml"):
             names = shipped_scenarios()
             if ref not in names:
                 raise CampaignError(f"scenario: {ref!r} is not a shipped scenario ({', '.join(names)}) "
                                     "nor a path to a .toml file")
-            return Scenario.load(resolve_scenario_path(ref))
-        p = Path(ref)
-        if not p.is_absolute() and base_dir is not None:
-            p = base_dir / p
-        return Scenario.load(p)
+            p = resolve_scenario_path(ref)
+        else:
+            p = Path(ref) if Path(ref).is_absolute() or base_dir is None else base_dir / ref
+        if is_mujoco_scenario(p):
+            from visrhc.mujoco.campaign import plant_of
+
+            return plant_of(p)
+        return Scenario.load(p), None
     except ScenarioError as e:
         raise CampaignError(f"scenario: {e}") from None
 
@@ -588,7 +595,7 @@ def run_starts(spec: CampaignSpec, runs: range) -> list[dict[str, Any]]:
     for c, d in spec.methods():
         t0 = time.perf_counter()
         try:
-            raw = _simulate_all([sc for _run, sc in runnable], c, d)
+            raw = _simulate_all([sc for _run, sc in runnable], c, d, spec.plant)
         except KeyboardInterrupt:
             raise
         except Exception as e:  # a checked scenario that cannot run is a bug: say which runs
@@ -616,13 +623,17 @@ def run_starts(spec: CampaignSpec, runs: range) -> list[dict[str, Any]]:
     return records
 
 
-def _simulate_all(scenarios: list[Scenario], controller: str, desired: str) -> list[dict[str, Any]]:
+def _simulate_all(scenarios: list[Scenario], controller: str, desired: str, plant: dict | None = None) -> list[dict]:
     """Each scenario run with one method: the exact ones in one core call (GIL released), a
     rendered one (``simulation.measurement = "rendered"``) with a renderer and detector of its
     own (:class:`visrhc.measure.RenderedMeasurement`, seeded by the run's ``simulation.seed``),
     so its records are what ``visrhc run`` of the same scenario gives. Ctrl-C during a
     rendered run (its detector is Python, where the signal lands) is a ``KeyboardInterrupt``
-    here, not an ``interrupted`` record."""
+    here, not an ``interrupted`` record. A MuJoCo ``plant``: :func:`visrhc.mujoco.campaign.simulate_all`."""
+    if plant is not None:
+        from visrhc.mujoco.campaign import simulate_all
+
+        return simulate_all(scenarios, controller, desired, plant)
     if not any(is_rendered(sc._core) for sc in scenarios):
         return _core.simulate_batch([sc._core for sc in scenarios], controller=controller, desired=desired)
     out = []
