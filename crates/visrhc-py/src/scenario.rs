@@ -158,6 +158,38 @@ impl PyScenario {
     fn goal_pose<'py>(&self, py: Python<'py>) -> PyResult<Mat<'py>> {
         pose_out(py, &self.inner.g_cdf)
     }
+
+    /// The target's pose at each of `times` (s, ascending), `(len, 4, 4)`, as the core's
+    /// plant moves it under `target.motion`: in the arm's base frame (`g_bo(t)`, from
+    /// `robot.target_in_base`) with a `[robot]`, else relative to its pose at `t = 0`.
+    fn target_poses<'py>(
+        &self,
+        py: Python<'py>,
+        times: Vec<f64>,
+    ) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
+        let g0 = self
+            .inner
+            .robot
+            .as_ref()
+            .map_or_else(visrhc_core::lie::Pose::identity, |r| r.g_bo);
+        let period = self.inner.spec.simulation.period;
+        let poses = self
+            .inner
+            .target_motion
+            .poses_at(&g0, period, &times)
+            .ok_or_else(|| {
+                PyValueError::new_err("times: must be finite, non-negative and ascending (s)")
+            })?;
+        let v: Vec<f64> = poses
+            .iter()
+            .flat_map(|g| {
+                let m = g.to_matrix();
+                (0..16).map(move |k| m[(k / 4, k % 4)])
+            })
+            .collect();
+        use numpy::{IntoPyArray, PyArrayMethods};
+        v.into_pyarray(py).reshape([times.len(), 4, 4])
+    }
 }
 
 /// `target.motion.kind` of a scenario dict, if it has one (for error messages).

@@ -53,6 +53,42 @@ impl TargetMotion {
     pub fn is_static(&self) -> bool {
         matches!(self, Self::Static)
     }
+
+    /// The target's pose at each of `times` (s, ascending), from `g0` at `t = 0`, as the
+    /// plant moves it: `V_wo(t_k)` held over each control period `[t_k, t_k + dt)`,
+    /// `g ← g exp(V_wo(t_k)^ dt)` renormalized at every step
+    /// ([`Plant::advance_joints`]), and a partial period `exp(V_wo(t_k)^ (t − t_k))`
+    /// for a `t` between two steps. `None` when `times` is not ascending, finite and
+    /// non-negative, or `dt` is not positive.
+    pub fn poses_at(&self, g0: &Pose, dt: f64, times: &[f64]) -> Option<Vec<Pose>> {
+        if !(dt > 0.0 && dt.is_finite())
+            || times.iter().any(|t| !(t.is_finite() && *t >= 0.0))
+            || times.windows(2).any(|w| w[1] < w[0])
+        {
+            return None;
+        }
+        let mut out = Vec::with_capacity(times.len());
+        let mut g = *g0;
+        let mut k = 0usize;
+        for &t in times {
+            // Whole control steps up to t (1e-9 absorbs the rounding of t / dt).
+            let steps = (t / dt + 1e-9).floor() as usize;
+            while k < steps {
+                if !self.is_static() {
+                    g = g.compose(&Pose::exp(&(self.velocity(k as f64 * dt) * dt)));
+                    g.renormalize();
+                }
+                k += 1;
+            }
+            let rest = t - k as f64 * dt;
+            out.push(if self.is_static() || rest <= 1e-9 * dt {
+                g
+            } else {
+                g.compose(&Pose::exp(&(self.velocity(k as f64 * dt) * rest)))
+            });
+        }
+        Some(out)
+    }
 }
 
 /// The arm of an eye-in-hand plant: its joints and the target in its base frame.
