@@ -33,8 +33,6 @@ EDITS = [
     (('texture = "apriltag"\n', ""), "target.tags: a MuJoCo plant renders AprilTags"),
     (("[robot.target_in_base]", "[robot.hand_eye]\nposition = [0.0, 0.0, 0.06]\n\n[robot.target_in_base]"),
      "robot.hand_eye: not where the model puts camera 'flange_camera' on the flange"),
-    (("[target]", "[target.motion]\nkind = \"sinusoidal\"\namplitude = [0.01, 0, 0, 0, 0, 0]\n\n[target]"),
-     "target.motion: the MuJoCo plant holds the target still"),
 ]
 
 

@@ -30,25 +30,41 @@ def _resolution(text: str | None) -> tuple[int, int] | None:
     return w, h
 
 
+def s_ok(r) -> bool:
+    """Whether a run has samples to show in a video (an interrupted run keeps its data only)."""
+    return len(r.log["t"]) > 0 and r.status != "interrupted"
+
+
 def cmd_run_mujoco(args: argparse.Namespace) -> int:
     from visrhc.mujoco.run import load_scenario, run
     from visrhc.optional import MissingDependencyError
     from visrhc.outdir import staged_output
     from visrhc.result import save_npz
 
-    for flag in ("desired", "video"):
-        if getattr(args, flag, None) is not None:
-            raise UserError(f"--{flag}: not available for a MuJoCo plant ([plant] kind = \"mujoco\")")
+    if getattr(args, "video_image", None) is not None:
+        raise UserError("--video-image: not available for a MuJoCo plant ([plant] kind = \"mujoco\"): its video "
+                        "shows the camera's rendered frames")
+    if args.video is not None:
+        from visrhc.video import VideoError, check_video_path
+
+        try:
+            check_video_path(args.video)
+        except VideoError as e:
+            raise UserError(f"--video: {e}") from None
     res = _resolution(getattr(args, "resolution", None))
     try:
         ms = load_scenario(args.scenario, resolution=res)
         check_out(args)
-        r = run(ms, controller=args.controller, between=args.between)
+        r = run(ms, controller=args.controller, desired=args.desired, between=args.between)
     except MissingDependencyError as e:
         raise UserError(str(e)) from None
     with staged_output(args.out, args.force) as stage:
         (stage / "metrics.json").write_text(json.dumps(r.summary, indent=2) + "\n", encoding="utf-8")
         save_npz(stage / "trajectory.npz", r.log)
+    if args.video is not None and s_ok(r):
+        from visrhc.mujoco.video import write_mujoco_video
+
+        write_mujoco_video(ms, r, args.video, fps=args.video_fps)
     s = r.summary
     if s["status"] == "interrupted":
         print(f"visrhc: {s['message']}; wrote the run so far to {args.out}", file=sys.stderr)
@@ -65,6 +81,6 @@ def cmd_run_mujoco(args: argparse.Namespace) -> int:
             f"joint velocities     tracking error rms {s['rms_qdot_error']:.3g} rad/s, max {s['max_qdot_error']:.3g}"
             f" rad/s; torque at most {100 * s['max_torque_ratio']:.0f}% of the limit\n"
             f"wall time            {s['wall_s']:.2f} s\n"
-            f"wrote {args.out}/metrics.json, trajectory.npz"
+            f"wrote {args.out}/metrics.json, trajectory.npz" + ("" if args.video is None else f" and {args.video}")
         )
     return 0 if s["status"] == "ok" else 1

@@ -79,6 +79,12 @@ class CameraRenderer:
         self._renderer.update_scene(data, camera=self.cam)
         return np.ascontiguousarray(self._renderer.render()[:, :, 0])
 
+    def render_rgb(self, data: Any, camera: Any = None) -> np.ndarray:
+        """A colour frame (uint8, ``(height, width, 3)``) of ``camera`` (a camera id or a
+        ``mujoco.MjvCamera``; default: this renderer's camera) at this renderer's size."""
+        self._renderer.update_scene(data, camera=self.cam if camera is None else camera)
+        return np.ascontiguousarray(self._renderer.render())
+
     def close(self) -> None:
         self._renderer.close()
 
