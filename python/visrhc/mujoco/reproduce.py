@@ -161,7 +161,7 @@ def save_figures(out: Path, rows: dict[str, Any]) -> dict[str, str]:
     ax.set_ylabel("v (px)")
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left", fontsize=8)
-    ax.set_title(f"{name} on MuJoCo, camera {rate}: true features (px), {runs}", fontsize=9)
+    ax.set_title(f"{name} on MuJoCo, camera {rate}: the true features (px)\n{runs}", fontsize=9)
     fig.tight_layout()
     image = out / "mujoco_image.png"
     fig.savefig(image, dpi=110)
@@ -179,7 +179,7 @@ def save_figures(out: Path, rows: dict[str, Any]) -> dict[str, str]:
         a.set_yscale("log")
         a.grid(alpha=0.3, which="both")
     a1.legend(fontsize=8)
-    a1.set_title(f"{name} on MuJoCo, camera {rate}: error of the true pose to the goal, {runs}", fontsize=9)
+    a1.set_title(f"{name} on MuJoCo, camera {rate}: the true pose's error to the goal\n{runs}", fontsize=9)
     fig.tight_layout()
     errors = out / "mujoco_errors.png"
     fig.savefig(errors, dpi=110)

@@ -21,7 +21,9 @@ at a frame instant the camera's frame is rendered from MuJoCo's state and the ta
 detected; otherwise no feature is measured and the observer predicts on the commanded
 motion (:func:`measurement_at`). :class:`visrhc.ServoLoop.joint_step` turns the features
 and MuJoCo's joint positions into joint velocities, which the plant holds over ``dt``.
-Every logged pose, feature and verdict is MuJoCo's actual state.
+Every logged pose, feature and verdict is MuJoCo's actual state. With ``target.motion`` the
+tags' mocap body is put, at every control instant, where the core's plant would have the
+target (:func:`target_poses`, ``Scenario.target_poses`` of the core).
 
 Statuses: ``ok``; ``diverged`` (MuJoCo's state not finite, or a MuJoCo warning);
 ``servo_fault``/``robot_fault`` (no command could be made); ``interrupted`` (Ctrl-C).
