@@ -8,7 +8,10 @@ detected by pupil-apriltags at the camera's frame rate. See docs/mujoco.md.
 * :mod:`visrhc.mujoco.models` -- the shipped MJCF models, loading and checking a model;
 * :mod:`visrhc.mujoco.plant` -- the arm plant (velocity interface, divergence checks);
 * :mod:`visrhc.mujoco.camera` -- intrinsics from the MuJoCo camera, the offscreen renderer;
-* :mod:`visrhc.mujoco.run` -- the scenario's ``[plant]`` table and the closed loop.
+* :mod:`visrhc.mujoco.run` -- the scenario's ``[plant]`` table and the closed loop;
+* :mod:`visrhc.mujoco.video` -- a run's video: the camera's frames beside an external view;
+* :mod:`visrhc.mujoco.reproduce` -- the reproduction's MuJoCo rows and their figures;
+* :mod:`visrhc.mujoco.campaign` -- campaign runs on the MuJoCo plant.
 
 ``MUJOCO_GL`` must be set before ``import mujoco``: :func:`load` sets it to ``egl`` (the
 headless backend) unless the user chose one.
