@@ -322,3 +322,40 @@ impl Measurement {
         &self.measured
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The target's poses are the plant's: with the camera at rest, `g_co` moves by the
+    /// target's motion alone, `g_co(t) = g_co(0) g_o(0)⁻¹ g_o(t)`.
+    #[test]
+    fn poses_at_are_the_plants_target_poses() {
+        let dt = 0.002;
+        let motion = TargetMotion::Sinusoidal {
+            offset: Twist::from_column_slice(&[0.01, 0.0, 0.0, 0.0, 0.0, 0.05]),
+            amplitude: Twist::from_column_slice(&[0.0, 0.02, 0.01, 0.1, 0.0, 0.2]),
+            frequency_hz: 2.0,
+            phase: 0.3,
+        };
+        let mut plant = Plant::new(Pose::identity(), motion.clone());
+        let times: Vec<f64> = (0..=300).map(|k| k as f64 * dt).collect();
+        let poses = motion.poses_at(&Pose::identity(), dt, &times).unwrap();
+        for (k, g) in poses.iter().enumerate() {
+            let d = (g.to_matrix() - plant.pose().to_matrix()).abs().max();
+            assert!(d < 1e-12, "step {k}: {d}");
+            plant.advance(k as f64 * dt, &Twist::zeros(), dt);
+        }
+        // Between two steps, the partial period's exponential.
+        let half = motion.poses_at(&Pose::identity(), dt, &[0.001]).unwrap()[0];
+        let want = Pose::exp(&(motion.velocity(0.0) * 0.001));
+        assert!((half.to_matrix() - want.to_matrix()).abs().max() < 1e-15);
+        assert!(motion
+            .poses_at(&Pose::identity(), dt, &[0.2, 0.1])
+            .is_none());
+        assert!(motion.poses_at(&Pose::identity(), 0.0, &[0.1]).is_none());
+        assert!(motion
+            .poses_at(&Pose::identity(), dt, &[f64::NAN])
+            .is_none());
+    }
+}
