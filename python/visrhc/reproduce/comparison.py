@@ -23,7 +23,11 @@ the paper's controller with the planner and every controller against the constan
   (:mod:`visrhc.reproduce.arm`): ``comparison.json``'s ``arm_runs``, a table in
   ``report.md`` and ``ur5e_seed_<controller>_<desired>/`` with the joints and 3-D arm figures;
 - on the shipped seed, the AprilTag rows of ``seed_tag.toml`` (:mod:`visrhc.reproduce.tag`):
-  ``rhc/navigation@tag``, ``rhc/navigation@tag_exact``, ``rhc/constant@tag``.
+  ``rhc/navigation@tag``, ``rhc/navigation@tag_exact``, ``rhc/constant@tag``;
+- on the shipped seed, the rows of the seed task on the MuJoCo UR5e with its camera's
+  rendered frames at 30 Hz (:mod:`visrhc.mujoco.reproduce`): ``comparison.json``'s
+  ``mujoco_runs``, a table and ``mujoco_image.png``, ``mujoco_errors.png`` in ``report.md``,
+  or the one-line reason they were left out (no ``mujoco`` or camera extra, no EGL).
 
 Figs. 4–5 compare the rhc runs (the paper's setting); the passivity pair gets its own
 ``fig4_passivity.png`` and ``fig5_passivity.png``.
@@ -376,6 +380,9 @@ def report_markdown(comparison: dict[str, Any]) -> str:
                   "plane; circles: f(0), crosses: the last sample.", "",
                   f"![every method]({comparison['methods_figure']})", ""]
     lines += arm_section(comparison)
+    from visrhc.mujoco.reproduce import mujoco_section
+
+    lines += mujoco_section(comparison)
     for c, figs in comparison["figures"].items():
         lines += [
             f"## Figures ({c})",
@@ -423,6 +430,7 @@ def reproduce_seed(
     arm: bool | None = None,
     tags: bool = True,
     figures: str = "summary",
+    mujoco: bool | str | Path | None = None,
 ) -> dict[str, Any]:
     """Runs the comparison on ``scenario`` (default: ``scenarios/seed.toml``), writes every
     file of the module docstring into ``out_dir`` and returns the content of
@@ -435,7 +443,9 @@ def reproduce_seed(
     ``figures``: ``"summary"`` draws Figs. 4–5, ``methods.png`` and the arm rows' own figures
     (every run keeps its ``metrics.json`` and ``trajectory.npz``); ``"all"`` adds each run's
     ``image_plane.png`` and ``errors.png``. ``comparison.json``'s ``wall_time_s`` splits the
-    reproduction's wall time into simulation, figures and writing.
+    reproduction's wall time into simulation, figures and writing. ``mujoco`` adds the MuJoCo
+    rows (:mod:`visrhc.mujoco.reproduce`; default: only for the shipped seed; a path or name runs
+    that MuJoCo scenario instead of ``mujoco_ur5e_tag``).
     The files are written all at once (:mod:`visrhc.outdir`): earlier results in ``out_dir``
     are refused (before any simulation) unless ``force``. Ctrl-C writes the runs that
     finished and raises :class:`ReproductionInterrupted` (a ``KeyboardInterrupt``)."""
@@ -448,6 +458,11 @@ def reproduce_seed(
     tagged = tag_cells(None if scenario is None else sc) if tags else []
     # The shipped seed's tag rows need the camera extra; without it the report says so.
     tags_left_out = missing_extra() if tags and scenario is None else None
+    from visrhc.mujoco import reproduce as mj
+
+    mj_ref = (mj.MUJOCO_SCENARIO if scenario is None else None) if mujoco is None else (
+        mj.MUJOCO_SCENARIO if mujoco is True else mujoco or None)
+    mj_left_out = mj.missing_reason() if mj_ref else None
     if figures not in FIGURES:
         raise ValueError(f"figures: must be one of {', '.join(FIGURES)}, got {figures!r}")
     from visrhc.studies.engine import scheduler_address
@@ -459,7 +474,7 @@ def reproduce_seed(
         pool = FigurePool(jobs)
     try:
         return _reproduce(out_dir, scenario, sc, command, jobs, progress, force, extra, bounded, tagged,
-                          tags_left_out, figures, pool)
+                          tags_left_out, figures, pool, mj_ref, mj_left_out)
     except BaseException:
         if pool is not None:
             pool.stop()
@@ -471,39 +486,49 @@ def reproduce_seed(
 
 def _reproduce(out_dir: str | Path, scenario: Scenario | str | Path | None, sc: Scenario, command: str | None,
                jobs: int, progress: Progress | None, force: bool, extra: list[Cell], bounded: list[Cell],
-               tagged: list[Cell], tags_left_out: str | None, figures: str, pool: Any) -> dict[str, Any]:
+               tagged: list[Cell], tags_left_out: str | None, figures: str, pool: Any,
+               mj_ref: Any, mj_left_out: str | None) -> dict[str, Any]:
+    from visrhc.mujoco import reproduce as mj
     from visrhc.outdir import staged_output
 
     controllers = CONTROLLERS
     t0 = time.perf_counter()
     runs = run_comparison(sc, controllers, jobs=jobs, progress=progress, arm=extra, limits=[*bounded, *tagged],
                           pool=pool)
+    mj_rows, mj_stopped = None, False
+    if mj_ref and mj_left_out is None:
+        try:
+            mj_rows = mj.run_rows(mj_ref)
+        except KeyboardInterrupt as e:
+            mj_rows, mj_stopped = getattr(e, "rows", None), True
     simulation_s = time.perf_counter() - t0
     if not all(run_key(c, d) in runs for c in controllers for d in DESIRED) or (
         value_in_effect(sc, "simulation.visibility") != SENSOR
         and not all(f"{run_key(c, d)}@{SENSOR}" in runs for c, d in SENSOR_RUNS)
     ) or not all(arm_key_of(c) in runs for c in extra) or (
         bounded and not all(k in runs for k in limits_keys())
-    ) or (tagged and not all(k in runs for k in tag_keys())):  # Ctrl-C: keep the runs that finished
-        _write_data_only(out_dir, force, runs)
+    ) or (tagged and not all(k in runs for k in tag_keys())) or mj_stopped:  # Ctrl-C: keep what finished
+        _write_data_only(out_dir, force, runs, mj_rows)
         raise ReproductionInterrupted(
             f"interrupted; wrote the {len(runs)} finished runs to {out_dir} (metrics and trajectories, no figures)")
     try:
         with staged_output(out_dir, force) as stage:
             comparison = _write_comparison(stage, sc, controllers, runs, command if command is not None
                                            else _command(Path(out_dir), scenario), tags_left_out,
-                                           figures=figures, pool=pool, simulation_s=simulation_s)
+                                           figures=figures, pool=pool, simulation_s=simulation_s,
+                                           mujoco_rows=mj.write_rows(stage, mj_rows) if mj_rows is not None else {},
+                                           mujoco_left_out=mj_left_out)
     except KeyboardInterrupt:  # while the figures were drawn: every run finished, keep their data
         if pool is not None:
             pool.stop()
-        _write_data_only(out_dir, force, runs)
+        _write_data_only(out_dir, force, runs, mj_rows)
         raise ReproductionInterrupted(
             f"interrupted while drawing the figures; wrote the {len(runs)} runs to {out_dir} "
             "(metrics and trajectories, no figures)") from None
     return comparison
 
 
-def _write_data_only(out_dir: str | Path, force: bool, runs: dict[str, Outcome]) -> None:
+def _write_data_only(out_dir: str | Path, force: bool, runs: dict[str, Outcome], mj_rows: Any = None) -> None:
     """Every run's data files, no figure: what Ctrl-C keeps (drawing would hold it up for seconds)."""
     from visrhc.outdir import staged_output
 
@@ -513,6 +538,10 @@ def _write_data_only(out_dir: str | Path, force: bool, runs: dict[str, Outcome])
         for r in runs.values():
             (stage / run_dir(r)).mkdir()
             r.result.write_files(stage / run_dir(r), figures=False)
+        if mj_rows is not None:
+            from visrhc.mujoco import reproduce as mj
+
+            mj.write_rows(stage, mj_rows, figures=False)
         # The mark of an interrupted comparison (and of a result directory --force replaces).
         (stage / "interrupted.json").write_text(json.dumps(
             {"status": "interrupted", "finished_runs": sorted(run_dir(r) for r in runs.values())},
@@ -537,6 +566,7 @@ def _run_entry(r: Outcome, **extra: Any) -> dict[str, Any]:
 def _write_comparison(
     out: Path, sc: Scenario, controllers: Sequence[str], runs: dict[str, Outcome], command: str,
     tags_left_out: str | None = None, figures: str = "summary", pool: Any = None, simulation_s: float = 0.0,
+    mujoco_rows: dict[str, Any] | None = None, mujoco_left_out: str | None = None,
 ) -> dict[str, Any]:
     from visrhc.studies.pool import draw, payload
 
@@ -593,6 +623,9 @@ def _write_comparison(
     }
     if tags_left_out is not None:
         comparison["tag_rows_left_out"] = tags_left_out
+    comparison.update(mujoco_rows or {})
+    if mujoco_left_out is not None:
+        comparison["mujoco_rows_left_out"] = mujoco_left_out
     tw = time.perf_counter()
     comparison["wall_time_s"] = {"simulation": simulation_s, "figures": figures_s, "writing": writing_s,
                                  "files": time.perf_counter() - t0}

@@ -53,6 +53,42 @@ impl TargetMotion {
     pub fn is_static(&self) -> bool {
         matches!(self, Self::Static)
     }
+
+    /// The target's pose at each of `times` (s, ascending), from `g0` at `t = 0`, as the
+    /// plant moves it: `V_wo(t_k)` held over each control period `[t_k, t_k + dt)`,
+    /// `g ← g exp(V_wo(t_k)^ dt)` renormalized at every step
+    /// ([`Plant::advance_joints`]), and a partial period `exp(V_wo(t_k)^ (t − t_k))`
+    /// for a `t` between two steps. `None` when `times` is not ascending, finite and
+    /// non-negative, or `dt` is not positive.
+    pub fn poses_at(&self, g0: &Pose, dt: f64, times: &[f64]) -> Option<Vec<Pose>> {
+        if !(dt > 0.0 && dt.is_finite())
+            || times.iter().any(|t| !(t.is_finite() && *t >= 0.0))
+            || times.windows(2).any(|w| w[1] < w[0])
+        {
+            return None;
+        }
+        let mut out = Vec::with_capacity(times.len());
+        let mut g = *g0;
+        let mut k = 0usize;
+        for &t in times {
+            // Whole control steps up to t (1e-9 absorbs the rounding of t / dt).
+            let steps = (t / dt + 1e-9).floor() as usize;
+            while k < steps {
+                if !self.is_static() {
+                    g = g.compose(&Pose::exp(&(self.velocity(k as f64 * dt) * dt)));
+                    g.renormalize();
+                }
+                k += 1;
+            }
+            let rest = t - k as f64 * dt;
+            out.push(if self.is_static() || rest <= 1e-9 * dt {
+                g
+            } else {
+                g.compose(&Pose::exp(&(self.velocity(k as f64 * dt) * rest)))
+            });
+        }
+        Some(out)
+    }
 }
 
 /// The arm of an eye-in-hand plant: its joints and the target in its base frame.
@@ -288,5 +324,42 @@ impl Measurement {
     /// The noisy features handed to the observer.
     pub fn measured(&self) -> &[Vector2<f64>] {
         &self.measured
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The target's poses are the plant's: with the camera at rest, `g_co` moves by the
+    /// target's motion alone, `g_co(t) = g_co(0) g_o(0)⁻¹ g_o(t)`.
+    #[test]
+    fn poses_at_are_the_plants_target_poses() {
+        let dt = 0.002;
+        let motion = TargetMotion::Sinusoidal {
+            offset: Twist::from_column_slice(&[0.01, 0.0, 0.0, 0.0, 0.0, 0.05]),
+            amplitude: Twist::from_column_slice(&[0.0, 0.02, 0.01, 0.1, 0.0, 0.2]),
+            frequency_hz: 2.0,
+            phase: 0.3,
+        };
+        let mut plant = Plant::new(Pose::identity(), motion.clone());
+        let times: Vec<f64> = (0..=300).map(|k| k as f64 * dt).collect();
+        let poses = motion.poses_at(&Pose::identity(), dt, &times).unwrap();
+        for (k, g) in poses.iter().enumerate() {
+            let d = (g.to_matrix() - plant.pose().to_matrix()).abs().max();
+            assert!(d < 1e-12, "step {k}: {d}");
+            plant.advance(k as f64 * dt, &Twist::zeros(), dt);
+        }
+        // Between two steps, the partial period's exponential.
+        let half = motion.poses_at(&Pose::identity(), dt, &[0.001]).unwrap()[0];
+        let want = Pose::exp(&(motion.velocity(0.0) * 0.001));
+        assert!((half.to_matrix() - want.to_matrix()).abs().max() < 1e-15);
+        assert!(motion
+            .poses_at(&Pose::identity(), dt, &[0.2, 0.1])
+            .is_none());
+        assert!(motion.poses_at(&Pose::identity(), 0.0, &[0.1]).is_none());
+        assert!(motion
+            .poses_at(&Pose::identity(), dt, &[f64::NAN])
+            .is_none());
     }
 }
