@@ -125,17 +125,35 @@ class SimulationResult:
         return self.setup.goal_pose
 
     # -- plots -------------------------------------------------------------------------
-    def plot_image_plane(self, ax: Axes | None = None, **kw: Any) -> Axes:
-        """Feature trajectories on the image plane with the field of view (paper Fig. 4)."""
+    def plot_image_plane(self, ax: Axes | None = None, *, save: str | Path | None = None, **kw: Any) -> Axes:
+        """Feature trajectories on the image plane with the field of view (paper Fig. 4).
+
+        Args:
+            ax: the axes to draw into; a new figure's when None.
+            save: a file to write the figure to (PNG, PDF or SVG, by its suffix); the
+                figure is closed after writing when it was made here.
+            **kw: passed on to :func:`visrhc.figures.runs.image_plane`.
+
+        Returns:
+            The axes drawn into.
+        """
         from visrhc.figures import runs as plots
 
-        return plots.image_plane(self, ax=ax, **kw)
+        return _saved(plots.image_plane(self, ax=ax, **kw), save, made_here=ax is None)
 
-    def plot_errors(self, axes: Any = None) -> Any:
-        """Position and rotation error against g_cdf over time."""
+    def plot_errors(self, axes: Any = None, *, save: str | Path | None = None) -> Any:
+        """Position and rotation error against g_cdf over time.
+
+        Args:
+            axes: the two axes to draw into; a new figure's when None.
+            save: a file to write the figure to, as in :meth:`plot_image_plane`.
+
+        Returns:
+            The axes drawn into.
+        """
         from visrhc.figures import runs as plots
 
-        return plots.errors(self, axes=axes)
+        return _saved(plots.errors(self, axes=axes), save, made_here=axes is None)
 
     # -- files -------------------------------------------------------------------------
     def save(self, out: str | Path, figures: bool = True, force: bool = False) -> Path:
@@ -164,6 +182,18 @@ class SimulationResult:
             from visrhc.figures import runs as plots
 
             plots.save_run_figures(self, out)
+
+
+def _saved(axes: Any, save: str | Path | None, made_here: bool) -> Any:
+    """``axes`` after writing their figure to ``save`` (closed when ``made_here``)."""
+    if save is not None:
+        import matplotlib.pyplot as plt
+
+        fig = np.ravel(axes)[0].figure
+        fig.savefig(save, dpi=150)
+        if made_here:
+            plt.close(fig)
+    return axes
 
 
 #: Bytes handed to the compressor at a time, between two looks for a Ctrl-C.
