@@ -102,17 +102,17 @@ def test_the_loop_reads_scenario_simulate_result() -> None:
 
 #: The package's rooms, lowest first. A module imports only from its own room or a lower one,
 #: so the import graph reads like the block diagram: the base vocabulary, the camera, the
-#: closed loop (scenario → simulate → result; the servo loop for a real robot), the MuJoCo
-#: world around it, the figures of a run, the studies of many runs, the reproduction of the
-#: paper and the benchmarks, and the command line on top.
+#: closed loop (scenario → simulate → result; the servo loop for a real robot), the figures
+#: of a run, the MuJoCo world around the loop (with its own figures and video), the studies of
+#: many runs, the reproduction of the paper and the benchmarks, and the command line on top.
 ROOMS: list[tuple[str, tuple[str, ...]]] = [
     ("base", ("visrhc._core", "visrhc._startup", "visrhc._version", "visrhc.errors", "visrhc.files",
               "visrhc.interrupts",
               "visrhc.optional", "visrhc.outdir", "visrhc.registry", "visrhc.tables")),
     ("camera", ("visrhc.camera",)),
     ("loop", ("visrhc.scenario", "visrhc.result", "visrhc.simulate", "visrhc.servo")),
-    ("mujoco", ("visrhc.mujoco",)),
     ("figures", ("visrhc.figures",)),
+    ("mujoco", ("visrhc.mujoco",)),
     ("studies", ("visrhc.studies",)),
     ("reference", ("visrhc.reference",)),
     ("reproduce", ("visrhc.reproduce", "visrhc.bench")),
