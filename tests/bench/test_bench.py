@@ -109,11 +109,15 @@ def test_bench_engine_times_the_same_runs_three_ways_and_finds_them_identical() 
 
 
 def test_bench_engine_campaign_option_errors_are_one_line() -> None:
+    from pathlib import Path
+
+    import visrhc
+
+    shipped = ", ".join(sorted(p.stem for p in (Path(visrhc.__file__).parent / "campaigns").glob("*.toml")))
     for argv, line in [
         (["--campaign", "random_starts_rendered"], "visrhc: error: --campaign: needs --engine RUNS"),
         (["--engine", "2", "--campaign", "nope"],
-         "visrhc: error: --campaign: nope: no such campaign file, nor a shipped campaign (shipped: "
-         "random_starts, random_starts_rendered)"),
+         f"visrhc: error: --campaign: nope: no such campaign file, nor a shipped campaign (shipped: {shipped})"),
     ]:
         assert one_error_line(run_cli("bench", *argv)) == line
 

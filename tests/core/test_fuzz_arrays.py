@@ -17,6 +17,7 @@ import copy
 import math
 import os
 import re
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -39,7 +40,12 @@ SHIPPED = sorted(p.stem for p in (ROOT / "scenarios").glob("*.toml"))
 def _fields() -> list[tuple[str, dict, str, int]]:
     out = []
     for name in SHIPPED:
-        s = visrhc.Scenario.load(ROOT / "scenarios" / f"{name}.toml")
+        path = ROOT / "scenarios" / f"{name}.toml"
+        if "plant" in tomllib.loads(path.read_text(encoding="utf-8")):
+            # A MuJoCo scenario: visrhc.mujoco completes it (the pixel camera from the model's
+            # camera) before the core reads it; tests/mujoco try its bad input.
+            continue
+        s = visrhc.Scenario.load(path)
         d = s.to_dict()
         out += [(name, d, path, n) for path, n, _ in s._core.array_fields()]
     return out

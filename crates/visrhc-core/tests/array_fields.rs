@@ -28,6 +28,9 @@ fn shipped() -> Vec<(String, String)> {
             let name = p.file_stem().unwrap().to_string_lossy().into_owned();
             (name, std::fs::read_to_string(&p).unwrap())
         })
+        // A MuJoCo scenario (a `[plant]` table) is completed by the Python package, its pixel
+        // camera taken from the compiled model, before the core reads it.
+        .filter(|(_, text)| !text.parse::<toml::Table>().unwrap().contains_key("plant"))
         .collect();
     out.sort();
     out

@@ -33,11 +33,11 @@ LABELS = {"navigation": "proposed: planner", "constant": "previous: constant goa
 def missing_reason() -> str | None:
     """Why the rows cannot run here (one line), else None: the ``mujoco`` package, the
     camera extra (the tags' textures and detector) or a working EGL is missing."""
-    from visrhc.mujoco import MujocoUnavailableError, load
+    from visrhc.mujoco import MujocoUnavailableError, import_mujoco
     from visrhc.optional import MissingDependencyError, require
 
     try:
-        mujoco = load()
+        mujoco = import_mujoco()
         require("pupil_apriltags", "the MuJoCo rows' tag detection")
         require("cv2", "the MuJoCo rows' tag textures")
         from visrhc.mujoco.camera import CameraRenderer

@@ -47,7 +47,7 @@ def write_mujoco_video(ms: Any, run: Any, path: str | Path, fps: float = 20.0, m
     import matplotlib.pyplot as plt
 
     from visrhc.figures.video import VideoError, _writer, check_video_path, frame_samples
-    from visrhc.mujoco import load
+    from visrhc.mujoco import import_mujoco
     from visrhc.mujoco.camera import CameraRenderer
 
     if not (fps > 0 and np.isfinite(fps)):
@@ -58,7 +58,7 @@ def write_mujoco_video(ms: Any, run: Any, path: str | Path, fps: float = 20.0, m
     if len(t) == 0:
         raise VideoError(f"{p}: the run has no samples to show")
     idx, speed = frame_samples(t, fps, max_frames)
-    mujoco = load()
+    mujoco = import_mujoco()
     model = ms.arm.model
     data = mujoco.MjData(model)
     renderer = CameraRenderer(model, ms.arm.camera)
