@@ -2,8 +2,8 @@
 
 Design note
 -----------
-Block: none of the paper's loop; issue 11, item 5. Speed is measured here, never asserted in a
-test. The workload is the shipped ``random_starts`` campaign reduced to the seed's method —
+Block: none of the paper's loop; the speed of the study engine. Speed is measured here,
+never asserted in a test. The workload is the shipped ``random_starts`` campaign reduced to the seed's method —
 RHC (Sec. IV) tracking the planner (Sec. V), 6 s at δ = 2 ms, one run per start — so every
 run costs what a seed run costs. The same runs are timed three ways, in one process:
 
@@ -19,7 +19,7 @@ are checked to be identical (timing aside) so the comparison is of the same work
 Run: ``visrhc bench --engine 1000 [--workers 2] [--chunk-size 20]``.
 
 ``--campaign random_starts_rendered`` times the same starts on the seed's pixel camera with
-its dots rendered and detected each sample (issue 9): there a run's time is mostly the
+its dots rendered and detected each sample: there a run's time is mostly the
 Python renderer and detector, which holds the GIL, so *threads* shows what the GIL costs and
 *engine* (worker processes) what processes win back.
 """

@@ -122,7 +122,7 @@ def run_bench(scenario: Scenario, passes: int = 5, repeats: int = 7, with_ipopt:
 
 
 def limits_comparison(scenario: Scenario) -> dict[str, Any]:
-    """With ``[limits]`` (issue 13, item 1): the RHC with the bounds inside its problem
+    """With ``[limits]``: the RHC with the bounds inside its problem
     against the naive alternative, the unconstrained command saturated, on the scenario's
     constant desired motion — bound violations, convergence time, ∫ cost, FOV margin."""
     from visrhc.simulate import simulate
@@ -155,7 +155,7 @@ def steady_bench(scenario: Scenario, processes: int = 3, passes: int = 5, repeat
     """:func:`run_bench` in ``processes`` fresh Python processes, one after the other.
 
     Either solver's p50 moves by up to ~30 % from one process to the next with the memory
-    layout (issue 12), so one process's figure is not reproducible to a few per cent. The
+    layout, so one process's figure is not reproducible to a few per cent. The
     result is the first process's, with, on every distribution, ``across_processes``: the
     median, min and max over the processes of its p50 and of its p99. Quote the median
     with its min–max spread. IPOPT (slow, and not the point) is timed in the first only.

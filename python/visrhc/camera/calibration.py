@@ -1,4 +1,4 @@
-"""Camera calibration files -> the numbers of a pixel camera (issue 9, item 2).
+"""Camera calibration files -> the numbers of a pixel camera.
 
 Design note
 -----------

@@ -1,4 +1,4 @@
-"""Feature detection in the camera's image and matching to the model (issue 9, item 4).
+"""Feature detection in the camera's image and matching to the model.
 
 Design note
 -----------
@@ -23,9 +23,9 @@ a dot or a tag that is not found, or not found unambiguously, is a *lost* measur
 * **Tags.** ``pupil_apriltags.Detector`` (family tag36h11), which returns each tag's id,
   its 4 corners (counter-clockwise in the image, in a fixed order on the tag;
   :meth:`visrhc.camera.render.TagTarget.points` lists the model points in that order) and its
-  centre. The AprilTag library puts pixel centres at (0.5, 0.5) (AprilRobotics/apriltag
-  issue 121; our renders show the same +0.5 px), so its coordinates are shifted by -0.5 px
-  into OpenCV's convention. A tag id detected twice is ambiguous and lost.
+  centre. The AprilTag library puts pixel centres at (0.5, 0.5)
+  (https://github.com/AprilRobotics/apriltag/issues/121; our renders show the same +0.5 px),
+  so its coordinates are shifted by -0.5 px into OpenCV's convention. A tag id detected twice is ambiguous and lost.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The camera's image: point targets and AprilTags drawn into an 8-bit sensor (issue 9, item 4).
+"""The camera's image: point targets and AprilTags drawn into an 8-bit sensor.
 
 Design note
 -----------

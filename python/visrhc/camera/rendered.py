@@ -1,4 +1,4 @@
-"""The rendered camera in the closed loop (issue 9, item 4): ``simulation.measurement = "rendered"``.
+"""The rendered camera in the closed loop: ``simulation.measurement = "rendered"``.
 
 Design note
 -----------
@@ -8,7 +8,7 @@ at the true pose, their true pixels (distortion included; NaN behind the camera)
 pixels predicted from the observer's estimate ``ḡ_co`` (eq. 4). It answers with one pixel
 and a ``found`` flag per model point; the core undistorts the pixels into the loop's
 normalized coordinates, and a point not found is not measured (the visibility mask of
-item 2).
+``simulation.visibility``).
 
 * **Dots** (``[target] texture = "dots"``, the default): :func:`visrhc.camera.render.render_dots`
   draws each point in front of the camera at its true pixel; :func:`visrhc.camera.detect.detect_dots_near`

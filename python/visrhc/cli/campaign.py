@@ -1,4 +1,4 @@
-"""``visrhc campaign CAMPAIGN --out DIR``: a random-start campaign (issue 11) on Dask, resumable,
+"""``visrhc campaign CAMPAIGN --out DIR``: a random-start campaign on Dask, resumable,
 summarized per method with Wilson intervals (see :mod:`visrhc.studies.campaign`, :mod:`visrhc.studies.engine`)."""
 
 from __future__ import annotations

@@ -82,7 +82,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("what", choices=["seed", "moving"],
                    help="what to reproduce: the paper's Section VI (seed), or the moving-target feed-forward "
-                   "comparison of issue 14 (moving: none / estimated / known on two moving targets)")
+                   "comparison (moving: none / estimated / known on two moving targets)")
     add_out(p)
     p.add_argument("--scenario", metavar="PATH", default=None,
                    help="scenario TOML (or a shipped scenario's name) to use instead of seed")

@@ -1,4 +1,4 @@
-"""Figures of a run on an arm (issue 13, the paper's Remark 3): the joints against their
+"""Figures of a run on an arm (the paper's Remark 3): the joints against their
 position and speed limits, and a 3-D view of the arm, its camera and the target at a few
 instants.
 

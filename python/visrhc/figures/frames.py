@@ -1,8 +1,8 @@
-"""The camera's 8-bit image of a finished run, re-rendered for its video (issue 9, item 5).
+"""The camera's 8-bit image of a finished run, re-rendered for its video.
 
 Design note
 -----------
-Block: the measurement block of Fig. 3 (eq. 3 through a real camera, issue 9 item 4),
+Block: the measurement block of Fig. 3 (eq. 3 through a real camera),
 replayed after the run; no images are stored while it runs.
 
 * **What is replayed.** A :class:`visrhc.camera.rendered.RenderedMeasurement` built from the

@@ -275,8 +275,8 @@ def save_comparison_figures(
 
 
 def methods_figure(runs: Mapping[str, Run], path: str | Path) -> Path:
-    """Every run's feature trajectories on one image plane, one colour per run (issue 10:
-    the paper's method next to the baselines); ``f(0)`` as circles, the end as crosses."""
+    """Every run's feature trajectories on one image plane, one colour per run (the
+    paper's method next to the baselines); ``f(0)`` as circles, the end as crosses."""
     fig, ax = plt.subplots(figsize=(8.6, 6.6))
     cmap = plt.get_cmap("tab10")
     drawn_fov = False

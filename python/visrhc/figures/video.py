@@ -2,7 +2,7 @@
 
 Design note
 -----------
-Block: none of the paper's loop; issue 9, item 5 (``visrhc run … --video out.gif|mp4``).
+Block: none of the paper's loop; the animation of a run (``visrhc run … --video out.gif|mp4``).
 
 - Left, the image as the camera sees it, one of two (``image``, CLI ``--video-image``):
 

@@ -197,7 +197,7 @@ class CasadiRhc:
 
 class CasadiBoundedRhc:
     """The discretized FHOCP with box bounds on the camera command ``y = A u_c + b``
-    (eq. 28 at a held ``g_cd``, ``V_cd``; issue 13, item 1), for IPOPT.
+    (eq. 28 at a held ``g_cd``, ``V_cd``), for IPOPT.
 
     ``hard=False``: the problem the core's bounded solver solves, the dummy-input
     method with the dummies and multipliers eliminated: the stage cost gains

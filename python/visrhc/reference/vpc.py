@@ -1,4 +1,4 @@
-"""An independent reference solver of the visual predictive control problem (issue 10, item 3).
+"""An independent reference solver of the visual predictive control problem.
 
 CasADi builds the same discretized problem as the core's ``VpcProblem`` — written here from
 the equations of ``control/vpc_problem.rs``'s module doc, not from its code — and IPOPT solves

@@ -1,4 +1,4 @@
-"""The reproduction's rows for the seed task done by an arm (issue 13, the paper's Remark 3).
+"""The reproduction's rows for the seed task done by an arm (the paper's Remark 3).
 
 ``visrhc reproduce seed`` (on the shipped seed) also runs ``scenarios/ur5e_seed.toml``, the
 seed scene at 1/4 scale with the camera on a UR5e, with the receding horizon controller and

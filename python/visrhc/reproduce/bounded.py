@@ -1,4 +1,4 @@
-"""The reproduction's bounded-vs-clip rows (``[limits]``, issue 13 item 1).
+"""The reproduction's bounded-vs-clip rows (``[limits]``).
 
 ``visrhc reproduce seed`` on the shipped seed also runs ``scenarios/seed_bounded.toml`` (the
 seed's previous method with bounds on the camera command; on a ``--scenario`` with a

@@ -1,4 +1,4 @@
-"""Moving targets (issue 14): ``none`` / ``estimated`` / ``known`` feed-forward of the target's
+"""Moving targets: ``none`` / ``estimated`` / ``known`` feed-forward of the target's
 twist V_wo on the moving-target scenarios, through the study runner.
 
 ``visrhc reproduce moving --out DIR`` runs ``scenarios/moving_target.toml`` (1 cm/s at 0.2 Hz)

@@ -1,4 +1,4 @@
-"""The reproduction's AprilTag rows (``target.tags``, issue 9): the seed task seen by a real
+"""The reproduction's AprilTag rows (``target.tags``): the seed task seen by a real
 camera pipeline.
 
 ``visrhc reproduce seed`` on the shipped seed also runs ``scenarios/seed_tag.toml`` (two tags

@@ -5,7 +5,7 @@ Design note
 Block: the whole loop of the paper's Fig. 3, run from many sampled initial poses g_co(0)
 (eq. 3 for the images, the SPEC's reported figures for each run), for a fixed goal g_cdf,
 with every chosen controller (RHC of Sec. IV, the passivity law of eq. 15) × desired motion
-(the planner of Sec. V, or constant g_cd ≡ g_cdf). Issue 11, item 3.
+(the planner of Sec. V, or constant g_cd ≡ g_cdf).
 
 A campaign is a TOML file, checked like a scenario: an unknown key or a bad value is a
 one-line :class:`CampaignError` that starts with the field path. Its fields (the shipped
@@ -58,7 +58,7 @@ deterministic metric flattened (``solver.fallbacks``, ``planner.stalled``,
 times from the core's timings; ``compute_time_s``, the mean per run of its batch). A chunk's
 starts go to the core in one call per method (``_core.simulate_batch``, the GIL released).
 
-*Rendered scenarios* (``simulation.measurement = "rendered"``, issue 9) run one by one, each
+*Rendered scenarios* (``simulation.measurement = "rendered"``) run one by one, each
 with a renderer and detector of its own seeded by the run's ``simulation.seed`` (drawn per run,
 as above), so a record is what ``visrhc run`` of the run's scenario gives, whatever the workers
 or chunks. The detector is Python and holds the GIL while it renders and detects (most of a

@@ -2,7 +2,7 @@
 
 Design note
 -----------
-Block: reporting of a study (issue 11, item 4); the numbers come from :mod:`visrhc.studies.stats`
+Block: reporting of a study; the numbers come from :mod:`visrhc.studies.stats`
 (outcomes, Wilson intervals, CDF quantiles), this module only lays them out.
 
 - ``summary.json``: the campaign (name, base scenario, runs, seed, methods), the starts (found,

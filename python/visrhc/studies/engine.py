@@ -3,7 +3,7 @@
 Design note
 -----------
 Block: none of the paper's loop; the engine that runs studies of many closed-loop runs
-(issue 11, items 1–2) on an existing distributed engine, Dask.
+on an existing distributed engine, Dask.
 
 *Where it runs.* With no option, :func:`run_study` starts a ``LocalCluster`` in-process: one
 worker *process* per core, one thread each (a run is one Rust call that releases the GIL, but

@@ -2,8 +2,8 @@
 
 Design note
 -----------
-Block: none of the paper's loop; this is how a study of many closed-loop runs is judged
-(issue 11, item 4). The quantities summarised are the SPEC's reported figures
+Block: none of the paper's loop; this is how a study of many closed-loop runs is judged.
+The quantities summarised are the SPEC's reported figures
 (``convergence_time_s``, ``min_fov_margin``, ``integrated_cost``, …) of each run.
 
 *Outcome of a run* (:func:`outcome`), exactly one of, checked in this order:

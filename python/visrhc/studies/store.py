@@ -3,7 +3,7 @@
 Design note
 -----------
 Block: not part of the paper's loop; the storage that lets a study of 10⁵–10⁶ runs survive
-interruption (issue 11, item 2).
+interruption.
 
 Layout of a study directory::
 
