@@ -1,5 +1,5 @@
 //! Whole seed runs (6 s, 3000 control steps) and the planner step, on the seed scenario.
-//! Targets (issues 2–4): passivity run < 20 ms, RHC run < 50 ms, four-way reproduction
+//! Targets: passivity run < 20 ms, RHC run < 50 ms, four-way reproduction
 //! < 1 s of compute.
 
 use std::hint::black_box;

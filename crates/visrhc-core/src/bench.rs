@@ -145,7 +145,7 @@ pub fn time_vpc_updates(
     Ok(out)
 }
 
-/// [`time_rhc_updates`] for the bounded RHC (`[limits]`, issue 13 item 1) on the same
+/// [`time_rhc_updates`] for the bounded RHC (`[limits]`) on the same
 /// kind of replay: the camera-command map of constant desired motion (`g_cd = g_cdf`,
 /// `V_cd = 0`) held. An error naming `limits` without the table.
 pub fn time_bounded_rhc_updates(

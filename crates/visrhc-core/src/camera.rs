@@ -202,7 +202,7 @@ impl FeatureModel {
     }
 
     /// `J_L(g)† r` over the visible features only: the rows of `J_L` and `r` of a
-    /// hidden feature are left out (issue 9, item 2), so `e_e` of eq. 6 is the
+    /// hidden feature are left out, so `e_e` of eq. 6 is the
     /// least-squares twist that explains what the camera measured.
     pub fn pinv_apply_visible(
         &self,
@@ -223,7 +223,7 @@ impl FeatureModel {
 
 /// A measured image `f` (eq. 6) as the loop receives it: the features in the model's
 /// image coordinates of eq. 3, stacked as above, and which of them were measured
-/// (issue 9, item 2; `None`: all). The entries of a hidden feature are ignored.
+/// (`None`: all). The entries of a hidden feature are ignored.
 #[derive(Clone, Copy, Debug)]
 pub struct Image<'a> {
     pub features: &'a [Vector2<f64>],

@@ -1,5 +1,5 @@
 //! The pose from one image alone (perspective-n-point), for PBVS's optional pose source
-//! (issue 10, item 2: "the pose from `cv2.solvePnP` on the measured features instead of
+//! ("the pose from `cv2.solvePnP` on the measured features instead of
 //! the observer, to separate the estimator from the law").
 //!
 //! Gauss–Newton on SE(3) for `min_g Σ ‖f_i − f(g, p_i)‖²` over the measured features, in

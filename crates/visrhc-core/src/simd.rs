@@ -1,4 +1,4 @@
-//! Run-time choice of the hot path's arithmetic (issue 12): the shipped build targets
+//! Run-time choice of the hot path's arithmetic: the shipped build targets
 //! plain x86-64 (SSE2), and the seed problem's sweep carries a second build of itself for
 //! CPUs with AVX2 and FMA, taken when the CPU has both. The two round differently (FMA
 //! rounds `a b + c` once), so they agree to ~1e-15 relative, not to the bit; the portable

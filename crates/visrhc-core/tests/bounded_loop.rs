@@ -1,4 +1,4 @@
-//! Closed loop with bounds on the camera command (`[limits]`, issue 13 item 1): the
+//! Closed loop with bounds on the camera command (`[limits]`): the
 //! bounded receding horizon problem against the naive saturation of the unconstrained
 //! command, on `scenarios/seed_bounded.toml` (the seed's previous method, and the
 //! navigation planner time-scaled to the bounds).

@@ -140,7 +140,7 @@ fn servo_loop_steps_allocate_nothing() {
     }
 }
 
-/// The VPC's update (visual predictive control, issue 10) allocates nothing: its own
+/// The VPC's update (visual predictive control) allocates nothing: its own
 /// C/GMRES on the 12-state point model, with the fallback and the Newton re-seed.
 #[test]
 fn vpc_updates_allocate_nothing() {

@@ -206,7 +206,7 @@ fn a_metrics_only_run_reports_the_logged_runs_metrics() {
     }
 }
 
-/// Soak (issue 8): one simulated hour (1.8 million steps) of the seed loop with the
+/// Soak: one simulated hour (1.8 million steps) of the seed loop with the
 /// passivity law and the planner, logging every 100th sample: the log stays bounded
 /// (18 001 rows), the rotations orthonormal to 1e-12, nothing NaN. Over the 30 s a
 /// test may take in `cargo test`, so `make soak` / `make fuzz` run it.

@@ -1,4 +1,4 @@
-//! The camera on an arm (issue 13, the paper's Remark 3): the scenario's `[robot]`
+//! The camera on an arm (the paper's Remark 3): the scenario's `[robot]`
 //! table and its field errors, the simulator's joint integration with the camera pose
 //! from forward kinematics, the fault status and the arm's metrics.
 

@@ -1,4 +1,4 @@
-//! Property-based fuzzing of the scenario reader and its checks (issue 8): any text, and
+//! Property-based fuzzing of the scenario reader and its checks: any text, and
 //! any mutation of the seed file's values, gives either a checked scenario or one clear
 //! error (one line, naming a field), never a panic or a hang.
 //!

@@ -1,4 +1,4 @@
-//! Many closed-loop runs of Fig. 3 in one call: a study's chunk (issue 11) crosses the
+//! Many closed-loop runs of Fig. 3 in one call: a study's chunk crosses the
 //! Python boundary once, with the GIL released for the whole chunk.
 
 use pyo3::prelude::*;

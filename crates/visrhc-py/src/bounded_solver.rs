@@ -1,5 +1,5 @@
 //! `BoundedRhcSolver`: the receding horizon controller on the problem with bounds on the
-//! camera command (`[limits]`, issue 13 item 1), stepped from Python on given error
+//! camera command (`[limits]`), stepped from Python on given error
 //! poses and a given camera-command map. For validation against CasADi + IPOPT.
 
 use pyo3::prelude::*;

@@ -1,4 +1,4 @@
-//! `Intrinsics`: the pixel camera of `visrhc_core::intrinsics` (issue 9) for Python.
+//! `Intrinsics`: the pixel camera of `visrhc_core::intrinsics` for Python.
 //!
 //! Points cross as `(m, 3)` arrays in OpenCV's camera frame (x right, y down, z
 //! forward), pixels as `(m, 2)` arrays. Bad input is a `ValueError` naming the argument

@@ -1,4 +1,4 @@
-//! The rendered camera's detector as a Python callable (issue 9, item 4): the core's
+//! The rendered camera's detector as a Python callable: the core's
 //! [`Measure`] trait, implemented by calling `measure(t, points_cv, truth_px,
 //! predicted_px) -> (pixels, found)` once per control sample (`visrhc.camera.rendered`
 //! renders and detects there).

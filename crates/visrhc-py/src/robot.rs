@@ -1,4 +1,4 @@
-//! `Arm`: the eye-in-hand manipulator of `visrhc_core::robot` (issue 13) — forward
+//! `Arm`: the eye-in-hand manipulator of `visrhc_core::robot` — forward
 //! kinematics, the camera's body Jacobian, the twist → joint-velocity resolve and the
 //! inverse kinematics of an initial camera pose.
 //!

@@ -30,7 +30,7 @@ pub enum Controller {
     Ibvs(BaselineObserved<IbvsController>),
     /// Classical PBVS on the observer's pose (eq. 10); the observer as for IBVS.
     Pbvs(BaselineObserved<PbvsController>),
-    /// Visual predictive control with the field of view as a constraint (issue 10) on
+    /// Visual predictive control with the field of view as a constraint on
     /// the observer's pose (eq. 10), on its own C/GMRES; the observer as for IBVS. It
     /// predicts a static target: with a moving one, the loop's feed-forward of
     /// `V_wo` is added to its command as to the baselines'.

@@ -1,4 +1,4 @@
-//! Classical image-based visual servoing, the first baseline of issue 10 (Chaumette &
+//! Classical image-based visual servoing, the first classical baseline (Chaumette &
 //! Hutchinson, "Visual servo control, Part I", IEEE RAM 2006, eqs. 1–5 and Sec. 3):
 //! `V_wc = −λ L̂⁺ (s − s*)` on the point features, with the interaction matrix `L̂`
 //! at the current depth (the observer's estimate), at the desired depth, or their mean.

@@ -1,4 +1,4 @@
-//! Bounds on the camera's commanded twist `V_wc = [v; ω]` (eq. 28; issue 13, item 1):
+//! Bounds on the camera's commanded twist `V_wc = [v; ω]` (eq. 28):
 //! the `[limits]` table of a scenario.
 //!
 //! Two kinds of bound, either or both:

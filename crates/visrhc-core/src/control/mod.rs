@@ -1,7 +1,7 @@
 //! The controllers of the error system (paper Secs. III-B and IV): the
 //! passivity-based law of eq. 15 and the stabilizing receding horizon law of
 //! eqs. 17–20, and the cost of eqs. 18–19 they are all measured by; and the classical
-//! baselines a user would pick instead (issue 10): IBVS ([`ibvs`]) and PBVS ([`pbvs`]), and visual
+//! baselines a user would pick instead: IBVS ([`ibvs`]) and PBVS ([`pbvs`]), and visual
 //! predictive control with the field of view as a constraint ([`vpc`], [`vpc_problem`]).
 
 pub mod controller;

@@ -1,4 +1,4 @@
-//! Classical position-based visual servoing, the second baseline of issue 10
+//! Classical position-based visual servoing, the second classical baseline
 //! (Chaumette & Hutchinson, "Visual servo control, Part I", IEEE RAM 2006, Sec. 4,
 //! the choice `s = (c*t_c, θu)`): `v = −λ Rᵀ c*t_c`, `ω = −λ θu`, where
 //! `(c*R_c, c*t_c)` is the pose of the current camera frame in the desired one. The

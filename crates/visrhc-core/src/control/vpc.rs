@@ -1,5 +1,5 @@
-//! Visual predictive control with the field of view as a constraint (issue 10, item 3;
-//! Allibert, Courtial & Chaumette, IEEE T-RO 2010): one C/GMRES update of the problem of
+//! Visual predictive control with the field of view as a constraint
+//! (Allibert, Courtial & Chaumette, IEEE T-RO 2010): one C/GMRES update of the problem of
 //! [`super::vpc_problem`] per sample on the project's own solver, the first camera twist
 //! applied, and the zero-horizon law (the transpose-Jacobian gradient law on the
 //! barrier-augmented image cost) as the fallback whenever the solver's residual is

@@ -1,5 +1,5 @@
 //! The finite-horizon problem of visual predictive control with the field of view as a
-//! constraint (issue 10, item 3; Allibert, Courtial & Chaumette, "Predictive control for
+//! constraint (Allibert, Courtial & Chaumette, "Predictive control for
 //! constrained image-based visual servoing", IEEE T-RO 2010), as a second [`OcpProblem`]
 //! next to the receding horizon problem of eqs. 17–19, for the same C/GMRES solver.
 //!

@@ -1,6 +1,6 @@
 //! A real camera's pixel model: intrinsics `fx, fy, cx, cy`, the sensor size and the
 //! plumb_bob (OpenCV "k1 k2 p1 p2 k3") distortion model, in front of the pinhole of
-//! paper eq. 3. Issue 9, item 1.
+//! paper eq. 3.
 //!
 //! # Design note
 //!

@@ -1,4 +1,4 @@
-//! The camera on a real arm (the paper's Remark 3; issue 13): a serial manipulator
+//! The camera on a real arm (the paper's Remark 3): a serial manipulator
 //! carries the camera, so the camera twist `V_wc` of eq. 28 must be produced by joint
 //! velocities within the joints' position and speed limits.
 //!

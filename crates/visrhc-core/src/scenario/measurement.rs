@@ -1,6 +1,6 @@
 //! The checks of `simulation.measurement`, `[target] texture` / `tag_id` and `[render]`
 //! (the geometry of `target.tags` is [`super::tags`])
-//! (issue 9, item 4; [`crate::sim::measure`]).
+//! ([`crate::sim::measure`]).
 
 use nalgebra::Vector3;
 

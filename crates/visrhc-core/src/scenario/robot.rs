@@ -1,4 +1,4 @@
-//! The check of a scenario's `[robot]` table (issue 13; the paper's Remark 3): the
+//! The check of a scenario's `[robot]` table (the paper's Remark 3): the
 //! arm model, the hand-eye transform, the target in the base frame, the initial joints
 //! (given, or solved by inverse kinematics from the `[initial]` camera pose) and the
 //! damped-least-squares settings, each bad value a [`FieldError`] naming its field.

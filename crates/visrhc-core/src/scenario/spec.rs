@@ -19,7 +19,7 @@ use crate::control::pbvs::PoseSource;
 /// The pinhole camera (paper eq. 3) and the field of view `D`, in one of two forms:
 /// metric (`focal_length`, `fov_x`, `fov_y`: the seed's ideal image plane) or pixel
 /// (`fx, fy, cx, cy, width, height`, the plumb_bob distortion `k1, k2, p1, p2, k3`
-/// and `margin_px`, OpenCV's conventions; issue 9). With a pixel camera the loop works
+/// and `margin_px`, OpenCV's conventions). With a pixel camera the loop works
 /// in undistorted normalized coordinates (`λ = 1`) and `D` is the sensor rectangle
 /// less the margin (see `intrinsics`). A `calibration_file` is read by the Python
 /// loader, which writes its numbers here before the core sees the table.
@@ -283,7 +283,7 @@ pub struct SimulationSpec {
     pub image_noise_std: f64,
     /// `ideal` (every feature measured wherever it is, the default) or `sensor` (a
     /// feature outside `D` — the sensor less its margin for a pixel camera — or behind
-    /// the camera is not measured; issue 9, item 2).
+    /// the camera is not measured).
     pub visibility: Option<String>,
     /// With `sensor`: fewer visible features than this (default 4, at least 3) and the
     /// observer coasts on the commanded motion.
@@ -291,7 +291,7 @@ pub struct SimulationSpec {
     /// With `sensor`: coasting this long (s, default 0.5) ends the run as `target_lost`.
     pub lost_timeout: Option<f64>,
     /// The camera's transport delay (s, default 0): a measurement reaches the loop this
-    /// much after its capture (issue 9, item 3; [`crate::sim::latency`]).
+    /// much after its capture ([`crate::sim::latency`]).
     pub latency: Option<f64>,
     /// With a latency: run the observer at the capture time and predict over the delay
     /// by replaying the stored commands (default false).
@@ -301,7 +301,7 @@ pub struct SimulationSpec {
     /// not a measurement ([`crate::sim::gate`]).
     pub detection_gate_px: Option<f64>,
     /// `exact` (the features projected by eq. 3, the default) or `rendered` (drawn into
-    /// a sensor image and found by a detector; issue 9, item 4; [`RenderSpec`]).
+    /// a sensor image and found by a detector; [`RenderSpec`]).
     pub measurement: Option<String>,
 }
 
@@ -390,7 +390,7 @@ pub struct AdaptiveGainSpec {
     pub slope_at_zero: f64,
 }
 
-/// Classical IBVS (issue 10): `V_wc = −λ L̂⁺(s − s*)`.
+/// Classical IBVS: `V_wc = −λ L̂⁺(s − s*)`.
 #[skip_serializing_none]
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -404,7 +404,7 @@ pub struct IbvsSpec {
     pub max_angular_speed: Option<f64>,
 }
 
-/// Classical PBVS (issue 10): `v = −λ Rᵀ t`, `ω = −λ θu`.
+/// Classical PBVS: `v = −λ Rᵀ t`, `ω = −λ θu`.
 #[skip_serializing_none]
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -418,8 +418,8 @@ pub struct PbvsSpec {
     pub pose: Option<PoseSource>,
 }
 
-/// Visual predictive control with the field of view as a constraint (issue 10;
-/// `control::vpc`). Every key optional; defaults from `VpcSettings::default`.
+/// Visual predictive control with the field of view as a constraint
+/// (`control::vpc`). Every key optional; defaults from `VpcSettings::default`.
 #[skip_serializing_none]
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -498,7 +498,7 @@ pub struct DlsSpec {
     pub null_space_gain: Option<f64>,
 }
 
-/// The arm that carries the camera (Remark 3; issue 13). `model = "free"` (the
+/// The arm that carries the camera (Remark 3). `model = "free"` (the
 /// default) is the paper's free-flying camera; a preset (`ur5`, `ur5e`, `panda`) needs
 /// the hand-eye transform `g_fc`, the target's pose in the base frame `g_bo` and either
 /// the initial joints (which must put the camera at `[initial]`'s pose) or a seed for
@@ -520,8 +520,8 @@ pub struct RobotSpec {
 /// A bound of `[limits]`: one number for the three axes, or one per axis.
 pub type AxisBound = OneOrEach<3>;
 
-/// `[limits]`: box bounds on the camera command `V_wc` (issue 13, item 1;
-/// `control::limits`).
+/// `[limits]`: box bounds on the camera command `V_wc`
+/// (`control::limits`).
 #[skip_serializing_none]
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]

@@ -1,4 +1,4 @@
-//! `target.tags` (issue 9): AprilTags placed on the target, whose corners are the
+//! `target.tags`: AprilTags placed on the target, whose corners are the
 //! feature points `p_oi` of eq. 3.
 //!
 //! # Design note

@@ -387,7 +387,7 @@ fn target_feedforward_and_estimator_settings_are_read_with_their_defaults() {
     );
 }
 
-/// `[limits]` (issue 13, item 1): a number bounds each axis alike, three bound them one
+/// `[limits]`: a number bounds each axis alike, three bound them one
 /// by one (a bad value gets one line naming the field: rows of rejected_edits.toml).
 #[test]
 fn limits_are_read_and_checked() {

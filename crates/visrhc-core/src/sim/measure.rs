@@ -1,4 +1,4 @@
-//! Where the loop's features come from (issue 9, item 4): `simulation.measurement`.
+//! Where the loop's features come from: `simulation.measurement`.
 //!
 //! # Design note
 //!

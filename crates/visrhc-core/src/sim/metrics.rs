@@ -110,7 +110,7 @@ pub struct SolverMetrics {
     pub max_residual: f64,
 }
 
-/// Figures of the bounds on the camera command (`[limits]`; issue 13, item 1).
+/// Figures of the bounds on the camera command (`[limits]`).
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct LimitsMetrics {
     /// `bounded` or `saturate`, as the scenario says.

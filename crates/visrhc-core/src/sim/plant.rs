@@ -193,7 +193,7 @@ impl Plant {
     }
 }
 
-/// What the camera measures (issue 9, item 2).
+/// What the camera measures.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Visibility {
     /// Measure only the features in front of the camera and inside `D` (the sensor

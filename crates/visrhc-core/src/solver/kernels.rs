@@ -1,4 +1,4 @@
-//! The vector passes of the solver (issue 12): the dot products, the modified
+//! The vector passes of the solver: the dot products, the modified
 //! Gram–Schmidt steps and the scalings of GMRES's Arnoldi process, and the solution's
 //! update, in one of two arithmetics chosen with the problem's ([`crate::simd`]):
 //!

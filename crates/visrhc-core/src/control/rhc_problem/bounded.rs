@@ -1,5 +1,5 @@
-//! The FHOCP of eqs. 17–19 with box and norm bounds on the camera command `V_wc`
-//! (issue 13, item 1): [`BoundedRhcProblem`], a separate problem type, so the unconstrained seed
+//! The FHOCP of eqs. 17–19 with box and norm bounds on the camera command `V_wc`:
+//! [`BoundedRhcProblem`], a separate problem type, so the unconstrained seed
 //! path ([`RhcProblem`]) is untouched, bit for bit and in speed.
 //!
 //! # Formulation: dummy inputs, condensed exactly
