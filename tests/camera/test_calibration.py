@@ -1,4 +1,4 @@
-"""Calibration files (issue 9, item 2): ROS camera_info YAML and OpenCV FileStorage YAML/XML."""
+"""Calibration files: ROS camera_info YAML and OpenCV FileStorage YAML/XML."""
 
 import builtins
 import importlib

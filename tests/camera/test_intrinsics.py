@@ -1,4 +1,4 @@
-"""The pixel camera (issue 9, item 1) against OpenCV, and the seed's metric camera as its special case."""
+"""The pixel camera against OpenCV, and the seed's metric camera as its special case."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""A pixel camera in the scenario (issue 9, item 1): the seed's metric camera and its 640×480
+"""A pixel camera in the scenario: the seed's metric camera and its 640×480
 pixel equivalent give the same runs, and ``camera.calibration_file`` reads ROS/OpenCV files."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""PBVS's optional pose source (issue 10, item 2): the pose of one image alone, by
+"""PBVS's optional pose source: the pose of one image alone, by
 Gauss–Newton PnP in the core, checked against `cv2.solvePnP`, and PBVS run on it."""
 
 from __future__ import annotations

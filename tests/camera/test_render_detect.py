@@ -1,4 +1,4 @@
-"""Rendered images and a real detector (issue 9, item 4): noise-free renders give back the
+"""Rendered images and a real detector: noise-free renders give back the
 projected truth, lost or ambiguous detections are masks, never exceptions."""
 
 import importlib

@@ -1,4 +1,4 @@
-"""The rendered camera in the closed loop (issue 9, item 4; ``simulation.measurement = "rendered"``):
+"""The rendered camera in the closed loop (``simulation.measurement = "rendered"``):
 features drawn into a sensor image and found by a real detector each sample, converging like the
 exact measurement; a failed detection is a lost feature; a failing detector is a faulted run."""
 

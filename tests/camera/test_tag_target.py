@@ -1,4 +1,4 @@
-"""A printed target that converges (issue 9): two AprilTags at different depths
+"""A printed target that converges: two AprilTags at different depths
 (``target.tags``), their 8 corners the features, rendered each sample and found by
 pupil-apriltags; checked against the exact measurement of the same corners."""
 

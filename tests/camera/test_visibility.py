@@ -1,4 +1,4 @@
-"""Visibility (issue 9, item 2): with ``simulation.visibility = "sensor"`` a feature outside D
+"""Visibility: with ``simulation.visibility = "sensor"`` a feature outside D
 or behind the camera is not measured, the observer uses the rows of J_L it has, coasts below
 ``min_visible`` and a long coast ends the run as ``target_lost``."""
 

@@ -1,4 +1,4 @@
-"""The command line and the Python API at the edges (issue 8): shipped scenarios by name,
+"""The command line and the Python API at the edges: shipped scenarios by name,
 bounded file reads, outputs written whole, bounded numeric options, faulted runs, Ctrl-C,
 the version and the figures. Each class is tried through a subprocess and through the API."""
 

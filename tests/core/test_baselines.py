@@ -1,4 +1,4 @@
-"""The classical baselines of issue 10, IBVS and PBVS (Chaumette & Hutchinson 2006).
+"""The classical baselines, IBVS and PBVS (Chaumette & Hutchinson 2006).
 
 IBVS is checked against Peter Corke's Machine Vision Toolbox (``machinevisiontoolbox``,
 its ``IBVS`` class and ``CentralCamera.visjac_p``) on the seed camera, points and start.

@@ -1,4 +1,4 @@
-"""Issue 8 through the Python API: results that cannot lie (θ at π, a held or stalled
+"""The Python API at the edges: results that cannot lie (θ at π, a held or stalled
 planner, degenerate feature sets), exact-length arrays, bounds at load, interruption,
 and the API's own argument checks."""
 
@@ -221,7 +221,7 @@ def test_a_cancel_token_interrupts_and_keeps_the_run_so_far(seed) -> None:
 
     token = visrhc.CancelToken()
     long = seed.with_overrides({"simulation.duration": 3600.0, "simulation.log_every": 10})
-    # 0.1 s: fast hosts simulate ~600 s of this run in 0.3 s (2026-12-24: 611 s).
+    # 0.1 s: fast hosts simulate ~600 s of this run in 0.3 s (611 s measured).
     threading.Timer(0.1, token.cancel).start()
     started = time.monotonic()
     with pytest.raises(KeyboardInterrupt) as e:

@@ -1,4 +1,4 @@
-"""Property-based fuzzing of the scenario reader and checks through Python (issue 8): any
+"""Property-based fuzzing of the scenario reader and checks through Python: any
 generated dict, TOML text or ``--vary`` spec gives a checked scenario or one
 ``ScenarioError`` (``VariationError`` for a spec), never another exception.
 

@@ -1,4 +1,4 @@
-"""Latency (issue 9, item 3): ``simulation.latency`` delays every measurement by ⌈L/δ⌉
+"""Latency: ``simulation.latency`` delays every measurement by ⌈L/δ⌉
 periods; ``latency_compensation`` runs the observer at the capture time and replays the
 stored commands over the delay."""
 

@@ -1,4 +1,4 @@
-"""The eye-in-hand arm (issue 13) against roboticstoolbox-python, an independent DH implementation.
+"""The eye-in-hand arm against roboticstoolbox-python, an independent DH implementation.
 
 Conventions compared, exactly:
 - UR5: rtb's `models.DH.UR5` writes d1 = 0.089459 m; Universal Robots' table ("UR5 series 3",

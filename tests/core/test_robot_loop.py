@@ -1,4 +1,4 @@
-"""The camera on a UR5e (issue 13): the simulator's joint trajectory against the arm's own
+"""The camera on a UR5e: the simulator's joint trajectory against the arm's own
 forward kinematics, and ``ServoLoop.joint_step`` driven by a numpy joint plant against the
 simulator."""
 

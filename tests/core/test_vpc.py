@@ -1,5 +1,5 @@
-"""Visual predictive control with the field of view as a constraint (issue 10, item 3;
-Allibert, Courtial & Chaumette, IEEE T-RO 2010), on the project's own C/GMRES.
+"""Visual predictive control with the field of view as a constraint
+(Allibert, Courtial & Chaumette, IEEE T-RO 2010), on the project's own C/GMRES.
 
 Its problem (``control/vpc_problem.rs``) is checked against an independent CasADi model of
 the same discretized problem (``visrhc.reference.vpc``), its optimum against IPOPT's, and its

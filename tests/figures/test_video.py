@@ -1,4 +1,4 @@
-"""`visrhc run … --video`: the animation of a run (issue 9, item 5)."""
+"""`visrhc run … --video`: the animation of a run."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""The rendered image in ``visrhc run … --video`` (issue 9, item 5): the sensor's 8-bit image
+"""The rendered image in ``visrhc run … --video``: the sensor's 8-bit image
 re-rendered from the logged poses is the image the detector was handed, sample for sample."""
 
 from pathlib import Path

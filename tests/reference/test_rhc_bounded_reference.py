@@ -1,4 +1,4 @@
-"""The bounded receding horizon controller (``[limits]``, issue 13 item 1) against CasADi +
+"""The bounded receding horizon controller (``[limits]``) against CasADi +
 IPOPT: the same discretized problem (dummy inputs eliminated: the barrier ``−r_d √(m² − y²)``)
 and the problem with the bounds as hard constraints."""
 

@@ -1,4 +1,4 @@
-"""Moving targets (issue 14): the estimated and known feed-forward of V_wo on the shipped
+"""Moving targets: the estimated and known feed-forward of V_wo on the shipped
 moving-target scenarios, the servo loop's estimate and known twist, and the static default."""
 
 import numpy as np

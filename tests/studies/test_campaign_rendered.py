@@ -1,4 +1,4 @@
-"""Campaigns of rendered scenarios (issue 9 with issue 11): each run renders and detects with a
+"""Campaigns of rendered scenarios: each run renders and detects with a
 renderer of its own seeded by the run, so the records are identical on one or two workers, on
 threads or in sequence, equal ``visrhc run`` of the run's scenario, and Ctrl-C still stops a
 study that a rerun resumes."""
