@@ -27,7 +27,9 @@ setup:
 reproduce: setup
 	$(BIN)/visrhc reproduce seed --out $(OUT) --force
 
+# .ci/no-history: no tracker references, dates of work or change stories in the product tree.
 lint: setup
+	$(BIN)/python .ci/no-history
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets $(RUST_PROFILE) -- -D warnings
 	RUSTDOCFLAGS="-D warnings" cargo doc --no-deps -p visrhc-core $(RUST_PROFILE)
