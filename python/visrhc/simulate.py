@@ -9,13 +9,14 @@ from typing import Literal
 
 from visrhc import _core
 from visrhc._core import CancelToken
-from visrhc.camera.rendered import RenderedMeasurement, is_rendered
+from visrhc.camera.rendered import RenderedDetector, is_rendered
 from visrhc.result import RunSetup, RunStatus, SimulationResult
 from visrhc.scenario import Scenario
 
 ProgressCallback = Callable[[int, int], bool | None]
-#: ``measure(t, points_cv (m, 3), truth_px (m, 2), predicted_px (m, 2)) -> (pixels (m, 2), found (m,))``
-MeasureCallback = Callable[..., tuple]
+#: A feature detector of a rendered camera, called once per control sample:
+#: ``detector(t, points_cv (m, 3), truth_px (m, 2), predicted_px (m, 2)) -> (pixels (m, 2), found (m,))``
+Detector = Callable[..., tuple]
 
 
 class SimulationInterrupted(KeyboardInterrupt):
@@ -36,7 +37,7 @@ def simulate(
     *,
     cancel: CancelToken | None = None,
     on_interrupt: Literal["raise", "return"] = "raise",
-    measure: MeasureCallback | None = None,
+    detector: Detector | None = None,
     log: bool = True,
 ) -> SimulationResult:
     """Runs the closed loop in Rust and returns its history and metrics.
@@ -56,9 +57,9 @@ def simulate(
     thread only: runs on other threads stop through a shared ``cancel`` token.
 
     A scenario with ``simulation.measurement = "rendered"`` renders and detects its
-    features each sample (:class:`visrhc.camera.rendered.RenderedMeasurement`, which needs the
-    ``camera`` extra); ``measure`` replaces that detector with another callable
-    ``measure(t, points_cv, truth_px, predicted_px) -> (pixels, found)``. An exception in
+    features each sample (:class:`visrhc.camera.rendered.RenderedDetector`, which needs the
+    ``camera`` extra); ``detector`` replaces it with another callable
+    ``detector(t, points_cv, truth_px, predicted_px) -> (pixels, found)``. An exception in
     it ends the run with status ``measurement_error`` (the data so far kept).
 
     ``log=False`` keeps the metrics and timings only (``result.arrays`` is empty), as a
@@ -72,10 +73,10 @@ def simulate(
         raise TypeError(f"cancel: expected visrhc.CancelToken, got {type(cancel).__name__}")
     if not isinstance(log, bool):
         raise TypeError(f"log: expected True or False, got {type(log).__name__}")
-    if measure is None and is_rendered(scenario._core):
-        measure = RenderedMeasurement(scenario._core)
+    if detector is None and is_rendered(scenario._core):
+        detector = RenderedDetector(scenario._core)
     raw = _core.simulate(
-        scenario._core, controller=controller, desired=desired, progress=progress, cancel=cancel, measure=measure,
+        scenario._core, controller=controller, desired=desired, progress=progress, cancel=cancel, measure=detector,
         log=log,
     )
     result = SimulationResult.from_core(raw, RunSetup.of(scenario))
@@ -84,4 +85,4 @@ def simulate(
     return result
 
 
-__all__ = ["CancelToken", "MeasureCallback", "ProgressCallback", "SimulationInterrupted", "simulate"]
+__all__ = ["CancelToken", "Detector", "ProgressCallback", "SimulationInterrupted", "simulate"]

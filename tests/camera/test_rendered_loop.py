@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import visrhc
-from visrhc.camera.rendered import RenderedMeasurement
+from visrhc.camera.rendered import RenderedDetector
 from visrhc.optional import MissingDependencyError
 from visrhc.simulate import SimulationInterrupted
 
@@ -44,16 +44,16 @@ def test_the_detector_sees_what_the_core_projects_within_a_tenth_of_a_pixel():
     s = load("seed_pixels_rendered", **{"simulation.duration": 0.2})
     cam = s._core.intrinsics
     K = np.array(cam.camera_matrix)
-    inner = RenderedMeasurement(s._core)
+    inner = RenderedDetector(s._core)
     seen = []
 
-    def measure(t, points_cv, truth_px, predicted_px):
+    def detector(t, points_cv, truth_px, predicted_px):
         px, found = inner(t, points_cv, truth_px, predicted_px)
         ref, _ = cv2.projectPoints(points_cv, np.zeros(3), np.zeros(3), K, np.asarray(cam.distortion))
         seen.append((ref.reshape(-1, 2), truth_px.copy(), px, found))
         return px, found
 
-    r = visrhc.simulate(s, measure=measure)
+    r = visrhc.simulate(s, detector=detector)
     assert r.status == "ok" and len(seen) == r.metrics["steps"] + 1
     for ref, truth, px, found in seen:
         assert found.all()
@@ -65,14 +65,14 @@ def test_a_dot_the_detector_cannot_find_is_a_lost_feature():
     # Dot 2 painted over in every image: the real detector finds three dots, the loop gets a mask.
     s = load("seed_pixels_rendered", **{"simulation.duration": 0.3, "simulation.min_visible": 3})
 
-    class Occluded(RenderedMeasurement):
+    class Occluded(RenderedDetector):
         def image(self, points_cv, truth_px):
             img = super().image(points_cv, truth_px)
             u, v = (int(round(c)) for c in truth_px[2])
             img[max(0, v - 8) : v + 9, max(0, u - 8) : u + 9] = 20
             return img
 
-    r = visrhc.simulate(s, measure=Occluded(s._core))
+    r = visrhc.simulate(s, detector=Occluded(s._core))
     assert r.status == "ok"
     assert r.metrics["features_lost_fraction"] == pytest.approx(0.25)
 
@@ -99,22 +99,22 @@ def test_noisy_rendered_runs_are_deterministic_for_their_seed():
 
 def test_an_exception_in_the_detector_is_a_faulted_run_not_a_traceback():
     s = load("seed_pixels_rendered", **{"simulation.duration": 0.5})
-    inner = RenderedMeasurement(s._core)
+    inner = RenderedDetector(s._core)
 
     def failing(t, *args):
         if t >= 0.1 - 1e-9:
             raise RuntimeError("camera unplugged\nsecond line")
         return inner(t, *args)
 
-    r = visrhc.simulate(s, measure=failing)
+    r = visrhc.simulate(s, detector=failing)
     assert r.status == "measurement_error"
     detail = r.metrics["status_detail"]
     assert detail == "measurement: RuntimeError: camera unplugged second line at t = 0.1000 s"
     assert r.t[-1] == pytest.approx(0.098)  # the samples before the fault are kept
 
-    r = visrhc.simulate(s, measure=lambda t, *a: (np.zeros((3, 2)), np.ones(3, bool)))
+    r = visrhc.simulate(s, detector=lambda t, *a: (np.zeros((3, 2)), np.ones(3, bool)))
     assert r.status == "measurement_error" and "expected (4, 2) and (4,)" in r.metrics["status_detail"]
-    r = visrhc.simulate(s, measure=lambda t, *a: None)
+    r = visrhc.simulate(s, detector=lambda t, *a: None)
     assert r.status == "measurement_error" and "must return (pixels" in r.metrics["status_detail"]
 
 
@@ -125,9 +125,9 @@ def test_a_keyboard_interrupt_in_the_detector_interrupts_the_run():
         raise KeyboardInterrupt
 
     with pytest.raises(SimulationInterrupted) as e:
-        visrhc.simulate(s, measure=ctrl_c)
+        visrhc.simulate(s, detector=ctrl_c)
     assert e.value.result.status == "interrupted"
-    assert visrhc.simulate(s, measure=ctrl_c, on_interrupt="return").status == "interrupted"
+    assert visrhc.simulate(s, detector=ctrl_c, on_interrupt="return").status == "interrupted"
 
 
 @pytest.mark.parametrize(("name", "module", "package"), [

@@ -11,27 +11,27 @@ pytest.importorskip("pupil_apriltags")
 
 from visrhc import Scenario, simulate  # noqa: E402
 from visrhc.camera.detect import tag_roi  # noqa: E402
-from visrhc.camera.rendered import RenderedMeasurement  # noqa: E402
+from visrhc.camera.rendered import RenderedDetector  # noqa: E402
 
 
 def _frames(every: int = 25):
     """Frames the loop asks for on the first second of seed_tag (the camera turning and backing
     away): the time, the model points in the camera frame, their true and predicted pixels."""
     sc = Scenario.load("seed_tag").with_overrides({"simulation.duration": 1.0})
-    live, out = RenderedMeasurement(sc._core, roi=False), []
+    live, out = RenderedDetector(sc._core, roi=False), []
 
     def keep(t, cv, truth, pred):
         if len(out) * every <= round(t / sc.period):
             out.append((t, cv.copy(), truth.copy(), pred.copy()))
         return live(t, cv, truth, pred)
 
-    assert simulate(sc, measure=keep, log=False).ok
+    assert simulate(sc, detector=keep, log=False).ok
     return sc, out
 
 
 def test_roi_detection_finds_every_tag_and_its_corners_move_within_the_detector_noise() -> None:
     sc, frames = _frames()
-    roi, full = RenderedMeasurement(sc._core), RenderedMeasurement(sc._core, roi=False)
+    roi, full = RenderedDetector(sc._core), RenderedDetector(sc._core, roi=False)
     used = 0
     for t, cv, px, pred in frames:
         box = tag_roi(pred, (480, 640))
@@ -49,7 +49,7 @@ def test_roi_detection_finds_every_tag_and_its_corners_move_within_the_detector_
 
 def test_a_prediction_off_the_tags_falls_back_to_the_whole_frame() -> None:
     sc, frames = _frames(250)
-    m, full = RenderedMeasurement(sc._core), RenderedMeasurement(sc._core, roi=False)
+    m, full = RenderedDetector(sc._core), RenderedDetector(sc._core, roi=False)
     t, cv, px, _ = frames[1]
     wrong = px + np.array([250.0, 0.0]) * np.sign(320.0 - px[:, :1])  # the box lies where no tag is
     assert tag_roi(wrong, (480, 640)) is not None
@@ -75,9 +75,9 @@ def test_bench_rendered_times_the_parts_on_the_runs_own_frames() -> None:
                                                                                block=20)
     assert (tags["width"], tags["height"]) == (dots["width"], dots["height"]) == (640, 480)
     assert tags["frames"] >= 40 and dots["frames"] >= 40
-    assert set(tags) >= {"render", "measure", "measure_full_frame"} and "measure_full_frame" not in dots
+    assert set(tags) >= {"render", "detector", "detector_full_frame"} and "detector_full_frame" not in dots
     for r in (tags, dots):
-        for part in ("render", "measure"):
+        for part in ("render", "detector"):
             v = r[part]
             assert 0.0 < v["wall_ms_p10"] <= v["wall_ms_p50"] <= v["wall_ms_p90"] and v["cpu_ms_p50"] >= 0.0
     text = table([tags, dots])

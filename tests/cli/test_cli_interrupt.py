@@ -24,7 +24,7 @@ EXIT_INTERRUPTED = 130
 
 def scenario(tmp_path: Path, duration: float) -> Path:
     """The seed scenario, lasting ``duration`` s, logged every sample."""
-    text = (Path(__file__).parents[1] / "scenarios" / "seed.toml").read_text(encoding="utf-8")
+    text = (Path(__file__).parents[2] / "scenarios" / "seed.toml").read_text(encoding="utf-8")
     text = text.replace("duration = 6.0", f"duration = {duration}")
     assert f"duration = {duration}" in text
     p = tmp_path / f"seed_{duration:g}.toml"

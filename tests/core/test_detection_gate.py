@@ -1,7 +1,7 @@
 """The detection gate (``crates/visrhc-core/src/sim/gate.rs``): a detection off the sensor,
 not finite, or farther than ``simulation.detection_gate_px`` from the observer's
 prediction is a lost feature, counted in the metrics and the log, whichever detector
-made it (here a user's ``measure=`` callable on the rendered seed scenario)."""
+made it (here a user's ``detector=`` callable on the rendered seed scenario)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from visrhc._core import ScenarioError
 from visrhc.scenario import Scenario
 from visrhc.simulate import simulate
 
-SCENARIOS = Path(__file__).parents[1] / "scenarios"
+SCENARIOS = Path(__file__).parents[2] / "scenarios"
 
 
 def rendered(tmp_path: Path, extra: str = "", duration: float | None = None) -> Scenario:
@@ -50,12 +50,12 @@ def travel(r) -> float:
 @pytest.mark.parametrize("offset", [2000.0, 1e6])
 def test_an_off_sensor_detection_loses_the_target_instead_of_steering(tmp_path, offset):
     sc = rendered(tmp_path)
-    clean = simulate(sc, measure=detector())
+    clean = simulate(sc, detector=detector())
 
     def off(t, px):
         px[0, 0] += offset
 
-    r = simulate(sc, measure=detector(off))
+    r = simulate(sc, detector=detector(off))
     m = r.metrics
     # Four features, all needed (min_visible 4): one off the sensor, the observer
     # coasts, and the target is lost after lost_timeout.
@@ -73,7 +73,7 @@ def test_with_three_features_enough_the_run_goes_on_without_the_lost_one(tmp_pat
     def off(t, px):
         px[3] = [-2000.0, 1e6]
 
-    r = simulate(sc, measure=detector(off))
+    r = simulate(sc, detector=detector(off))
     m = r.metrics
     assert m["status"] == "ok" and m["final_position_error_m"] < 1e-3
     assert m["rejected_detections"]["off_sensor"] == len(r.arrays["t"]) and m["features_lost_fraction"] == 0.25
@@ -85,7 +85,7 @@ def test_non_finite_detections_are_lost_features(tmp_path):
     def bad(t, px):
         px[1] = [np.nan, 10.0] if t < 0.1 else [np.inf, -np.inf]
 
-    r = simulate(sc, measure=detector(bad))
+    r = simulate(sc, detector=detector(bad))
     n = len(r.arrays["t"])
     assert r.metrics["status"] == "ok"
     assert r.metrics["rejected_detections"] == {"non_finite": n, "off_sensor": 0, "gate": 0}
@@ -99,7 +99,7 @@ def test_a_detection_just_inside_the_border_is_used_just_outside_it_is_not(tmp_p
     def edge(t, px):
         px[0, 0] = u
 
-    r = simulate(sc, measure=detector(edge))
+    r = simulate(sc, detector=detector(edge))
     n = len(r.arrays["t"])
     assert r.metrics["rejected_detections"]["off_sensor"] == (0 if inside else n)
     assert r.arrays["visible"][:, 0].all() == inside
@@ -115,7 +115,7 @@ def test_the_gate_rejects_an_outlier_and_passes_half_a_pixel_of_noise(tmp_path):
             c = np.array([319.5, 239.5])
             px[2] += 150.0 * (c - px[2]) / np.linalg.norm(c - px[2])
 
-    r = simulate(sc, measure=detector(outlier, noise=0.5))
+    r = simulate(sc, detector=detector(outlier, noise=0.5))
     t = r.arrays["t"]
     in_window = (t >= window[0]) & (t < window[1])
     m = r.metrics
@@ -133,12 +133,12 @@ def test_a_tighter_gate_is_a_scenario_setting(tmp_path):
     def five(t, px):
         px[1, 0] += 5.0
 
-    assert simulate(sc, measure=detector(five)).metrics["rejected_detections"]["gate"] == 0
+    assert simulate(sc, detector=detector(five)).metrics["rejected_detections"]["gate"] == 0
 
     def eleven(t, px):
         px[1, 0] += 11.0
 
-    r = simulate(sc, measure=detector(eleven))
+    r = simulate(sc, detector=detector(eleven))
     assert r.metrics["rejected_detections"]["gate"] == len(r.arrays["t"])
 
 

@@ -9,7 +9,7 @@ from PIL import Image
 
 import visrhc
 from visrhc.camera.render import DotStyle, Photometry, render_dots
-from visrhc.camera.rendered import RenderedMeasurement
+from visrhc.camera.rendered import RenderedDetector
 from visrhc.cli import main
 from visrhc.figures.frames import camera_frames, pixels_of
 from visrhc.figures.video import VideoError, frame_samples, write_video
@@ -36,7 +36,7 @@ def opencv_pixels(scenario: visrhc.Scenario, g_co: np.ndarray) -> np.ndarray:
     return px.reshape(-1, 2)
 
 
-class Keeping(RenderedMeasurement):
+class Keeping(RenderedDetector):
     """The loop's detector, keeping every image it was handed and its answer."""
 
     def __init__(self, core) -> None:
@@ -74,7 +74,7 @@ def test_noisy_frames_are_the_images_the_detector_saw_and_its_answers(log_every)
     s = load("seed_pixels_rendered", **{"simulation.duration": 0.1, "simulation.log_every": log_every,
                                          "render.noise_sigma": 3.0, "render.blur_sigma_px": 0.8})
     keep = Keeping(s._core)
-    r = visrhc.simulate(s, measure=keep)
+    r = visrhc.simulate(s, detector=keep)
     assert r.status == "ok" and len(keep.seen) == r.metrics["steps"] + 1 == 51
     rows = [0, 1, 3, len(r.arrays["t"]) - 1]
     frames = list(camera_frames(s, r.arrays, rows))

@@ -2,9 +2,9 @@
 
 :func:`bench_rendered` runs a rendered scenario once, keeping every frame the core asked the
 detector for (the time, the model points in the camera frame, their true and predicted
-pixels), then replays those frames through a fresh :class:`visrhc.camera.rendered.RenderedMeasurement`
-in blocks and times each part: the image alone (:meth:`~visrhc.camera.rendered.RenderedMeasurement.image`),
-and the whole measurement (render, detect, match). Tags are timed twice, detecting over the
+pixels), then replays those frames through a fresh :class:`visrhc.camera.rendered.RenderedDetector`
+in blocks and times each part: the image alone (:meth:`~visrhc.camera.rendered.RenderedDetector.image`),
+and the whole detector call (render, detect, match: the ``detector`` figure). Tags are timed twice, detecting over the
 whole frame and in the region of interest around the prediction (the loop's default), so the
 two figures sit side by side on the same frames and the same load. Each figure is the median
 over blocks of wall time and of this process's CPU time (the CPU time moves less with the
@@ -25,17 +25,17 @@ SCENARIOS = ("seed_tag", "seed_pixels_rendered")
 
 
 def _record(scenario: Any) -> list[tuple]:
-    from visrhc.camera.rendered import RenderedMeasurement
+    from visrhc.camera.rendered import RenderedDetector
     from visrhc.simulate import simulate
 
-    live = RenderedMeasurement(scenario._core)
+    live = RenderedDetector(scenario._core)
     frames: list[tuple] = []
 
     def keep(t: float, cv: np.ndarray, truth: np.ndarray, pred: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         frames.append((t, cv.copy(), truth.copy(), pred.copy()))
         return live(t, cv, truth, pred)
 
-    simulate(scenario, measure=keep, log=False)
+    simulate(scenario, detector=keep, log=False)
     return frames
 
 
@@ -54,7 +54,7 @@ def _per_frame(fn: Any, frames: list[tuple], block: int) -> dict[str, float]:
 def bench_rendered(name: str, frames: int | None = None, block: int = 100) -> dict[str, Any]:
     """Per-frame figures (ms) of the rendered scenario ``name`` at its camera's size, over
     its run's first ``frames`` frames (all by default)."""
-    from visrhc.camera.rendered import RenderedMeasurement
+    from visrhc.camera.rendered import RenderedDetector
     from visrhc.scenario import Scenario
 
     scenario = Scenario.load(name)
@@ -65,25 +65,25 @@ def bench_rendered(name: str, frames: int | None = None, block: int = 100) -> di
     cam = scenario._core.intrinsics
     out: dict[str, Any] = {"scenario": name, "width": cam.width, "height": cam.height,
                            "frames": len(recorded), "block": block}
-    m = RenderedMeasurement(scenario._core)
+    m = RenderedDetector(scenario._core)
     out["render"] = _per_frame(lambda f: m.image(f[1], f[2]), recorded, block)
     if m.texture == "apriltag":
-        full = RenderedMeasurement(scenario._core, roi=False)
-        out["measure_full_frame"] = _per_frame(lambda f: full(*f), recorded, block)
-    out["measure"] = _per_frame(lambda f: m(*f), recorded, block)
+        full = RenderedDetector(scenario._core, roi=False)
+        out["detector_full_frame"] = _per_frame(lambda f: full(*f), recorded, block)
+    out["detector"] = _per_frame(lambda f: m(*f), recorded, block)
     return out
 
 
 def table(results: list[dict[str, Any]]) -> str:
     """The figures as a plain-text table, one row per scenario and part."""
     rows = [f"{'scenario':<22} {'part':<34} {'wall p50 (ms)':>13} {'p10-p90':>15} {'cpu p50 (ms)':>12}"]
-    parts = {"render": "render", "measure_full_frame": "render+detect+match, whole frame",
-             "measure": "render+detect+match"}
+    parts = {"render": "render", "detector_full_frame": "render+detect+match, whole frame",
+             "detector": "render+detect+match"}
     for r in results:
         for key, label in parts.items():
             if key in r:
                 v = r[key]
-                label_roi = label + (", ROI" if key == "measure" and "measure_full_frame" in r else "")
+                label_roi = label + (", ROI" if key == "detector" and "detector_full_frame" in r else "")
                 rows.append(f"{r['scenario']:<22} {label_roi:<34} {v['wall_ms_p50']:>13.3f} "
                             f"{v['wall_ms_p10']:>7.3f}-{v['wall_ms_p90']:<7.3f} {v['cpu_ms_p50']:>12.3f}")
     rows.append(f"({results[0]['width']}x{results[0]['height']}, {results[0]['frames']} frames of each run, "

@@ -2,7 +2,7 @@
 
 Design note
 -----------
-The core (``crates/visrhc-core/src/sim/measure.rs``) calls a :class:`RenderedMeasurement`
+The core (``crates/visrhc-core/src/sim/measure.rs``) calls a :class:`RenderedDetector`
 once per control sample with the sample time, the model points in OpenCV's camera frame
 at the true pose, their true pixels (distortion included; NaN behind the camera) and the
 pixels predicted from the observer's estimate ``ḡ_co`` (eq. 4). It answers with one pixel
@@ -44,7 +44,7 @@ from visrhc.camera.detect import detect_dots_near, detect_tags, match_dots, matc
 from visrhc.camera.render import DotStyle, Photometry, TagTarget, render_dots, render_tags
 from visrhc.optional import require
 
-__all__ = ["RenderedMeasurement", "is_rendered"]
+__all__ = ["RenderedDetector", "is_rendered"]
 
 
 def is_rendered(core_scenario) -> bool:
@@ -52,15 +52,16 @@ def is_rendered(core_scenario) -> bool:
     return core_scenario.value_in_effect("simulation.measurement") == "rendered"
 
 
-class RenderedMeasurement:
-    """Render-then-detect for one run of a rendered scenario (a callable for the core).
+class RenderedDetector:
+    """The default :data:`visrhc.simulate.Detector` of a rendered scenario: each call renders
+    the sensor image at the true pose and detects and matches the features in it.
 
     ``last_image`` keeps the most recent frame (for inspection and videos).
     """
 
     def __init__(self, core_scenario, roi: bool = True) -> None:
         if not is_rendered(core_scenario):
-            raise ValueError('simulation.measurement: RenderedMeasurement needs measurement = "rendered"')
+            raise ValueError('simulation.measurement: RenderedDetector needs measurement = "rendered"')
         require("cv2", 'a rendered camera (simulation.measurement = "rendered")')
         r = core_scenario.value_in_effect("render")
         self.texture = core_scenario.value_in_effect("target.texture")

@@ -5,7 +5,7 @@ Design note
 Block: the measurement block of Fig. 3 (eq. 3 through a real camera),
 replayed after the run; no images are stored while it runs.
 
-* **What is replayed.** A :class:`visrhc.camera.rendered.RenderedMeasurement` built from the
+* **What is replayed.** A :class:`visrhc.camera.rendered.RenderedDetector` built from the
   scenario is called again, sample after sample, with the logged true pose ``g_co``
   (and the logged estimate ``ḡ_co`` for the dots' prediction): the same renderer, the
   same ``[render]`` settings and the same noise generator seeded by ``simulation.seed``,
@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from visrhc import _core
-from visrhc.camera.rendered import RenderedMeasurement, is_rendered
+from visrhc.camera.rendered import RenderedDetector, is_rendered
 
 __all__ = ["CameraFrame", "camera_frames", "pixels_of", "rendered_scenario", "true_pixels"]
 
@@ -98,7 +98,7 @@ def camera_frames(scenario: Any, arrays: dict[str, np.ndarray], rows: Sequence[i
     (increasing), replayed as the module docstring says. ``scenario`` is the run's
     :class:`visrhc.Scenario`, ``arrays`` its logged arrays (``t``, ``g_co``, ``g_co_est``)."""
     sc = rendered_scenario(scenario)
-    meas = RenderedMeasurement(sc._core)
+    meas = RenderedDetector(sc._core)
     cam = sc.intrinsics
     sign = float(sc.depth_sign)
     points = np.asarray(sc.points, dtype=float)

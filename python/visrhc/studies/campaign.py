@@ -83,7 +83,7 @@ import numpy as np
 
 from visrhc import _core
 from visrhc._core import ScenarioError
-from visrhc.camera.rendered import RenderedMeasurement, is_rendered
+from visrhc.camera.rendered import RenderedDetector, is_rendered
 from visrhc.files import read_bounded_text
 from visrhc.registry import CONTROLLERS, DESIRED, status_text
 from visrhc.scenario import Scenario, resolve_scenario_path, shipped_scenarios
@@ -623,7 +623,7 @@ def run_starts(spec: CampaignSpec, runs: range) -> list[dict[str, Any]]:
 def _simulate_all(scenarios: list[Scenario], controller: str, desired: str, plant: dict | None = None) -> list[dict]:
     """Each scenario run with one method: the exact ones in one core call (GIL released), a
     rendered one (``simulation.measurement = "rendered"``) with a renderer and detector of its
-    own (:class:`visrhc.camera.rendered.RenderedMeasurement`, seeded by the run's ``simulation.seed``),
+    own (:class:`visrhc.camera.rendered.RenderedDetector`, seeded by the run's ``simulation.seed``),
     so its records are what ``visrhc run`` of the same scenario gives. Ctrl-C during a
     rendered run (its detector is Python, where the signal lands) is a ``KeyboardInterrupt``
     here, not an ``interrupted`` record. A MuJoCo ``plant``: :func:`visrhc.mujoco.campaign.simulate_all`."""
@@ -635,8 +635,8 @@ def _simulate_all(scenarios: list[Scenario], controller: str, desired: str, plan
         return _core.simulate_batch([sc._core for sc in scenarios], controller=controller, desired=desired)
     out = []
     for sc in scenarios:
-        measure = RenderedMeasurement(sc._core) if is_rendered(sc._core) else None
-        raw = _core.simulate(sc._core, controller=controller, desired=desired, measure=measure, log=False)
+        detector = RenderedDetector(sc._core) if is_rendered(sc._core) else None
+        raw = _core.simulate(sc._core, controller=controller, desired=desired, measure=detector, log=False)
         if status_text(raw["metrics"]["status"]) == "interrupted":
             raise KeyboardInterrupt
         out.append(raw)

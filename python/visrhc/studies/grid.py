@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from visrhc import _core
-from visrhc.camera.rendered import RenderedMeasurement, is_rendered
+from visrhc.camera.rendered import RenderedDetector, is_rendered
 from visrhc.registry import CONTROLLERS, DESIRED, is_ok, run_key, status_text
 from visrhc.result import RunSetup, SimulationResult
 from visrhc.scenario import Scenario
@@ -264,8 +264,8 @@ def grid_chunk(items: Sequence[tuple[dict[str, Any], str, str]], keep: bool) -> 
         scenario = Scenario.from_dict(d)
         t0 = time.perf_counter()
         # A rendered scenario brings its renderer and detector (visrhc.camera.rendered).
-        measure = RenderedMeasurement(scenario._core) if is_rendered(scenario._core) else None
-        raw = _core.simulate(scenario._core, controller=controller, desired=desired, measure=measure, log=keep)
+        detector = RenderedDetector(scenario._core) if is_rendered(scenario._core) else None
+        raw = _core.simulate(scenario._core, controller=controller, desired=desired, measure=detector, log=keep)
         out.append((raw, time.perf_counter() - t0))
     return out
 
