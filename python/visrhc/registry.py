@@ -19,7 +19,7 @@ CONTROLLERS: tuple[str, ...] = tuple(_core.CONTROLLERS)
 DESIRED: tuple[str, ...] = tuple(_core.DESIRED_MOTIONS)
 
 #: The status of a run that completed. Statuses are compared by value, so this works
-#: for the plain strings of today's metrics and for a ``str`` enum (``RunStatus.OK == "ok"``).
+#: for the plain strings of the metrics and for a ``str`` enum (``RunStatus.OK == "ok"``).
 OK = "ok"
 
 

@@ -49,14 +49,14 @@ import pytest
 import visrhc
 from visrhc import _core
 
-#: Channels pinned: every logged array of a run (the list as it stood when pinned), each
-#: hashed under its name at pinning time: the navigation function's ``phi`` is now
-#: ``nav_phi`` (renamed apart from the rotation potential φ(R)).
+#: Channels pinned: every logged array of a run that the pins cover, each hashed under the
+#: pin's name for it; the navigation function's ``phi`` is the channel ``nav_phi`` (a name
+#: apart from the rotation potential φ(R)).
 CHANNELS = (
     "t", "f", "f_bar", "f_cd", "g_co", "g_co_est", "g_cd", "x", "u",
     "V_wc", "V_cd", "V", "stage_cost", "residual", "fallback", "phi",
 )  # fmt: skip
-#: Pinned name → the channel that carries it today.
+#: Pinned name → the channel that carries it.
 RENAMED = {"phi": "nav_phi"}
 
 PINNED = {

@@ -19,7 +19,7 @@ def test_estimated_feedforward_tracks_the_slow_target_below_a_third_of_a_millime
     for ff in ("none", "estimated", "known"):
         assert is_ok(runs[ff]["status"]), ff
         assert runs[ff]["fov_violation_fraction"] == 0.0, ff
-    # Without the feed-forward the camera lags ~3 mm behind g_cdf (the 3.2 mm).
+    # Without the feed-forward the camera lags ~3 mm behind g_cdf.
     assert runs["none"]["final_tracking_error_m"] > 2e-3
     assert runs["estimated"]["final_tracking_error_m"] < 3e-4
     assert runs["known"]["final_tracking_error_m"] < 3e-4

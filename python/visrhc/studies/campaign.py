@@ -43,11 +43,11 @@ records depend on (spec, i) alone — not on workers, chunk size or order — an
 that differ only in their perturbations see the same starts. Every start is run with every
 method (common random numbers across methods).
 
-*Perturbations that exist today*: image noise (σ, or a range [lo, hi] drawn per run, with the
+*Perturbations a campaign can draw*: image noise (σ, or a range [lo, hi] drawn per run, with the
 noise seed drawn per run), and the initial estimation error of the visual motion observer —
 position (σ per axis), depth (the z of p_co, uniform ±a) and rotation (σ per axis). Latency and
-intrinsics errors need scenario fields that do not exist yet (the camera issue); each will be
-one new :class:`Perturbation` entry (key, stream, check, draw) — the table is built for that.
+intrinsics errors are not drawn per run; each would be one new :class:`Perturbation` entry
+(key, stream, check, draw) — the table is built for that.
 
 *Records* (one per start × method, plain scalars; :func:`run_chunk` makes them on a worker):
 ``run``, ``controller``, ``desired``, ``start.*`` (found, rejected, p, roll, tilt, azimuth,

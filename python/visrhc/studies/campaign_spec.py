@@ -5,7 +5,7 @@ Design note
 Block: the checking half of :mod:`visrhc.studies.campaign`, kept apart so that
 module reads as the campaign itself. Every check raises :class:`CampaignError` with a message
 that starts with the field path (``start.roll_max: must be ≤ 3.14159, got 4``), like the
-scenario checks; phase 2 of the architecture issue may fold it into the one field-error type.
+scenario checks.
 Rotations come from the core's ``se3_exp``/``se3_log`` (twist ``[v; ω]``, translation first),
 so the conventions are those of SPEC.md.
 """
