@@ -1,6 +1,6 @@
 //! The checks of `simulation.measurement`, `[target] texture` / `tag_id` and `[render]`
-//! (the geometry of `target.tags` is [`super::tags`])
-//! ([`crate::sim::measure`]).
+//! (the geometry of `target.tags` is [`super::tags`]; the measurement itself is
+//! [`crate::sim::measure`]).
 
 use nalgebra::Vector3;
 
