@@ -5,7 +5,7 @@ Design note
 Block: the whole loop of the paper's Fig. 3, run from many sampled initial poses g_co(0)
 (eq. 3 for the images, the SPEC's reported figures for each run), for a fixed goal g_cdf,
 with every chosen controller (RHC of Sec. IV, the passivity law of eq. 15) × desired motion
-(the planner of Sec. V, or constant g_cd ≡ g_cdf). Issue 11, item 3.
+(the planner of Sec. V, or constant g_cd ≡ g_cdf).
 
 A campaign is a TOML file, checked like a scenario: an unknown key or a bad value is a
 one-line :class:`CampaignError` that starts with the field path. Its fields (the shipped
@@ -43,11 +43,11 @@ records depend on (spec, i) alone — not on workers, chunk size or order — an
 that differ only in their perturbations see the same starts. Every start is run with every
 method (common random numbers across methods).
 
-*Perturbations that exist today*: image noise (σ, or a range [lo, hi] drawn per run, with the
+*Perturbations a campaign can draw*: image noise (σ, or a range [lo, hi] drawn per run, with the
 noise seed drawn per run), and the initial estimation error of the visual motion observer —
 position (σ per axis), depth (the z of p_co, uniform ±a) and rotation (σ per axis). Latency and
-intrinsics errors need scenario fields that do not exist yet (the camera issue); each will be
-one new :class:`Perturbation` entry (key, stream, check, draw) — the table is built for that.
+intrinsics errors are not drawn per run; each would be one new :class:`Perturbation` entry
+(key, stream, check, draw) — the table is built for that.
 
 *Records* (one per start × method, plain scalars; :func:`run_chunk` makes them on a worker):
 ``run``, ``controller``, ``desired``, ``start.*`` (found, rejected, p, roll, tilt, azimuth,
@@ -58,7 +58,7 @@ deterministic metric flattened (``solver.fallbacks``, ``planner.stalled``,
 times from the core's timings; ``compute_time_s``, the mean per run of its batch). A chunk's
 starts go to the core in one call per method (``_core.simulate_batch``, the GIL released).
 
-*Rendered scenarios* (``simulation.measurement = "rendered"``, issue 9) run one by one, each
+*Rendered scenarios* (``simulation.measurement = "rendered"``) run one by one, each
 with a renderer and detector of its own seeded by the run's ``simulation.seed`` (drawn per run,
 as above), so a record is what ``visrhc run`` of the run's scenario gives, whatever the workers
 or chunks. The detector is Python and holds the GIL while it renders and detects (most of a
@@ -83,7 +83,7 @@ import numpy as np
 
 from visrhc import _core
 from visrhc._core import ScenarioError
-from visrhc.camera.rendered import RenderedMeasurement, is_rendered
+from visrhc.camera.rendered import RenderedDetector, is_rendered
 from visrhc.files import read_bounded_text
 from visrhc.registry import CONTROLLERS, DESIRED, status_text
 from visrhc.scenario import Scenario, resolve_scenario_path, shipped_scenarios
@@ -623,7 +623,7 @@ def run_starts(spec: CampaignSpec, runs: range) -> list[dict[str, Any]]:
 def _simulate_all(scenarios: list[Scenario], controller: str, desired: str, plant: dict | None = None) -> list[dict]:
     """Each scenario run with one method: the exact ones in one core call (GIL released), a
     rendered one (``simulation.measurement = "rendered"``) with a renderer and detector of its
-    own (:class:`visrhc.camera.rendered.RenderedMeasurement`, seeded by the run's ``simulation.seed``),
+    own (:class:`visrhc.camera.rendered.RenderedDetector`, seeded by the run's ``simulation.seed``),
     so its records are what ``visrhc run`` of the same scenario gives. Ctrl-C during a
     rendered run (its detector is Python, where the signal lands) is a ``KeyboardInterrupt``
     here, not an ``interrupted`` record. A MuJoCo ``plant``: :func:`visrhc.mujoco.campaign.simulate_all`."""
@@ -635,8 +635,8 @@ def _simulate_all(scenarios: list[Scenario], controller: str, desired: str, plan
         return _core.simulate_batch([sc._core for sc in scenarios], controller=controller, desired=desired)
     out = []
     for sc in scenarios:
-        measure = RenderedMeasurement(sc._core) if is_rendered(sc._core) else None
-        raw = _core.simulate(sc._core, controller=controller, desired=desired, measure=measure, log=False)
+        detector = RenderedDetector(sc._core) if is_rendered(sc._core) else None
+        raw = _core.simulate(sc._core, controller=controller, desired=desired, measure=detector, log=False)
         if status_text(raw["metrics"]["status"]) == "interrupted":
             raise KeyboardInterrupt
         out.append(raw)
