@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import copy
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -55,11 +55,17 @@ class Scenario:
 
     # -- construction ----------------------------------------------------------------
     @classmethod
-    def load(cls, path: str | Path) -> Scenario:
+    def load(cls, path: str | Path, overrides: Mapping[str, Any] | None = None,
+             remove: Iterable[str] = ()) -> Scenario:
         """Reads and checks a TOML scenario file, or the shipped scenario of that name
-        (:func:`shipped_scenarios`) when ``path`` is a bare name that is not a file."""
+        (:func:`shipped_scenarios`) when ``path`` is a bare name that is not a file.
+
+        ``overrides`` (dotted paths to values) and ``remove`` (dotted paths of keys to delete)
+        edit the file's tables as written, before any check (:func:`edit_tables`), so that
+        removing ``simulation.measurement`` gives back the scenario's default."""
         p = resolve_scenario_path(path)
-        return cls(_resolve_calibration(read_bounded_text(p, "scenario file"), p), p)
+        edits = (dict(overrides or {}), list(remove))
+        return cls(_resolve_calibration(read_bounded_text(p, "scenario file"), p, edits), p)
 
     @classmethod
     def from_toml(cls, text: str) -> Scenario:
@@ -93,18 +99,11 @@ class Scenario:
     def save(self, path: str | Path) -> None:
         Path(path).write_text(self.to_toml(), encoding="utf-8")
 
-    def with_overrides(self, overrides: Mapping[str, Any]) -> Scenario:
+    def with_overrides(self, overrides: Mapping[str, Any], remove: Iterable[str] = ()) -> Scenario:
         """A copy with dotted-path fields replaced, e.g.
-        ``{"simulation.seed": 3, "initial.position": [0.1, 0.2, -1.3]}``; checked again."""
-        d = copy.deepcopy(self.to_dict())
-        for key, value in overrides.items():
-            node = d
-            parts = key.split(".")
-            for part in parts[:-1]:
-                node = node.setdefault(part, {})
-                if not isinstance(node, dict):
-                    raise ScenarioError(f"{key}: {part} is not a table")
-            node[parts[-1]] = _plain(value)
+        ``{"simulation.seed": 3, "initial.position": [0.1, 0.2, -1.3]}``, and the keys of
+        ``remove`` deleted (``["camera.intrinsics"]``); checked again (:func:`edit_tables`)."""
+        d = edit_tables(copy.deepcopy(self.to_dict()), overrides, remove)
         out = Scenario.from_dict(d)
         out.path = self.path
         return out
@@ -134,16 +133,53 @@ class Scenario:
         )
 
 
-def _resolve_calibration(text: str, path: Path) -> _core.Scenario:
-    """The core scenario of a file's text, with ``camera.calibration_file`` (a ROS
-    ``camera_info`` YAML or an OpenCV YAML/XML, relative to the scenario file) replaced by
-    the numbers it holds; the core never reads files."""
+def edit_tables(doc: dict[str, Any], overrides: Mapping[str, Any] | None = None, remove: Iterable[str] = (),
+                error: type[Exception] = ScenarioError) -> dict[str, Any]:
+    """``doc`` (nested tables, edited in place and returned) with each dotted path of
+    ``overrides`` set to its value (missing tables created) and each dotted path of
+    ``remove`` deleted; a path through a value that is not a table, or a key to remove
+    that is not there, is an ``error`` naming the path."""
+    for key, value in (overrides or {}).items():
+        node, last = _parent(doc, key, error, create=True)
+        node[last] = _plain(value)
+    for key in remove:
+        node, last = _parent(doc, key, error, create=False)
+        if last not in node:
+            raise error(f"{key}: no such key to remove")
+        del node[last]
+    return doc
+
+
+def _parent(doc: dict[str, Any], key: str, error: type[Exception], create: bool) -> tuple[dict[str, Any], str]:
+    parts = key.split(".")
+    if not key or any(not part for part in parts):
+        raise error(f"{key!r}: not a dotted path of keys (e.g. simulation.duration)")
+    node = doc
+    for i, part in enumerate(parts[:-1]):
+        if part not in node and not create:
+            raise error(f"{key}: no such key to remove ({'.'.join(parts[:i + 1])} is not there)")
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise error(f"{key}: {'.'.join(parts[:i + 1])} is not a table")
+    return node, parts[-1]
+
+
+def _resolve_calibration(text: str, path: Path,
+                         edits: tuple[dict[str, Any], list[str]] = ({}, [])) -> _core.Scenario:
+    """The core scenario of a file's text, edited by ``edits`` (:func:`edit_tables`), with
+    ``camera.calibration_file`` (a ROS ``camera_info`` YAML or an OpenCV YAML/XML, relative
+    to the scenario file) replaced by the numbers it holds; the core never reads files."""
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError:
         return _checked(_core.Scenario.from_toml, text)  # the core reports the syntax error
+    edited = bool(edits[0] or edits[1])
+    if edited:
+        edit_tables(doc, *edits)
     camera = doc.get("camera")
     if not isinstance(camera, dict) or "calibration_file" not in camera:
+        if edited:
+            return _checked(_core.Scenario.from_dict, _plain(doc))
         return _checked(_core.Scenario.from_toml, text)
     name = camera["calibration_file"]
     if not isinstance(name, str):

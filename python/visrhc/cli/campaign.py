@@ -7,6 +7,7 @@ import argparse
 import sys
 
 from visrhc.cli.common import EXIT_CHUNK_FAILED, EXIT_INTERRUPTED, UserError, add_command
+from visrhc.cli.overrides import add_overrides, command_args, overrides
 from visrhc.studies.engine import CONNECT_TIMEOUT_S, WORKERS_PER_CORE
 from visrhc.tables import command_line, text_table
 
@@ -20,7 +21,7 @@ def _command(args: argparse.Namespace) -> str:
     parts = ["visrhc", "campaign", args.campaign, "--out", args.out]
     if args.chunk_size is not None:
         parts += ["--chunk-size", str(args.chunk_size)]
-    return command_line(parts)
+    return command_line(parts + command_args(args))
 
 
 def _table(summary: dict) -> str:
@@ -49,7 +50,7 @@ def cmd_campaign(args: argparse.Namespace) -> int:
     holding another study, no scheduler at ADDR); 1 when a chunk raised; 130 on Ctrl-C (finished
     chunks kept).
     """
-    from visrhc.studies.campaign import CampaignError, run_campaign
+    from visrhc.studies.campaign import CampaignError, CampaignSpec, run_campaign
     from visrhc.studies.engine import (
         WORKERS_PER_CORE,
         ChunkFailed,
@@ -74,10 +75,15 @@ def cmd_campaign(args: argparse.Namespace) -> int:
             raise UserError(str(e)) from None
     if args.chunk_size is not None and args.chunk_size < 1:
         raise UserError(f"--chunk-size: must be ≥ 1, got {args.chunk_size}")
+    sets, unset = overrides(args)
+    try:
+        spec = CampaignSpec.load(args.campaign, sets, unset)
+    except CampaignError as e:
+        raise UserError(str(e)) from None
     echo = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
     try:
         result = run_campaign(
-            args.campaign, args.out, args.scheduler, workers=args.workers, chunk_size=args.chunk_size,
+            spec, args.out, args.scheduler, workers=args.workers, chunk_size=args.chunk_size,
             figures=not args.no_plots, dashboard=not args.quiet, echo=echo or (lambda _line: None),
             command=_command(args), force=args.force, connect_timeout_s=args.connect_timeout,
         )
@@ -125,5 +131,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--chunk-size", type=int, metavar="N",
                    help="starts per task (default: the campaign's chunk_size; the results do not depend on it, "
                         "but a directory keeps the chunk size it was started with)")
+    add_overrides(p, "campaign")
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")

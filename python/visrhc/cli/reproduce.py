@@ -8,7 +8,8 @@ import os
 import sys
 from pathlib import Path
 
-from visrhc.cli.common import EXIT_INTERRUPTED, add_command, add_out, bounded_int, check_out
+from visrhc.cli.common import EXIT_INTERRUPTED, UserError, add_command, add_out, bounded_int, check_out
+from visrhc.cli.overrides import add_overrides, command_args, has_overrides, load_scenario
 from visrhc.registry import CONTROLLERS, DESIRED, is_ok
 
 #: The choices of ``--figures`` (:data:`visrhc.reproduce.comparison.FIGURES`, restated to keep the CLI's import light).
@@ -31,13 +32,21 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     :func:`register`.)
     """
     from visrhc.reproduce.comparison import ReproductionInterrupted, reproduce_seed, summary_table
+    from visrhc.tables import command_line
 
     out = Path(args.out)
+    scenario, command = args.scenario, None
+    if has_overrides(args):
+        if args.what == "moving":
+            raise UserError("--set/--unset: apply to reproduce seed only (moving has its own scenarios)")
+        scenario = load_scenario(args, args.scenario or "seed")
+        command = command_line(["visrhc", "reproduce", "seed", "--out", str(out),
+                                *(["--scenario", args.scenario] if args.scenario else []), *command_args(args)])
     check_out(args)
     if args.what == "moving":
         return cmd_moving(out)
     try:
-        comparison = reproduce_seed(out, args.scenario, force=args.force, jobs=args.jobs,
+        comparison = reproduce_seed(out, scenario, command=command, force=args.force, jobs=args.jobs,
                                     arm=False if args.no_arm else None, figures=args.figures,
                                     mujoco=False if args.no_mujoco else None)
     except ReproductionInterrupted as e:
@@ -86,6 +95,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_out(p)
     p.add_argument("--scenario", metavar="PATH", default=None,
                    help="scenario TOML (or a shipped scenario's name) to use instead of seed")
+    add_overrides(p)
     p.add_argument("--jobs", type=bounded_int(1, 4), default=min(4, os.cpu_count() or 1), metavar="J",
                    help="worker processes that run the simulations and draw the figures, 1 to 4 (default: the "
                    "cores, at most 4; 1 runs everything in this process; the files do not depend on it)")

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from visrhc.cli.common import EXIT_INTERRUPTED, UserError, add_command, add_out, check_out, progress_bar
+from visrhc.cli.overrides import add_overrides, has_overrides, load_scenario
 from visrhc.registry import CONTROLLERS, DESIRED, is_ok, status_text
 from visrhc.tables import num
 
@@ -25,15 +26,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     """
     from visrhc.interrupts import current, test_hook
     from visrhc.mujoco import is_mujoco_scenario
-    from visrhc.scenario import Scenario
     from visrhc.simulate import simulate
     from visrhc.studies.grid import interrupt_options
 
     if is_mujoco_scenario(args.scenario):
+        if has_overrides(args):
+            raise UserError("--set/--unset: not available for a MuJoCo scenario ([plant] kind = \"mujoco\"); "
+                            "edit a copy of the file")
         from visrhc.cli.run_mujoco import cmd_run_mujoco
 
         return cmd_run_mujoco(args)
-    scenario = Scenario.load(args.scenario)
+    scenario = load_scenario(args, args.scenario)
     check_out(args)
     if args.video_image is not None and args.video is None:
         raise UserError("--video-image: needs --video PATH")
@@ -146,6 +149,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.set_defaults(sigint_raising=False)
     r.add_argument("scenario", help="scenario TOML file, or the name of a shipped one (seed)")
     add_out(r)
+    add_overrides(r)
     r.add_argument("--controller", choices=list(CONTROLLERS),
                    help="override the scenario's controller (default: rhc where it has an [rhc] table)")
     r.add_argument("--desired", choices=list(DESIRED),

@@ -18,6 +18,7 @@ from visrhc.cli.common import (
     check_out,
     progress_count,
 )
+from visrhc.cli.overrides import add_overrides, command_args, load_scenario
 from visrhc.registry import CONTROLLERS, DESIRED
 from visrhc.studies.engine import WORKERS_PER_CORE
 from visrhc.tables import command_line
@@ -37,7 +38,7 @@ def _command(args: argparse.Namespace) -> str:
         parts += ["--controller", c]
     for d in args.desired or ():
         parts += ["--desired", d]
-    parts += ["--seed", str(args.seed)]
+    parts += ["--seed", str(args.seed), *command_args(args)]
     if args.jobs != 1:
         parts += ["--jobs", str(args.jobs)]
     return command_line(parts)
@@ -54,7 +55,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     runs that finished (summary.json says interrupted; queued runs are not run).
     """
     from visrhc.files import read_bounded_text
-    from visrhc.scenario import Scenario
     from visrhc.studies.engine import ChunkFailed, EngineError, check_scheduler_address, max_workers
     from visrhc.studies.sweep import summary_table, sweep
     from visrhc.studies.vary import Variation, VariationError, check_variations
@@ -67,7 +67,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             check_scheduler_address(args.scheduler, "--scheduler")
         except EngineError as e:
             raise UserError(str(e)) from None
-    scenario = Scenario.load(args.scenario)
+    scenario = load_scenario(args, args.scenario)
     check_out(args)
     try:
         variations = [Variation.parse(v) for v in args.vary or ()]
@@ -141,6 +141,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = add_command(sub, "sweep", cmd_sweep, epilog=SPEC_HELP)
     p.add_argument("scenario", help="scenario TOML file, or the name of a shipped one (seed)")
     add_out(p)
+    add_overrides(p)
     p.add_argument("--runs", required=True, type=bounded_int(1, MAX_RUNS), metavar="N",
                    help=f"number of drawn variants, 1 to {MAX_RUNS}")
     p.add_argument("--vary", action="append", metavar="SPEC",

@@ -73,7 +73,7 @@ import json
 import math
 import time
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -92,6 +92,7 @@ from visrhc.studies.campaign_spec import (
     CampaignError,
     angle,
     choices,
+    edited_toml,
     fail,
     fixed,
     integer,
@@ -249,11 +250,16 @@ class CampaignSpec:
 
     # -- construction ---------------------------------------------------------------------
     @classmethod
-    def load(cls, ref: str | Path) -> CampaignSpec:
-        """A campaign file, or a shipped campaign by name (``"random_starts"``)."""
+    def load(cls, ref: str | Path, overrides: Mapping[str, Any] | None = None,
+             remove: Iterable[str] = ()) -> CampaignSpec:
+        """A campaign file, or a shipped campaign by name (``"random_starts"``); ``overrides``
+        (dotted paths to values, ``{"runs": 100}``) and ``remove`` (dotted paths of keys to
+        delete) edit its tables before they are checked (:func:`visrhc.scenario.edit_tables`)."""
         path = _resolve_campaign(ref)
         text = read_bounded_text(path, "campaign file", error=CampaignError)
-        return cls.from_toml(text, base_dir=path.parent, source=str(path))
+        if not overrides and not remove:
+            return cls.from_toml(text, base_dir=path.parent, source=str(path))
+        return cls.from_dict(edited_toml(text, str(path), overrides, remove), base_dir=path.parent, source=str(path))
 
     @classmethod
     def from_toml(cls, text: str, base_dir: str | Path | None = None, source: str | None = None) -> CampaignSpec:

@@ -13,7 +13,7 @@ so the conventions are those of SPEC.md.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -112,3 +112,17 @@ def rotation_vector(r: np.ndarray) -> np.ndarray:
 
 def angle(r: np.ndarray) -> float:
     return float(math.acos(max(-1.0, min(1.0, (np.trace(r) - 1.0) / 2.0))))
+
+
+def edited_toml(text: str, source: str, overrides: Mapping[str, Any] | None, remove: Iterable[str]) -> dict[str, Any]:
+    """The tables of a campaign file's ``text`` with ``overrides`` set and ``remove`` deleted
+    (dotted paths, :func:`visrhc.scenario.edit_tables`), each mistake a :class:`CampaignError`."""
+    import tomllib
+
+    from visrhc.scenario import edit_tables
+
+    try:
+        d = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise CampaignError(f"{source}: not valid TOML ({e})") from None
+    return edit_tables(d, overrides, remove, error=CampaignError)
