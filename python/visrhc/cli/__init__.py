@@ -1,6 +1,7 @@
 """The ``visrhc`` command line: a thin layer over the Python API, one module per command
 (:mod:`~visrhc.cli.run`, :mod:`~visrhc.cli.validate`, :mod:`~visrhc.cli.reproduce`,
-:mod:`~visrhc.cli.bench`, :mod:`~visrhc.cli.sweep`, :mod:`~visrhc.cli.campaign`), each with its ``register(sub)``.
+:mod:`~visrhc.cli.bench`, :mod:`~visrhc.cli.sweep`, :mod:`~visrhc.cli.campaign`,
+:mod:`~visrhc.cli.listing`), each with its ``register(sub)``.
 
 User mistakes (a bad scenario, a missing file, a wrong or out-of-range option, an
 ``--out`` that may not be written) print one line on stderr and exit with code 2; no
@@ -21,11 +22,11 @@ from importlib.metadata import PackageNotFoundError, version
 
 from visrhc import _core
 from visrhc._core import ScenarioError
-from visrhc.cli import bench, campaign, reproduce, run, sweep, validate
+from visrhc.cli import bench, campaign, listing, reproduce, run, sweep, validate
 from visrhc.cli.common import EXIT_INTERRUPTED, EXIT_USAGE, Parser, UserError
 
 #: The commands in the order ``visrhc --help`` lists them.
-COMMANDS = (run, validate, reproduce, bench, sweep, campaign)
+COMMANDS = (run, validate, reproduce, bench, sweep, campaign, listing)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -10,7 +10,41 @@ from pathlib import Path
 
 from visrhc.cli.common import EXIT_INTERRUPTED, UserError, add_command, add_out, bounded_int, check_out
 from visrhc.cli.overrides import add_overrides, command_args, has_overrides, load_scenario
-from visrhc.registry import CONTROLLERS, DESIRED, is_ok
+from visrhc.registry import CONTROLLERS, DESIRED, status_text
+
+#: The statuses that are a method's outcome, which the comparison exists to report (the
+#: previous method losing the target, a planner stalled at a spurious minimum, a joint at
+#: its limit): the reproduction still exits 0. Any other status (a non-finite state, an
+#: internal error, a detector that failed, physics that diverged) is a run that faulted
+#: unexpectedly: exit code 1.
+FINDINGS = frozenset({
+    "ok", "planner_held", "planner_stalled", "rotation_equilibrium_at_pi", "image_plane",
+    "estimate_image_plane", "desired_image_plane", "target_lost", "robot_fault",
+})
+
+EXIT_CODES = """\
+exit codes:
+  0    the reproduction ran and wrote its results, whatever each method's outcome (a run whose
+       status is ok, target_lost, planner_held, planner_stalled, rotation_equilibrium_at_pi,
+       image_plane, estimate_image_plane, desired_image_plane or robot_fault is a finding)
+  1    the results are written, but a run faulted unexpectedly (non_finite, internal_error,
+       measurement_error, or a MuJoCo run that diverged or whose servo faulted); named on stderr
+  2    a user error (bad scenario or option, --out holding earlier results without --force)
+  130  Ctrl-C (the runs that finished are written)
+
+example:
+  visrhc reproduce seed --out results/seed
+  visrhc reproduce seed --scenario estimation_error --out results/estimation_error
+  visrhc reproduce seed --out results/long --set simulation.duration=30
+"""
+
+
+def unexpected(statuses: dict[str, str]) -> int:
+    """Exit code 1 (after naming them on stderr) when a run's status is not in :data:`FINDINGS`, else 0."""
+    bad = {k: s for k, s in statuses.items() if s not in FINDINGS}
+    for key, s in bad.items():
+        print(f"visrhc: {key}: the run faulted unexpectedly (status {s})", file=sys.stderr)
+    return 1 if bad else 0
 
 #: The choices of ``--figures`` (:data:`visrhc.reproduce.comparison.FIGURES`, restated to keep the CLI's import light).
 FIGURES = ("summary", "all")
@@ -22,7 +56,8 @@ def cmd_moving(out: Path) -> int:
     comparison = reproduce_moving(out)
     print(table(comparison))
     print(f"wrote {out}/moving.json and moving.md")
-    return 0 if all(is_ok(f["status"]) for runs in comparison.values() for f in runs.values()) else 1
+    return unexpected({f"{target}/{key}": status_text(f["status"])
+                       for target, runs in comparison.items() for key, f in runs.items()})
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -71,9 +106,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
               f"final error {m['final_position_error_m']:.2e} m")
     if comparison.get("mujoco_rows_left_out"):
         print(f"MuJoCo rows left out: {comparison['mujoco_rows_left_out']}")
-    every = [*runs.values(), *arm_runs.values()]
-    return 0 if all(is_ok(r["metrics"]["status"]) for r in every) and all(
-        r["metrics"]["status"] == "ok" for r in mj_runs.values()) else 1
+    every = {**runs, **{f"arm {k}": r for k, r in arm_runs.items()}, **{f"MuJoCo {k}": r for k, r in mj_runs.items()}}
+    return unexpected({key: status_text(r["metrics"]["status"]) for key, r in every.items()})
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -85,9 +119,10 @@ def register(sub: argparse._SubParsersAction) -> None:
             f"{DESIRED[1]} desired motion}} and write DIR/fig4.png, DIR/fig5.png, DIR/methods.png "
             "(every run on one image plane), DIR/comparison.json, "
             "DIR/report.md and one directory per run, all at once at the end (earlier results "
-            "in DIR are refused without --force). Exit code 0 when every run completed, 1 when one "
-            "stopped at a fault, 2 on a user error, 130 on Ctrl-C (the runs that finished are written)."
+            "in DIR are refused without --force). With --set or --unset the edited scenario is "
+            "run alone, without the rows of the shipped seed on an arm and on MuJoCo."
         ),
+        epilog=EXIT_CODES,
     )
     p.add_argument("what", choices=["seed", "moving"],
                    help="what to reproduce: the paper's Section VI (seed), or the moving-target feed-forward "
