@@ -9,7 +9,10 @@ metrics of one run beside the trajectory or figures of another.
 A Ctrl-C during the write is deferred until the stage is in place
 (:func:`visrhc.interrupts.critical`). While a process writes a target it holds a lock
 beside it (``.NAME.lock``, holding its pid): another process is refused, naming that pid;
-the lock of a process that no longer runs is taken over.
+the lock of a process that no longer runs is taken over. Every scratch entry a writer makes
+beside its target (``.NAME.tmp-PID-…``, ``.NAME.old-PID-…``, ``.NAME.lock-PID-…``) carries its
+pid, and the next writer of that target clears those of a process that no longer runs (one
+killed while it wrote), so a killed command leaves nothing behind for long.
 
 A target that already holds results (a ``metrics.json``, ``comparison.json`` or
 ``summary.json``) is refused unless ``force`` is given, which replaces it whole. A
@@ -82,6 +85,38 @@ def check_output_dir(out: str | os.PathLike[str], force: bool = False, name: str
 _held: dict[Path, int] = {}
 
 
+#: The kinds of scratch entries beside a target: a stage, a replaced target awaiting removal,
+#: a lock being made.
+SCRATCH = ("tmp", "old", "lock")
+
+
+def _scratch(target: Path, kind: str) -> str:
+    """The name prefix of this process's scratch entry of ``kind`` beside ``target``."""
+    return f".{target.name}.{kind}-{os.getpid()}-"
+
+
+def clear_stale(target: Path) -> list[Path]:
+    """Removes the scratch entries beside ``target`` of the processes that no longer run
+    (killed while they wrote); returns what it removed."""
+    try:
+        entries = list(target.parent.iterdir())
+    except OSError:
+        return []
+    removed = []
+    for p in entries:
+        for kind in SCRATCH:
+            head = f".{target.name}.{kind}-"
+            pid = p.name[len(head):].split("-", 1)[0] if p.name.startswith(head) else ""
+            if not pid.isdigit() or int(pid) == os.getpid() or _alive(int(pid)):
+                continue
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p, ignore_errors=True)
+            else:
+                p.unlink(missing_ok=True)
+            removed.append(p)
+    return removed
+
+
 def _lock_path(target: Path) -> Path:
     return target.parent / f".{target.name}.lock"
 
@@ -106,7 +141,7 @@ def lock_output(target: Path, name: str = "out", display: str | os.PathLike[str]
         _held[path] += 1
         return True
     for _ in range(8):
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.lock-", dir=target.parent)
+        fd, tmp = tempfile.mkstemp(prefix=_scratch(target, "lock"), dir=target.parent)
         with os.fdopen(fd, "w") as f:
             f.write(f"{os.getpid()}\n")
         try:
@@ -115,6 +150,7 @@ def lock_output(target: Path, name: str = "out", display: str | os.PathLike[str]
             pass
         else:
             _held[path] = 1
+            clear_stale(target)  # the target is ours now: no live writer has scratch beside it
             return True
         finally:
             os.unlink(tmp)
@@ -168,7 +204,7 @@ def staged_output(out: str | os.PathLike[str], force: bool = False, name: str = 
     try:
         with critical():
             try:
-                stage = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
+                stage = Path(tempfile.mkdtemp(prefix=_scratch(target, "tmp"), dir=target.parent))
             except OSError as e:
                 raise OutputError(f"{name}: {out}: cannot write into {target.parent} ({e.strerror})") from None
             try:
@@ -191,7 +227,7 @@ def _replace(stage: Path, target: Path) -> None:
     is moved aside first and removed after, so the target is never a mix of both."""
     old: Path | None = None
     if target.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
+        old = Path(tempfile.mkdtemp(prefix=_scratch(target, "old"), dir=target.parent))
         os.rmdir(old)
         os.rename(target, old)
     try:
@@ -206,6 +242,6 @@ def _replace(stage: Path, target: Path) -> None:
 
 
 __all__ = [
-    "RESULT_MARKERS", "OutputError", "check_output_dir", "lock_output", "release_locks", "staged_output",
-    "unlock_output",
+    "RESULT_MARKERS", "SCRATCH", "OutputError", "check_output_dir", "clear_stale", "lock_output", "release_locks",
+    "staged_output", "unlock_output",
 ]

@@ -1,0 +1,64 @@
+"""No leftovers: the stage of a command killed while it wrote (SIGKILL: no handler runs) is
+cleared by the next command on that directory; a live writer's scratch is left alone."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from visrhc.outdir import clear_stale
+
+from ..conftest import run_cli
+
+
+def _scratch(parent: Path, name: str) -> list[Path]:
+    return sorted(p for p in parent.iterdir() if p.name.startswith(f".{name}.") and p.name != f".{name}.lock")
+
+
+def test_a_stage_left_by_a_killed_command_is_cleared_by_the_next(tmp_path: Path) -> None:
+    out = tmp_path / "o"
+    env = {**os.environ, "VISRHC_TEST_HOOK": "60"}  # stall inside the write, the stage made
+    p = subprocess.Popen([sys.executable, "-m", "visrhc.cli", "run", "seed", "--out", str(out), "--no-plots",
+                          "--quiet", "--set", "simulation.duration=0.2"],
+                         stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            line = p.stderr.readline()
+            if "visrhc-test: writing" in line or not line:
+                break
+        stages = [s for s in _scratch(tmp_path, "o") if ".tmp-" in s.name]
+        assert len(stages) == 1 and stages[0].name.startswith(f".o.tmp-{p.pid}-"), _scratch(tmp_path, "o")
+        assert (stages[0] / "metrics.json").exists() or stages[0].is_dir()
+    finally:
+        p.send_signal(signal.SIGKILL)
+        p.wait()
+        p.stderr.close()
+    assert stages[0].is_dir() and not out.exists()  # what the killed process left
+    r = run_cli("run", "seed", "--out", str(out), "--no-plots", "--quiet", "--set", "simulation.duration=0.2")
+    assert r.returncode == 0, r.stderr
+    assert (out / "metrics.json").is_file()
+    assert _scratch(tmp_path, "o") == [], _scratch(tmp_path, "o")
+
+
+def test_only_the_scratch_of_dead_processes_is_cleared(tmp_path: Path) -> None:
+    target = tmp_path / "t"
+    live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    try:
+        keep = [tmp_path / f".t.tmp-{live.pid}-abc", tmp_path / f".t.tmp-{os.getpid()}-mine",
+                tmp_path / f".tx.tmp-{dead.pid}-other", tmp_path / ".t.tmp-notapid"]
+        gone = [tmp_path / f".t.tmp-{dead.pid}-abc", tmp_path / f".t.old-{dead.pid}-abc"]
+        for d in keep + gone:
+            d.mkdir()
+            (d / "metrics.json").write_text("{}")
+        lock = tmp_path / f".t.lock-{dead.pid}-xyz"
+        lock.write_text(f"{dead.pid}\n")
+        assert sorted(clear_stale(target)) == sorted([*gone, lock])
+        assert all(d.is_dir() for d in keep) and not any(d.exists() for d in gone) and not lock.exists()
+    finally:
+        live.kill()
+        live.wait()
