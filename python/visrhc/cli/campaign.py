@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from visrhc.cli.common import EXIT_CHUNK_FAILED, EXIT_INTERRUPTED, UserError, add_command
+from visrhc.cli.common import EXIT_CHUNK_FAILED, EXIT_INTERRUPTED, UserError, add_command, progress_eta
 from visrhc.cli.overrides import add_overrides, command_args, overrides
 from visrhc.studies.engine import CONNECT_TIMEOUT_S, WORKERS_PER_CORE
 from visrhc.tables import command_line, text_table
@@ -80,12 +80,16 @@ def cmd_campaign(args: argparse.Namespace) -> int:
         spec = CampaignSpec.load(args.campaign, sets, unset)
     except CampaignError as e:
         raise UserError(str(e)) from None
+    chunk = args.chunk_size or spec.chunk_size
+    bar = None if args.quiet else progress_eta("campaign", "runs", per=lambda c: min(c * chunk, spec.runs))
     echo = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
     try:
         result = run_campaign(
             spec, args.out, args.scheduler, workers=args.workers, chunk_size=args.chunk_size,
             figures=not args.no_plots, dashboard=not args.quiet, echo=echo or (lambda _line: None),
-            command=_command(args), force=args.force, connect_timeout_s=args.connect_timeout,
+            command=_command(args), force=args.force,
+            on_chunk=None if bar is None else (lambda done, total, _i: bar(done, total)),
+            connect_timeout_s=args.connect_timeout,
         )
     except (CampaignError, StoreError) as e:
         raise UserError(str(e)) from None

@@ -154,3 +154,41 @@ def progress_count(label: str) -> Callable[[int, int], None] | None:
         sys.stderr.flush()
 
     return cb
+
+
+def _duration(s: float) -> str:
+    s = max(0.0, s)
+    return f"{s:.0f} s" if s < 90 else f"{s / 60:.0f} min" if s < 5400 else f"{s / 3600:.1f} h"
+
+
+def progress_eta(label: str, unit: str = "runs", per: Callable[[int], int] | None = None,
+                 stream: Any = None) -> Callable[[int, int], None] | None:
+    """A progress callback ``cb(done, total)`` that draws ``label: 3/16 runs, 4 s, about 12 s
+    left`` on a terminal, redrawn at most every :data:`REDRAW_S` and ended by a line break
+    at the end; ``None`` when stderr is not a terminal, so that logs stay clean. ``per``
+    turns the callback's counts into ``unit`` (a campaign's chunks into its runs). The time
+    left is the time so far per item done in this process, times the items left."""
+    out = sys.stderr if stream is None else stream
+    if not out.isatty():
+        return None
+    t0 = time.monotonic()
+    state = {"first": None, "last": -1.0, "ended": False}
+
+    def cb(done: int, total: int) -> None:
+        now = time.monotonic()
+        if state["first"] is None:  # what was done before (a resumed study) does not time this one
+            state["first"] = done - 1 if done > 0 else 0
+        if state["ended"] or (now - state["last"] < REDRAW_S and done < total):
+            return
+        state["last"] = now
+        n, of = (done, total) if per is None else (per(done), per(total))
+        rate_done = done - state["first"]
+        left = "" if rate_done <= 0 or done >= total else \
+            f", about {_duration((now - t0) / rate_done * (total - done))} left"
+        out.write(f"\r{label}: {n}/{of} {unit}, {_duration(now - t0)}{left}\033[K")
+        if done >= total:
+            out.write("\n")
+            state["ended"] = True
+        out.flush()
+
+    return cb

@@ -8,7 +8,15 @@ import os
 import sys
 from pathlib import Path
 
-from visrhc.cli.common import EXIT_INTERRUPTED, UserError, add_command, add_out, bounded_int, check_out
+from visrhc.cli.common import (
+    EXIT_INTERRUPTED,
+    UserError,
+    add_command,
+    add_out,
+    bounded_int,
+    check_out,
+    progress_eta,
+)
 from visrhc.cli.overrides import add_overrides, command_args, has_overrides, load_scenario
 from visrhc.registry import CONTROLLERS, DESIRED, status_text
 
@@ -82,6 +90,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         return cmd_moving(out)
     try:
         comparison = reproduce_seed(out, scenario, command=command, force=args.force, jobs=args.jobs,
+                                    progress=progress_eta("reproduce", "runs"),
                                     arm=False if args.no_arm else None, figures=args.figures,
                                     mujoco=False if args.no_mujoco else None)
     except ReproductionInterrupted as e:
