@@ -140,7 +140,9 @@ def _save_run_figures(result: Run, out: Path) -> None:
     image_plane(result, ax=ax)
     _no_samples_note(ax, result)
     m = result.metrics
-    ax.set_title(f"{m['controller']} / {m['desired_motion']}: features, ○ start, × end", fontsize=10)
+    name = getattr(result.setup, "name", None) or m.get("scenario") or "unnamed"
+    run = f"{name}: {m['controller']} / {m['desired_motion']}"
+    ax.set_title(f"{run}: features, ○ start, × end", fontsize=10)
     fig.tight_layout()
     fig.savefig(out / "image_plane.png", dpi=130)
     plt.close(fig)
@@ -148,7 +150,7 @@ def _save_run_figures(result: Run, out: Path) -> None:
     fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
     errors(result, axes=axes)
     _no_samples_note(axes[0], result)
-    axes[0].set_title(f"{m['controller']} / {m['desired_motion']}: error against $g_{{cdf}}$", fontsize=10)
+    axes[0].set_title(f"{run}: error against $g_{{cdf}}$", fontsize=10)
     fig.tight_layout()
     fig.savefig(out / "errors.png", dpi=130)
     plt.close(fig)
@@ -274,33 +276,72 @@ def save_comparison_figures(
     return paths
 
 
-def methods_figure(runs: Mapping[str, Run], path: str | Path) -> Path:
-    """Every run's feature trajectories on one image plane, one colour per run (issue 10:
-    the paper's method next to the baselines); ``f(0)`` as circles, the end as crosses."""
-    fig, ax = plt.subplots(figsize=(8.6, 6.6))
-    cmap = plt.get_cmap("tab10")
-    drawn_fov = False
-    for k, (key, run) in enumerate(runs.items()):
-        f = run.arrays["f"] * MM
-        if not drawn_fov and run.setup is not None:
-            _fov(ax, run.setup.camera)
-            drawn_fov = True
-        c = cmap(k % 10)
-        for i in range(f.shape[1]):
-            ax.plot(f[:, i, 0], f[:, i, 1], "-", color=c, lw=1.1, label=(key if i == 0 else None))
-            ax.plot(f[-1, i, 0], f[-1, i, 1], "x", color=c, ms=6)
-        if k == 0:
+#: A colour per controller, the same in every panel of :func:`methods_figure` (the
+#: registry's order: rhc, passivity, ibvs, pbvs, vpc; a sixth and later reuse none of them).
+METHOD_COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink",
+                 "tab:olive", "tab:cyan", "tab:gray"]
+#: The line style of a desired motion: the planner (proposed) solid, the constant goal dashed.
+DESIRED_STYLES = {"navigation": "-", "constant": "--"}
+#: The title of each family of runs (the part of a run's key after ``@``).
+FAMILIES = {"": "ideal sensor", "sensor": "sensor: features may leave D", "bounded": "bounded commands",
+            "saturate": "clipped commands", "tag": "AprilTag corners, detected", "tag_exact": "AprilTag corners, exact"}
+
+
+def method_panels(keys: Sequence[str], pixel: Sequence[bool]) -> dict[tuple[str, str], list[int]]:
+    """The runs of each panel of :func:`methods_figure`, keyed by (camera model, family):
+    ``"rhc/constant@sensor"`` on a metric camera is in ``("metric", "sensor")``."""
+    panels: dict[tuple[str, str], list[int]] = {}
+    for i, (key, px) in enumerate(zip(keys, pixel, strict=True)):
+        family = key.partition("@")[2]
+        panels.setdefault(("pixel" if px else "metric", family), []).append(i)
+    return panels
+
+
+def methods_figure(runs: Mapping[str, Run], path: str | Path, title: str = "") -> Path:
+    """Every run's feature trajectories, one panel per camera model (metric: mm on the image
+    plane; pixel: normalized coordinates x/z) and family of runs (ideal sensor, real sensor,
+    bounds, AprilTags), each with its own D; a colour per controller, the same in every panel,
+    solid for the planner and dashed for the constant goal; ``f(0)`` as circles, the end as
+    crosses. ``title``: the scenario's name, in the figure's title."""
+    from visrhc.registry import CONTROLLERS
+
+    keys, items = list(runs), list(runs.values())
+    pixel = [bool(getattr(r.setup, "pixel", False)) for r in items]
+    panels = method_panels(keys, pixel)
+    ncols = min(3, len(panels)) or 1
+    nrows = max(1, math.ceil(len(panels) / ncols))
+    fig, axes = plt.subplots(nrows, ncols, figsize=(5.4 * ncols, 4.8 * nrows), squeeze=False)
+    for ax in axes.flat[len(panels):]:
+        ax.set_visible(False)
+    for ax, ((model, family), members) in zip(axes.flat, panels.items(), strict=False):
+        scale, unit = _units(items[members[0]].setup)
+        if items[members[0]].setup is not None:
+            _fov(ax, items[members[0]].setup.camera, scale)
+        for j in members:
+            key, run = keys[j], items[j]
+            method = key.partition("@")[0]
+            controller, _, desired = method.partition("/")
+            k = CONTROLLERS.index(controller) if controller in CONTROLLERS else len(CONTROLLERS)
+            c = METHOD_COLORS[k % len(METHOD_COLORS)]
+            f = run.arrays["f"] * scale
+            style = DESIRED_STYLES.get(desired, ":")
             for i in range(f.shape[1]):
-                ax.plot(f[0, i, 0], f[0, i, 1], "o", color="k", ms=6, mfc="none")
-    ax.set_xlabel("$f_x$ (mm)")
-    ax.set_ylabel("$f_y$ (mm)")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
-    ax.set_title("Feature trajectories of every method (rectangle: D)", fontsize=10)
+                ax.plot(f[:, i, 0], f[:, i, 1], style, color=c, lw=1.1, label=(method if i == 0 else None))
+            if len(f):
+                ax.plot(f[-1, :, 0], f[-1, :, 1], "x", color=c, ms=6)
+                ax.plot(f[0, :, 0], f[0, :, 1], "o", color="k", ms=6, mfc="none")
+        ax.set_xlabel(f"$f_x$ ({unit})")
+        ax.set_ylabel(f"$f_y$ ({unit})")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+        ax.set_title(f"{model} camera — {FAMILIES.get(family, family)}", fontsize=9)
+    name = f" of {title}" if title else ""
+    fig.suptitle(f"Feature trajectories{name}, every method (rectangle: D; solid: planner, dashed: constant goal)",
+                 fontsize=10)
     fig.tight_layout()
     out = Path(path)
-    fig.savefig(out, dpi=130)
+    fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
 

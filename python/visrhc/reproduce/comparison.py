@@ -578,11 +578,11 @@ def _write_comparison(
         pair = [runs[run_key(c, d)] for d in ("navigation", "constant")]
         tasks.append(("comparison", str(out), [payload(r.result, r.cell.scenario) for r in pair],
                       {"suffix": "" if i == 0 else f"_{c}", "labels": (LABELS["navigation"], LABELS["constant"]),
-                       "title": f" ({c})"}))
+                       "title": f" — scenario {sc.name or 'unnamed'} ({c})"}))
     arm_runs = {k: r for k, r in runs.items() if is_arm(r)}
     runs = {k: r for k, r in runs.items() if not is_arm(r)}
     tasks.append(("methods", str(out), [payload(r.result, r.cell.scenario) for r in runs.values()],
-                  {"keys": list(runs)}))
+                  {"keys": list(runs), "title": f"scenario {sc.name or 'unnamed'}"}))
     every = [*runs.values(), *arm_runs.values()]
     own = every if figures == "all" else list(arm_runs.values())
     for r in every:

@@ -114,7 +114,8 @@ def _draw(kind: str, out: str, runs: list[tuple], options: dict[str, Any]) -> li
         paths = plots.save_comparison_figures(results[0], results[1], where, **options)
         return [p.name for p in paths]
     if kind == "methods":
-        return [plots.methods_figure(dict(zip(options["keys"], results, strict=True)), where / "methods.png").name]
+        return [plots.methods_figure(dict(zip(options["keys"], results, strict=True)), where / "methods.png",
+                                     title=options.get("title", "")).name]
     if kind == "run":
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore")
