@@ -17,7 +17,10 @@ _PACKAGES = {
     "cv2": "opencv-python-headless",
     "pupil_apriltags": "pupil-apriltags",
     "yaml": "pyyaml",
+    "rerun": "rerun-sdk",
 }
+# module -> the extra that brings it (the camera extra for the others)
+_EXTRAS = {"rerun": "rerun"}
 
 
 class MissingDependencyError(ImportError):
@@ -31,5 +34,6 @@ def require(module: str, purpose: str) -> ModuleType:
     except ImportError:
         package = _PACKAGES.get(module, module)
         raise MissingDependencyError(
-            f"{purpose} needs the package {package!r}, which is not installed: pip install 'visrhc[camera]'"
+            f"{purpose} needs the package {package!r}, which is not installed: "
+            f"pip install 'visrhc[{_EXTRAS.get(module, 'camera')}]'"
         ) from None

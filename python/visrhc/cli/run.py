@@ -30,6 +30,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     from visrhc.studies.grid import interrupt_options
 
     if is_mujoco_scenario(args.scenario):
+        if args.rerun is not None:
+            raise UserError("--rerun: not available for a MuJoCo scenario ([plant] kind = \"mujoco\")")
         if has_overrides(args):
             raise UserError("--set/--unset: not available for a MuJoCo scenario ([plant] kind = \"mujoco\"); "
                             "edit a copy of the file")
@@ -51,6 +53,13 @@ def cmd_run(args: argparse.Namespace) -> int:
             video_image = check_image(args.video_image or default_image(scenario), scenario)
         except VideoError as e:
             raise UserError(f"--video-image: {e}") from None
+    if args.rerun is not None:
+        from visrhc.optional import MissingDependencyError, require
+
+        try:
+            require("rerun", "--rerun (a Rerun recording)")
+        except MissingDependencyError as e:
+            raise UserError(str(e)) from None
     ints = current()
     if ints is not None and ints.interrupted:  # before the run started: nothing to keep
         raise KeyboardInterrupt
@@ -79,6 +88,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         from visrhc.figures.video import write_video
 
         write_video(result, args.video, fps=args.video_fps, scenario=scenario, image=video_image)
+    if args.rerun is not None:
+        from visrhc.figures.rerun_export import export_rerun
+
+        export_rerun(result, args.rerun, name=scenario.name or Path(args.scenario).stem)
     if not args.quiet:
         print(summary(result))
         print(f"wrote {out}/metrics.json, trajectory.npz" + ("" if args.no_plots else ", image_plane.png, errors.png")
@@ -163,6 +176,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="the video's camera view: the sensor's 8-bit image as the detector saw it (re-rendered; "
                         "default for measurement = \"rendered\", any pixel camera) or the ideal image plane "
                         "(default otherwise)")
+    r.add_argument("--rerun", metavar="PATH",
+                   help="also write the run as a Rerun recording (.rrd): features, D, the camera's 3-D path, "
+                        "the arm's joints (the rerun extra)")
     r.add_argument("--quiet", action="store_true", help="print nothing but warnings and errors")
     r.add_argument("--resolution", metavar="WxH",
                    help="[plant] kind = \"mujoco\": the camera's resolution instead of the model's (same fovy)")
