@@ -8,17 +8,19 @@ from importlib import resources
 from pathlib import Path
 
 from visrhc.cli.common import add_command
+from visrhc.files import read_bounded_text
 
 
 def shipped(folder: str) -> list[tuple[str, str]]:
     """``(name, description)`` of each TOML file shipped in ``visrhc/<folder>``, sorted by name."""
     root = Path(str(resources.files("visrhc") / folder))
-    return [(p.stem, description(p)) for p in sorted(root.glob("*.toml"))]
+    what = "scenario file" if folder == "scenarios" else "campaign file"
+    return [(p.stem, description(p, what)) for p in sorted(root.glob("*.toml"))]
 
 
-def description(path: Path) -> str:
+def description(path: Path, what: str = "scenario file") -> str:
     """The first comment line of a TOML file, without its ``#`` (empty when it has none)."""
-    for line in path.read_text(encoding="utf-8").splitlines():
+    for line in read_bounded_text(path, what).splitlines():
         text = line.strip()
         if text.startswith("#") and text.strip("# "):
             return text.lstrip("#").strip()

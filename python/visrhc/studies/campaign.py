@@ -75,7 +75,6 @@ import time
 import tomllib
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -97,6 +96,7 @@ from visrhc.studies.campaign_spec import (
     fixed,
     integer,
     number,
+    resolve_campaign,
     rotation,
     rotation_vector,
     table,
@@ -255,7 +255,7 @@ class CampaignSpec:
         """A campaign file, or a shipped campaign by name (``"random_starts"``); ``overrides``
         (dotted paths to values, ``{"runs": 100}``) and ``remove`` (dotted paths of keys to
         delete) edit its tables before they are checked (:func:`visrhc.scenario.edit_tables`)."""
-        path = _resolve_campaign(ref)
+        path = resolve_campaign(ref)
         text = read_bounded_text(path, "campaign file", error=CampaignError)
         if not overrides and not remove:
             return cls.from_toml(text, base_dir=path.parent, source=str(path))
@@ -512,21 +512,6 @@ def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
 
 
 # -- where campaigns and base scenarios are found ----------------------------------------------------
-
-
-def _shipped_campaign(name: str) -> Path:
-    return Path(str(resources.files("visrhc") / "campaigns" / f"{name}.toml"))
-
-
-def _resolve_campaign(ref: str | Path) -> Path:
-    p = Path(ref)
-    if isinstance(ref, str) and "/" not in ref and not ref.endswith(".toml"):
-        shipped = _shipped_campaign(ref)
-        if shipped.is_file():
-            return shipped
-        known = sorted(q.stem for q in shipped.parent.glob("*.toml"))
-        raise CampaignError(f"{ref}: no such campaign file, nor a shipped campaign (shipped: {', '.join(known)})")
-    return p  # read_bounded_text says why a path that is not a regular file cannot be one
 
 
 def _load_base(ref: str, base_dir: Path | None) -> tuple[Scenario, dict[str, Any] | None]:

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
+from importlib import resources
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -126,3 +128,20 @@ def edited_toml(text: str, source: str, overrides: Mapping[str, Any] | None, rem
     except tomllib.TOMLDecodeError as e:
         raise CampaignError(f"{source}: not valid TOML ({e})") from None
     return edit_tables(d, overrides, remove, error=CampaignError)
+
+
+def shipped_campaign(name: str) -> Path:
+    """Where the shipped campaign ``name`` is (whether or not it exists)."""
+    return Path(str(resources.files("visrhc") / "campaigns" / f"{name}.toml"))
+
+
+def resolve_campaign(ref: str | Path) -> Path:
+    """The campaign file ``ref``, or the shipped campaign of that bare name."""
+    p = Path(ref)
+    if isinstance(ref, str) and "/" not in ref and not ref.endswith(".toml"):
+        shipped = shipped_campaign(ref)
+        if shipped.is_file():
+            return shipped
+        known = sorted(q.stem for q in shipped.parent.glob("*.toml"))
+        raise CampaignError(f"{ref}: no such campaign file, nor a shipped campaign (shipped: {', '.join(known)})")
+    return p  # read_bounded_text says why a path that is not a regular file cannot be one
