@@ -115,12 +115,9 @@ def test_listing_names_every_shipped_file_with_its_first_comment_line(command: s
             assert resolve_scenario_path(path.stem).resolve() == path.resolve()
 
 
-def test_description_skips_blank_comment_lines(tmp_path: Path) -> None:
-    p = tmp_path / "x.toml"
-    p.write_text("#\n#   A thing.\nname = 'x'\n# not this\n")
-    assert listing.description(p) == "A thing."
-    p.write_text("name = 'x'\n# too late\n")
-    assert listing.description(p) == ""
+def test_description_skips_blank_comment_lines() -> None:
+    assert listing.description("#\n#   A thing.\nname = 'x'\n# not this\n") == "A thing."
+    assert listing.description("name = 'x'\n# too late\n") == ""
 
 
 def test_every_core_status_is_classified_for_the_reproduction_exit_code() -> None:

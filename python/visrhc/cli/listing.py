@@ -14,17 +14,20 @@ from visrhc.files import read_bounded_text
 def shipped(folder: str) -> list[tuple[str, str]]:
     """``(name, description)`` of each TOML file shipped in ``visrhc/<folder>``, sorted by name."""
     root = Path(str(resources.files("visrhc") / folder))
-    what = "scenario file" if folder == "scenarios" else "campaign file"
-    return [(p.stem, description(p, what)) for p in sorted(root.glob("*.toml"))]
+    rows = []
+    for p in sorted(root.glob("*.toml")):
+        text = read_bounded_text(p, "scenario file") if folder == "scenarios" else read_bounded_text(p, "campaign file")
+        rows.append((p.stem, description(text)))
+    return rows
 
 
-def description(path: Path, what: str = "scenario file") -> str:
-    """The first comment line of a TOML file, without its ``#`` (empty when it has none)."""
-    for line in read_bounded_text(path, what).splitlines():
-        text = line.strip()
-        if text.startswith("#") and text.strip("# "):
-            return text.lstrip("#").strip()
-        if text and not text.startswith("#"):
+def description(text: str) -> str:
+    """The first comment line of a TOML file's text, without its ``#`` (empty when it has none)."""
+    for line in text.splitlines():
+        line = line.strip()
+        if line.startswith("#") and line.strip("# "):
+            return line.lstrip("#").strip()
+        if line and not line.startswith("#"):
             break
     return ""
 

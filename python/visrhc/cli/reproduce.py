@@ -126,7 +126,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=(
             f"Run the seed scenario with {{{', '.join(CONTROLLERS)}}} x {{{DESIRED[0]} planner, "
             f"{DESIRED[1]} desired motion}} and write DIR/fig4.png, DIR/fig5.png, DIR/methods.png "
-            "(every run on one image plane), DIR/comparison.json, "
+            "(every run's image trajectories, a panel per camera model and family), DIR/comparison.json, "
             "DIR/report.md and one directory per run, all at once at the end (earlier results "
             "in DIR are refused without --force). With --set or --unset the edited scenario is "
             "run alone, without the rows of the shipped seed on an arm and on MuJoCo."

@@ -375,9 +375,11 @@ def report_markdown(comparison: dict[str, Any]) -> str:
                   "same bounds, the same controller and goal). " + " ".join(bounded), ""]
     lines += tag_section(comparison, tag_findings(comparison))
     if "methods_figure" in comparison:
-        lines += ["## Every method on one image plane", "",
-                  "The features' trajectories of every run (controller / desired motion) on one image "
-                  "plane; circles: f(0), crosses: the last sample.", "",
+        lines += ["## Every method's image trajectories", "",
+                  "The features' trajectories of every run, one panel per camera model (metric: mm; pixel: "
+                  "normalized coordinates) and family of runs, a colour per controller and a line style per "
+                  "desired motion (solid: planner, dashed: constant goal); circles: f(0), crosses: the last "
+                  "sample.", "",
                   f"![every method]({comparison['methods_figure']})", ""]
     lines += arm_section(comparison)
     from visrhc.mujoco.reproduce import mujoco_section
