@@ -94,7 +94,7 @@ def draw(kind: str, out: str, runs: list[tuple], options: dict[str, Any]) -> tup
     files written and how long it took (s).
 
     ``kind``: ``"comparison"`` (Figs. 4–5 of two runs, :func:`visrhc.figures.runs.save_comparison_figures`),
-    ``"methods"`` (every run on one image plane), ``"run"`` (one run's own figures) or ``"data"``
+    ``"methods"`` (every run, a panel per camera model and family), ``"run"`` (one run's own figures) or ``"data"``
     (one run's ``metrics.json``, ``timings.json`` and ``trajectory.npz``)."""
     t0 = time.perf_counter()
     names = _draw(kind, out, runs, options)
