@@ -8,8 +8,51 @@ import os
 import sys
 from pathlib import Path
 
-from visrhc.cli.common import EXIT_INTERRUPTED, add_command, add_out, bounded_int, check_out
-from visrhc.registry import CONTROLLERS, DESIRED, is_ok
+from visrhc.cli.common import (
+    EXIT_INTERRUPTED,
+    UserError,
+    add_command,
+    add_out,
+    bounded_int,
+    check_out,
+    progress_eta,
+)
+from visrhc.cli.overrides import add_overrides, command_args, has_overrides, load_scenario
+from visrhc.registry import CONTROLLERS, DESIRED, status_text
+
+#: The statuses that are a method's outcome, which the comparison exists to report (the
+#: previous method losing the target, a planner stalled at a spurious minimum, a joint at
+#: its limit): the reproduction still exits 0. Any other status (a non-finite state, an
+#: internal error, a detector that failed, physics that diverged) is a run that faulted
+#: unexpectedly: exit code 1.
+FINDINGS = frozenset({
+    "ok", "planner_held", "planner_stalled", "rotation_equilibrium_at_pi", "image_plane",
+    "estimate_image_plane", "desired_image_plane", "target_lost", "robot_fault",
+})
+
+EXIT_CODES = """\
+exit codes:
+  0    the reproduction ran and wrote its results, whatever each method's outcome (a run whose
+       status is ok, target_lost, planner_held, planner_stalled, rotation_equilibrium_at_pi,
+       image_plane, estimate_image_plane, desired_image_plane or robot_fault is a finding)
+  1    the results are written, but a run faulted unexpectedly (non_finite, internal_error,
+       measurement_error, or a MuJoCo run that diverged or whose servo faulted); named on stderr
+  2    a user error (bad scenario or option, --out holding earlier results without --force)
+  130  Ctrl-C (the runs that finished are written)
+
+example:
+  visrhc reproduce seed --out results/seed
+  visrhc reproduce seed --scenario estimation_error --out results/estimation_error
+  visrhc reproduce seed --out results/long --set simulation.duration=30
+"""
+
+
+def unexpected(statuses: dict[str, str]) -> int:
+    """Exit code 1 (after naming them on stderr) when a run's status is not in :data:`FINDINGS`, else 0."""
+    bad = {k: s for k, s in statuses.items() if s not in FINDINGS}
+    for key, s in bad.items():
+        print(f"visrhc: {key}: the run faulted unexpectedly (status {s})", file=sys.stderr)
+    return 1 if bad else 0
 
 #: The choices of ``--figures`` (:data:`visrhc.reproduce.comparison.FIGURES`, restated to keep the CLI's import light).
 FIGURES = ("summary", "all")
@@ -21,7 +64,8 @@ def cmd_moving(out: Path) -> int:
     comparison = reproduce_moving(out)
     print(table(comparison))
     print(f"wrote {out}/moving.json and moving.md")
-    return 0 if all(is_ok(f["status"]) for runs in comparison.values() for f in runs.values()) else 1
+    return unexpected({f"{target}/{key}": status_text(f["status"])
+                       for target, runs in comparison.items() for key, f in runs.items()})
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -31,13 +75,22 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     :func:`register`.)
     """
     from visrhc.reproduce.comparison import ReproductionInterrupted, reproduce_seed, summary_table
+    from visrhc.tables import command_line
 
     out = Path(args.out)
+    scenario, command = args.scenario, None
+    if has_overrides(args):
+        if args.what == "moving":
+            raise UserError("--set/--unset: apply to reproduce seed only (moving has its own scenarios)")
+        scenario = load_scenario(args, args.scenario or "seed")
+        command = command_line(["visrhc", "reproduce", "seed", "--out", str(out),
+                                *(["--scenario", args.scenario] if args.scenario else []), *command_args(args)])
     check_out(args)
     if args.what == "moving":
         return cmd_moving(out)
     try:
-        comparison = reproduce_seed(out, args.scenario, force=args.force, jobs=args.jobs,
+        comparison = reproduce_seed(out, scenario, command=command, force=args.force, jobs=args.jobs,
+                                    progress=progress_eta("reproduce", "runs"),
                                     arm=False if args.no_arm else None, figures=args.figures,
                                     mujoco=False if args.no_mujoco else None)
     except ReproductionInterrupted as e:
@@ -62,9 +115,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
               f"final error {m['final_position_error_m']:.2e} m")
     if comparison.get("mujoco_rows_left_out"):
         print(f"MuJoCo rows left out: {comparison['mujoco_rows_left_out']}")
-    every = [*runs.values(), *arm_runs.values()]
-    return 0 if all(is_ok(r["metrics"]["status"]) for r in every) and all(
-        r["metrics"]["status"] == "ok" for r in mj_runs.values()) else 1
+    every = {**runs, **{f"arm {k}": r for k, r in arm_runs.items()}, **{f"MuJoCo {k}": r for k, r in mj_runs.items()}}
+    return unexpected({key: status_text(r["metrics"]["status"]) for key, r in every.items()})
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -74,11 +126,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=(
             f"Run the seed scenario with {{{', '.join(CONTROLLERS)}}} x {{{DESIRED[0]} planner, "
             f"{DESIRED[1]} desired motion}} and write DIR/fig4.png, DIR/fig5.png, DIR/methods.png "
-            "(every run on one image plane), DIR/comparison.json, "
+            "(every run's image trajectories, a panel per camera model and family), DIR/comparison.json, "
             "DIR/report.md and one directory per run, all at once at the end (earlier results "
-            "in DIR are refused without --force). Exit code 0 when every run completed, 1 when one "
-            "stopped at a fault, 2 on a user error, 130 on Ctrl-C (the runs that finished are written)."
+            "in DIR are refused without --force). With --set or --unset the edited scenario is "
+            "run alone, without the rows of the shipped seed on an arm and on MuJoCo."
         ),
+        epilog=EXIT_CODES,
     )
     p.add_argument("what", choices=["seed", "moving"],
                    help="what to reproduce: the paper's Section VI (seed), or the moving-target feed-forward "
@@ -86,6 +139,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_out(p)
     p.add_argument("--scenario", metavar="PATH", default=None,
                    help="scenario TOML (or a shipped scenario's name) to use instead of seed")
+    add_overrides(p)
     p.add_argument("--jobs", type=bounded_int(1, 4), default=min(4, os.cpu_count() or 1), metavar="J",
                    help="worker processes that run the simulations and draw the figures, 1 to 4 (default: the "
                    "cores, at most 4; 1 runs everything in this process; the files do not depend on it)")

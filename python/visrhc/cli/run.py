@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from visrhc.cli.common import EXIT_INTERRUPTED, UserError, add_command, add_out, check_out, progress_bar
+from visrhc.cli.overrides import add_overrides, has_overrides, load_scenario
 from visrhc.registry import CONTROLLERS, DESIRED, is_ok, status_text
 from visrhc.tables import num
 
@@ -25,15 +26,19 @@ def cmd_run(args: argparse.Namespace) -> int:
     """
     from visrhc.interrupts import current, test_hook
     from visrhc.mujoco import is_mujoco_scenario
-    from visrhc.scenario import Scenario
     from visrhc.simulate import simulate
     from visrhc.studies.grid import interrupt_options
 
     if is_mujoco_scenario(args.scenario):
+        if args.rerun is not None:
+            raise UserError("--rerun: not available for a MuJoCo scenario ([plant] kind = \"mujoco\")")
+        if has_overrides(args):
+            raise UserError("--set/--unset: not available for a MuJoCo scenario ([plant] kind = \"mujoco\"); "
+                            "edit a copy of the file")
         from visrhc.cli.run_mujoco import cmd_run_mujoco
 
         return cmd_run_mujoco(args)
-    scenario = Scenario.load(args.scenario)
+    scenario = load_scenario(args, args.scenario)
     check_out(args)
     if args.video_image is not None and args.video is None:
         raise UserError("--video-image: needs --video PATH")
@@ -48,6 +53,13 @@ def cmd_run(args: argparse.Namespace) -> int:
             video_image = check_image(args.video_image or default_image(scenario), scenario)
         except VideoError as e:
             raise UserError(f"--video-image: {e}") from None
+    if args.rerun is not None:
+        from visrhc.optional import MissingDependencyError, require
+
+        try:
+            require("rerun", "--rerun (a Rerun recording)")
+        except MissingDependencyError as e:
+            raise UserError(str(e)) from None
     ints = current()
     if ints is not None and ints.interrupted:  # before the run started: nothing to keep
         raise KeyboardInterrupt
@@ -76,6 +88,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         from visrhc.figures.video import write_video
 
         write_video(result, args.video, fps=args.video_fps, scenario=scenario, image=video_image)
+    if args.rerun is not None:
+        from visrhc.figures.rerun_export import export_rerun
+
+        export_rerun(result, args.rerun, name=scenario.name or Path(args.scenario).stem)
     if not args.quiet:
         print(summary(result))
         print(f"wrote {out}/metrics.json, trajectory.npz" + ("" if args.no_plots else ", image_plane.png, errors.png")
@@ -146,6 +162,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.set_defaults(sigint_raising=False)
     r.add_argument("scenario", help="scenario TOML file, or the name of a shipped one (seed)")
     add_out(r)
+    add_overrides(r)
     r.add_argument("--controller", choices=list(CONTROLLERS),
                    help="override the scenario's controller (default: rhc where it has an [rhc] table)")
     r.add_argument("--desired", choices=list(DESIRED),
@@ -159,6 +176,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="the video's camera view: the sensor's 8-bit image as the detector saw it (re-rendered; "
                         "default for measurement = \"rendered\", any pixel camera) or the ideal image plane "
                         "(default otherwise)")
+    r.add_argument("--rerun", metavar="PATH",
+                   help="also write the run as a Rerun recording (.rrd): features, D, the camera's 3-D path, "
+                        "the arm's joints (the rerun extra)")
     r.add_argument("--quiet", action="store_true", help="print nothing but warnings and errors")
     r.add_argument("--resolution", metavar="WxH",
                    help="[plant] kind = \"mujoco\": the camera's resolution instead of the model's (same fovy)")

@@ -375,9 +375,11 @@ def report_markdown(comparison: dict[str, Any]) -> str:
                   "same bounds, the same controller and goal). " + " ".join(bounded), ""]
     lines += tag_section(comparison, tag_findings(comparison))
     if "methods_figure" in comparison:
-        lines += ["## Every method on one image plane", "",
-                  "The features' trajectories of every run (controller / desired motion) on one image "
-                  "plane; circles: f(0), crosses: the last sample.", "",
+        lines += ["## Every method's image trajectories", "",
+                  "The features' trajectories of every run, one panel per camera model (metric: mm; pixel: "
+                  "normalized coordinates) and family of runs, a colour per controller and a line style per "
+                  "desired motion (solid: planner, dashed: constant goal); circles: f(0), crosses: the last "
+                  "sample.", "",
                   f"![every method]({comparison['methods_figure']})", ""]
     lines += arm_section(comparison)
     from visrhc.mujoco.reproduce import mujoco_section
@@ -578,11 +580,11 @@ def _write_comparison(
         pair = [runs[run_key(c, d)] for d in ("navigation", "constant")]
         tasks.append(("comparison", str(out), [payload(r.result, r.cell.scenario) for r in pair],
                       {"suffix": "" if i == 0 else f"_{c}", "labels": (LABELS["navigation"], LABELS["constant"]),
-                       "title": f" ({c})"}))
+                       "title": f" — scenario {sc.name or 'unnamed'} ({c})"}))
     arm_runs = {k: r for k, r in runs.items() if is_arm(r)}
     runs = {k: r for k, r in runs.items() if not is_arm(r)}
     tasks.append(("methods", str(out), [payload(r.result, r.cell.scenario) for r in runs.values()],
-                  {"keys": list(runs)}))
+                  {"keys": list(runs), "title": f"scenario {sc.name or 'unnamed'}"}))
     every = [*runs.values(), *arm_runs.values()]
     own = every if figures == "all" else list(arm_runs.values())
     for r in every:

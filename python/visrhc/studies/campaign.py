@@ -73,9 +73,8 @@ import json
 import math
 import time
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -92,10 +91,12 @@ from visrhc.studies.campaign_spec import (
     CampaignError,
     angle,
     choices,
+    edited_toml,
     fail,
     fixed,
     integer,
     number,
+    resolve_campaign,
     rotation,
     rotation_vector,
     table,
@@ -249,11 +250,16 @@ class CampaignSpec:
 
     # -- construction ---------------------------------------------------------------------
     @classmethod
-    def load(cls, ref: str | Path) -> CampaignSpec:
-        """A campaign file, or a shipped campaign by name (``"random_starts"``)."""
-        path = _resolve_campaign(ref)
+    def load(cls, ref: str | Path, overrides: Mapping[str, Any] | None = None,
+             remove: Iterable[str] = ()) -> CampaignSpec:
+        """A campaign file, or a shipped campaign by name (``"random_starts"``); ``overrides``
+        (dotted paths to values, ``{"runs": 100}``) and ``remove`` (dotted paths of keys to
+        delete) edit its tables before they are checked (:func:`visrhc.scenario.edit_tables`)."""
+        path = resolve_campaign(ref)
         text = read_bounded_text(path, "campaign file", error=CampaignError)
-        return cls.from_toml(text, base_dir=path.parent, source=str(path))
+        if not overrides and not remove:
+            return cls.from_toml(text, base_dir=path.parent, source=str(path))
+        return cls.from_dict(edited_toml(text, str(path), overrides, remove), base_dir=path.parent, source=str(path))
 
     @classmethod
     def from_toml(cls, text: str, base_dir: str | Path | None = None, source: str | None = None) -> CampaignSpec:
@@ -506,21 +512,6 @@ def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
 
 
 # -- where campaigns and base scenarios are found ----------------------------------------------------
-
-
-def _shipped_campaign(name: str) -> Path:
-    return Path(str(resources.files("visrhc") / "campaigns" / f"{name}.toml"))
-
-
-def _resolve_campaign(ref: str | Path) -> Path:
-    p = Path(ref)
-    if isinstance(ref, str) and "/" not in ref and not ref.endswith(".toml"):
-        shipped = _shipped_campaign(ref)
-        if shipped.is_file():
-            return shipped
-        known = sorted(q.stem for q in shipped.parent.glob("*.toml"))
-        raise CampaignError(f"{ref}: no such campaign file, nor a shipped campaign (shipped: {', '.join(known)})")
-    return p  # read_bounded_text says why a path that is not a regular file cannot be one
 
 
 def _load_base(ref: str, base_dir: Path | None) -> tuple[Scenario, dict[str, Any] | None]:

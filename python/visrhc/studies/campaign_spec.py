@@ -13,7 +13,9 @@ so the conventions are those of SPEC.md.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from importlib import resources
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -112,3 +114,34 @@ def rotation_vector(r: np.ndarray) -> np.ndarray:
 
 def angle(r: np.ndarray) -> float:
     return float(math.acos(max(-1.0, min(1.0, (np.trace(r) - 1.0) / 2.0))))
+
+
+def edited_toml(text: str, source: str, overrides: Mapping[str, Any] | None, remove: Iterable[str]) -> dict[str, Any]:
+    """The tables of a campaign file's ``text`` with ``overrides`` set and ``remove`` deleted
+    (dotted paths, :func:`visrhc.scenario.edit_tables`), each mistake a :class:`CampaignError`."""
+    import tomllib
+
+    from visrhc.scenario import edit_tables
+
+    try:
+        d = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise CampaignError(f"{source}: not valid TOML ({e})") from None
+    return edit_tables(d, overrides, remove, error=CampaignError)
+
+
+def shipped_campaign(name: str) -> Path:
+    """Where the shipped campaign ``name`` is (whether or not it exists)."""
+    return Path(str(resources.files("visrhc") / "campaigns" / f"{name}.toml"))
+
+
+def resolve_campaign(ref: str | Path) -> Path:
+    """The campaign file ``ref``, or the shipped campaign of that bare name."""
+    p = Path(ref)
+    if isinstance(ref, str) and "/" not in ref and not ref.endswith(".toml"):
+        shipped = shipped_campaign(ref)
+        if shipped.is_file():
+            return shipped
+        known = sorted(q.stem for q in shipped.parent.glob("*.toml"))
+        raise CampaignError(f"{ref}: no such campaign file, nor a shipped campaign (shipped: {', '.join(known)})")
+    return p  # read_bounded_text says why a path that is not a regular file cannot be one
