@@ -14,7 +14,7 @@ RUST_PROFILE := --profile release-tests
 # pytest-xdist workers (one per core).
 JOBS   ?= auto
 
-.PHONY: setup reproduce test test-rust test-python test-install lint bench bench-check fuzz soak clean
+.PHONY: setup reproduce test test-rust test-python test-install test-docs docs lint bench bench-check fuzz soak clean
 
 setup:
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -44,7 +44,14 @@ test-python: setup
 test-install: setup
 	WHEEL="$$(echo $(WHEELS)/visrhc-*.whl)" .ci/install-check
 
-test: lint test-rust test-python test-install
+# The documentation site (mkdocs.yml): the API, CLI and scenario references are generated at
+# build time (docs/hooks/generate.py); --strict turns a broken link or reference into a failure.
+docs: setup
+	NO_MKDOCS_2_WARNING=1 PYTHONPATH=python $(BIN)/mkdocs build --strict
+
+test-docs: docs
+
+test: lint test-rust test-python test-install test-docs
 
 # The large share of the property-based fuzzing (not in CI's time budget) and the soak:
 # hypothesis, 5 properties x 20 000 examples of the scenario reader, checks and --vary specs,
