@@ -47,7 +47,7 @@ test-install: setup
 # The documentation site (mkdocs.yml): the API, CLI and scenario references are generated at
 # build time (docs/hooks/generate.py); --strict turns a broken link or reference into a failure.
 docs: setup
-	NO_MKDOCS_2_WARNING=1 PYTHONPATH=python $(BIN)/mkdocs build --strict
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
 test-docs: docs
 
