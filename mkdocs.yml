@@ -1,6 +1,5 @@
 site_name: visrhc
 site_description: Real-time visual servoing with stability and field-of-view guarantees
-repo_url: https://github.com/visrhc/visrhc
 docs_dir: docs
 site_dir: target/site
 strict: true
