@@ -139,12 +139,26 @@ class SimulationResult:
 
     # -- files -------------------------------------------------------------------------
     def save(self, out: str | Path, figures: bool = True, force: bool = False) -> Path:
-        """Writes ``metrics.json`` (byte-identical for the same scenario and seed),
-        ``timings.json`` (with a solver), ``trajectory.npz`` and (with ``figures``)
-        ``image_plane.png`` and ``errors.png`` into ``out``, all at once (see
-        :mod:`visrhc.outdir`): earlier results there are refused unless ``force``. A
-        Ctrl-C during the write is held until the files are in place; one received by a
-        command before (:mod:`visrhc.interrupts`) leaves the figures out."""
+        """Writes the run's files into a directory, all at once (see :mod:`visrhc.outdir`).
+
+        The files are ``metrics.json`` (byte-identical for the same scenario and seed),
+        ``timings.json`` (with a solver), ``trajectory.npz`` and, with ``figures``,
+        ``image_plane.png`` and ``errors.png``. A Ctrl-C during the write is held until the
+        files are in place; one received by a command before (:mod:`visrhc.interrupts`)
+        leaves the figures out.
+
+        Args:
+            out: The output directory (created).
+            figures: Draw the PNG figures too.
+            force: Replace earlier results in ``out``.
+
+        Returns:
+            ``out`` as a ``Path``.
+
+        Raises:
+            visrhc.outdir.OutputError: ``out`` holds earlier results and ``force`` is false, or
+                may not be written.
+        """
         from visrhc.outdir import staged_output
 
         with staged_output(out, force) as stage:

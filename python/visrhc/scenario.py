@@ -56,8 +56,19 @@ class Scenario:
     # -- construction ----------------------------------------------------------------
     @classmethod
     def load(cls, path: str | Path) -> Scenario:
-        """Reads and checks a TOML scenario file, or the shipped scenario of that name
-        (:func:`shipped_scenarios`) when ``path`` is a bare name that is not a file."""
+        """Reads and checks a TOML scenario file.
+
+        Args:
+            path: A scenario file, or the name of a shipped scenario (``"seed"``; see
+                :func:`shipped_scenarios`) when it is a bare name that is not a file.
+
+        Returns:
+            The checked scenario.
+
+        Raises:
+            ScenarioError: A missing or unreadable file, or a value that fails the checks;
+                the message names the field path and the reason.
+        """
         p = resolve_scenario_path(path)
         return cls(_resolve_calibration(read_bounded_text(p, "scenario file"), p), p)
 
@@ -94,8 +105,18 @@ class Scenario:
         Path(path).write_text(self.to_toml(), encoding="utf-8")
 
     def with_overrides(self, overrides: Mapping[str, Any]) -> Scenario:
-        """A copy with dotted-path fields replaced, e.g.
-        ``{"simulation.seed": 3, "initial.position": [0.1, 0.2, -1.3]}``; checked again."""
+        """A copy with dotted-path fields replaced, checked again.
+
+        Args:
+            overrides: Dotted field paths and their values, e.g.
+                ``{"simulation.seed": 3, "initial.position": [0.1, 0.2, -1.3]}``.
+
+        Returns:
+            The checked variant (this scenario is unchanged).
+
+        Raises:
+            ScenarioError: A value that fails the checks, naming its field path.
+        """
         d = copy.deepcopy(self.to_dict())
         for key, value in overrides.items():
             node = d

@@ -94,18 +94,45 @@ class PlannedPath:
 
 
 class ServoLoop:
-    """Observer → desired motion → error system → controller → camera command."""
+    """Observer → desired motion → error system → controller → camera command (Fig. 3).
+
+    The controller side of the loop for a real robot: at each control period call
+    :meth:`step` with the measured features, send ``V_wc`` of the returned
+    :class:`ServoStep` to the robot, then call :meth:`advance`.
+
+    Args:
+        scenario: The checked scenario (camera, target, goal, gains, period).
+        controller: Overrides the scenario's controller.
+        desired: Overrides the scenario's desired motion.
+
+    Raises:
+        ValueError: An unknown controller or desired motion, or one the scenario cannot run.
+    """
 
     def __init__(self, scenario: Scenario, controller: str | None = None, desired: str | None = None):
         self.scenario = scenario
         self._core = _core.ServoLoop(scenario._core, controller=controller, desired=desired)
 
     def step(self, t: float, features: np.ndarray | None, visible: np.ndarray | None = None) -> ServoStep:
-        """One sample. ``visible`` (m booleans) marks the features that were measured: the
-        observer uses those rows of J_L, and coasts on the commanded motion with fewer than
-        the scenario's ``simulation.min_visible``. ``features=None``: no new camera frame at
-        this step; the observer predicts (``e_e = 0``, ``frame`` False, ``in_view`` of the
-        predicted image). Raises :class:`ServoFaultError` where no command can be made."""
+        """One sample of the loop.
+
+        Args:
+            t: The time of the sample (s).
+            features: The measured image features (m, 2), in the scenario's camera
+                coordinates; ``None`` when no new camera frame came in at this step (the
+                observer predicts: ``e_e = 0``, ``frame`` False, ``in_view`` of the
+                predicted image).
+            visible: m booleans marking the features that were measured: the observer uses
+                those rows of J_L, and coasts on the commanded motion with fewer than the
+                scenario's ``simulation.min_visible``.
+
+        Returns:
+            The sample's :class:`ServoStep`; ``V_wc`` is the camera's body twist to send.
+
+        Raises:
+            ServoFaultError: No command can be made (the estimate or the desired pose puts
+                a feature on or behind the image plane, a non-finite value).
+        """
         mask = None if visible is None else [bool(v) for v in np.asarray(visible).ravel()]
         return ServoStep(**self._core.step(float(t), _features(features), mask))
 
@@ -127,7 +154,11 @@ class ServoLoop:
         )
 
     def advance(self, dt: float | None = None) -> None:
-        """Moves the observer and the planner over ``dt`` (default: the scenario's period)."""
+        """Moves the observer and the planner over one period.
+
+        Args:
+            dt: The time step (s); the scenario's ``simulation.period`` when ``None``.
+        """
         self._core.advance(dt)
 
     @property
@@ -161,8 +192,20 @@ def _features(features: np.ndarray | None) -> np.ndarray | None:
 
 
 def plan_path(scenario: Scenario, duration: float | None = None, dt: float | None = None) -> PlannedPath:
-    """The navigation planner's desired motion from ḡ_co(0) to g_cdf, offline (Sec. V):
-    ``t``, ``g_cd`` (n, 4, 4), ``V_cd`` (n, 6), ``nav_phi``, ``margin`` and ``status``."""
+    """The navigation planner's desired motion from ḡ_co(0) to g_cdf, offline (Sec. V).
+
+    Args:
+        scenario: The checked scenario; its ``[planner]`` settings are used.
+        duration: The planned time (s); the scenario's ``simulation.duration`` when ``None``.
+        dt: The sampling step (s); the scenario's ``simulation.period`` when ``None``.
+
+    Returns:
+        The :class:`PlannedPath`: ``t``, ``g_cd`` (n, 4, 4), ``V_cd`` (n, 6), ``nav_phi``,
+        ``margin`` (to the border of D) and the planner's ``status``.
+
+    Raises:
+        ScenarioError: A duration or step out of range (a ``ValueError``).
+    """
     return PlannedPath(**_core.plan_path(scenario._core, duration=duration, dt=dt))
 
 

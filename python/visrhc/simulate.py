@@ -41,12 +41,10 @@ def simulate(
 ) -> SimulationResult:
     """Runs the closed loop in Rust and returns its history and metrics.
 
-    ``controller`` (``"rhc"`` / ``"passivity"``) and ``desired`` (``"navigation"`` /
-    ``"constant"``) override the scenario's choices. A run that faults (a feature
-    reaching the image plane, a non-finite value) is not an exception: it ends early
-    with ``result.metrics["status"]`` naming the fault and the history up to it.
-    A ``progress(step, total)`` callback that returns ``False`` cancels the run; without
-    one the core releases the GIL, so that runs on threads go in parallel.
+    A run that faults (a feature reaching the image plane, a non-finite value) is not an
+    exception: it ends early with ``result.status`` naming the fault and the history up to
+    it. Without a ``progress`` callback the core releases the GIL, so that runs on threads
+    go in parallel.
 
     Ctrl-C stops the run within about 0.05 s (the core checks for a pending signal and
     for ``cancel.cancel()`` at that interval, callback or not); the run so far ends with
@@ -61,8 +59,31 @@ def simulate(
     ``measure(t, points_cv, truth_px, predicted_px) -> (pixels, found)``. An exception in
     it ends the run with status ``measurement_error`` (the data so far kept).
 
-    ``log=False`` keeps the metrics and timings only (``result.arrays`` is empty), as a
-    study does: the same metrics to the bit, without the cost of filling the log.
+    Args:
+        scenario: The checked scenario to run.
+        controller: Overrides the scenario's controller (one of ``visrhc.CONTROLLERS``:
+            ``"rhc"``, ``"passivity"``, ``"ibvs"``, ``"pbvs"``, ``"vpc"``, …).
+        desired: Overrides the scenario's desired motion (``"navigation"`` or ``"constant"``).
+        progress: ``progress(step, total)``, called during the run; returning ``False``
+            cancels it (status ``cancelled``).
+        cancel: A token whose ``cancel()`` stops the run from another thread.
+        on_interrupt: ``"raise"`` (raise :class:`SimulationInterrupted` on Ctrl-C) or
+            ``"return"`` (return the partial run).
+        measure: Replaces the rendered scenario's detector,
+            ``measure(t, points_cv, truth_px, predicted_px) -> (pixels, found)``.
+        log: ``False`` keeps the metrics and timings only (``result.arrays`` is empty), as a
+            study does: the same metrics to the bit, without the cost of filling the log.
+
+    Returns:
+        The run's :class:`SimulationResult`: its ``status``, ``metrics``, ``timings`` and the
+        logged arrays.
+
+    Raises:
+        ValueError: An unknown controller, desired motion or ``on_interrupt``, or one the
+            scenario cannot run (the message names the field).
+        TypeError: An argument of the wrong type.
+        SimulationInterrupted: Ctrl-C with ``on_interrupt="raise"``; its ``.result`` is the
+            partial run.
     """
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario: expected visrhc.Scenario, got {type(scenario).__name__}")
