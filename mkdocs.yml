@@ -51,6 +51,7 @@ validation:
   omitted_files: warn
   absolute_links: warn
   unrecognized_links: warn
+  anchors: warn
 
 nav:
   - Getting started: index.md
