@@ -164,9 +164,33 @@ def run_statuses() -> str:
     return "\n".join(rows)
 
 
+def python_modules() -> str:
+    """The package's modules by room (tests/core/test_imports.py's ROOMS), each with the first
+    sentence of its docstring."""
+    import ast
+
+    rows = ["| room | module | what it does |", "| --- | --- | --- |"]
+    for path in sorted(PACKAGE.rglob("*.py")):
+        rel = path.relative_to(PACKAGE)
+        if any(part.startswith("_") and part != "__init__.py" for part in rel.parts):
+            continue
+        parts = ["visrhc", *rel.with_suffix("").parts]
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        room = parts[1] if len(rel.parts) > 1 else "core"
+        doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
+        first = " ".join(doc.split("\n\n")[0].split())
+        first = first.split(". ")[0].rstrip(".")
+        rows.append(f"| {room} | `{name}` | {_cell(first)} |")
+    return "\n".join(rows)
+
+
+MARKERS = {"<!-- run-statuses -->": run_statuses, "<!-- python-modules -->": python_modules}
+
+
 def on_page_markdown(markdown, page, config, files):
-    if "<!-- run-statuses -->" in markdown:
-        markdown = markdown.replace("<!-- run-statuses -->", run_statuses())
+    for marker, render in MARKERS.items():
+        if marker in markdown:
+            markdown = markdown.replace(marker, render())
     return markdown
 
 
