@@ -57,12 +57,23 @@ class Scenario:
     @classmethod
     def load(cls, path: str | Path, overrides: Mapping[str, Any] | None = None,
              remove: Iterable[str] = ()) -> Scenario:
-        """Reads and checks a TOML scenario file, or the shipped scenario of that name
-        (:func:`shipped_scenarios`) when ``path`` is a bare name that is not a file.
+        """Reads and checks a TOML scenario file.
 
-        ``overrides`` (dotted paths to values) and ``remove`` (dotted paths of keys to delete)
-        edit the file's tables as written, before any check (:func:`edit_tables`), so that
-        removing ``simulation.measurement`` gives back the scenario's default."""
+        Args:
+            path: A scenario file, or the name of a shipped scenario (``"seed"``; see
+                :func:`shipped_scenarios`) when it is a bare name that is not a file.
+            overrides: Dotted field paths and their values, applied to the file's tables as
+                written, before any check (:func:`edit_tables`).
+            remove: Dotted paths of keys to delete before any check, so that removing
+                ``simulation.measurement`` gives back the scenario's default.
+
+        Returns:
+            The checked scenario.
+
+        Raises:
+            ScenarioError: A missing or unreadable file, or a value that fails the checks;
+                the message names the field path and the reason.
+        """
         p = resolve_scenario_path(path)
         edits = (dict(overrides or {}), list(remove))
         return cls(_resolve_calibration(read_bounded_text(p, "scenario file"), p, edits), p)
@@ -100,9 +111,20 @@ class Scenario:
         Path(path).write_text(self.to_toml(), encoding="utf-8")
 
     def with_overrides(self, overrides: Mapping[str, Any], remove: Iterable[str] = ()) -> Scenario:
-        """A copy with dotted-path fields replaced, e.g.
-        ``{"simulation.seed": 3, "initial.position": [0.1, 0.2, -1.3]}``, and the keys of
-        ``remove`` deleted (``["camera.intrinsics"]``); checked again (:func:`edit_tables`)."""
+        """A copy with dotted-path fields replaced and keys removed, checked again.
+
+        Args:
+            overrides: Dotted field paths and their values, e.g.
+                ``{"simulation.seed": 3, "initial.position": [0.1, 0.2, -1.3]}``.
+            remove: Dotted paths of keys to delete (``["camera.intrinsics"]``), see
+                :func:`edit_tables`.
+
+        Returns:
+            The checked variant (this scenario is unchanged).
+
+        Raises:
+            ScenarioError: A value that fails the checks, naming its field path.
+        """
         d = edit_tables(copy.deepcopy(self.to_dict()), overrides, remove)
         out = Scenario.from_dict(d)
         out.path = self.path
