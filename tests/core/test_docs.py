@@ -24,6 +24,8 @@ from pathlib import Path
 
 import pytest
 
+import visrhc
+
 ROOT = Path(__file__).resolve().parents[2]
 PAGES = sorted((ROOT / "docs").glob("*.md"))
 RUN = {"python", "console", "sh", "bash"}
@@ -63,7 +65,9 @@ def commands(lang: str, code: str) -> list[str]:
 
 def env() -> dict[str, str]:
     e = dict(os.environ, MPLBACKEND="Agg", COLUMNS="100")
-    e["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT / "python"), e.get("PYTHONPATH", "")) if p)
+    # The visrhc this test imports (the installed wheel, or a checkout's build on PYTHONPATH).
+    pkg = str(Path(visrhc.__file__).resolve().parents[1])
+    e["PYTHONPATH"] = os.pathsep.join(p for p in (pkg, e.get("PYTHONPATH", "")) if p)
     return e
 
 

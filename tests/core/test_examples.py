@@ -11,13 +11,17 @@ from pathlib import Path
 
 import pytest
 
+import visrhc
+
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
 
 
 def run(name: str, cwd: Path, **env: str) -> str:
     e = dict(os.environ, MPLBACKEND="Agg", **env)
-    e["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT / "python"), e.get("PYTHONPATH", "")) if p)
+    # The visrhc this test imports (the installed wheel, or a checkout's build on PYTHONPATH).
+    pkg = str(Path(visrhc.__file__).resolve().parents[1])
+    e["PYTHONPATH"] = os.pathsep.join(p for p in (pkg, e.get("PYTHONPATH", "")) if p)
     r = subprocess.run([sys.executable, str(EXAMPLES / name)], cwd=cwd, env=e, capture_output=True, text=True)
     assert r.returncode == 0, f"{name} exited {r.returncode}: {r.stderr[-2000:]}"
     return r.stdout
