@@ -16,6 +16,7 @@ one-line :class:`CampaignError` that starts with the field path. Its fields (the
                              file (relative to the campaign file)
     runs, seed               number of starts; the study seed
     controllers, desired     the methods: every start is run with each controller × desired
+    methods                  or [[methods]]: name, controller, desired, settings (studies.methods)
     chunk_size               starts per task (the results do not depend on it; default 20)
     [goal]                   position, rotation_vector of g_cdf (default: the base's)
     [start]                  the sampled space of g_co(0), see below
@@ -94,7 +95,9 @@ from visrhc.studies.campaign_spec import (
     choices,
     fail,
     fixed,
+    flatten_tables as _flatten_tables,
     integer,
+    merge as _merge,
     number,
     rotation,
     rotation_vector,
@@ -102,6 +105,8 @@ from visrhc.studies.campaign_spec import (
     vec3,
 )
 from visrhc.studies.engine import Study, StudyReport, run_study
+from visrhc.studies.methods import Method, check_methods, default_methods
+from visrhc.studies.methods import from_context as methods_from_context
 
 #: Most starts one campaign may have.
 MAX_RUNS = 100_000_000
@@ -120,8 +125,8 @@ SAMPLED_FIELDS: tuple[str, ...] = (
     "simulation.image_noise_std",
     "simulation.log_every",
 )
-_TOP_KEYS = ("name", "description", "scenario", "runs", "seed", "controllers", "desired", "chunk_size",
-             "goal", "start", "perturb", "success", "overrides")
+_TOP_KEYS = ("name", "description", "scenario", "runs", "seed", "controllers", "desired", "methods",
+             "chunk_size", "goal", "start", "perturb", "success", "overrides")
 _START_KEYS = ("position_min", "position_max", "roll_max", "tilt_max", "reference_rotation_vector",
                "min_fov_margin", "max_tries")
 
@@ -246,6 +251,7 @@ class CampaignSpec:
     require_in_view: bool
     source: str | None = None
     plant: dict[str, Any] | None = None  # a MuJoCo base scenario's plant (visrhc.mujoco.campaign)
+    method_specs: tuple[Method, ...] | None = None  # [[methods]] (visrhc.studies.methods)
 
     # -- construction ---------------------------------------------------------------------
     @classmethod
@@ -325,8 +331,15 @@ class CampaignSpec:
                 p.startswith(field) for p in flat) else "scenario: "
             raise CampaignError(f"{prefix}{msg}") from None
         base_out = json.loads(json.dumps(checked.to_dict()))  # plain lists, as in the manifest
+        method_specs = None
+        if "methods" in d:
+            if "controllers" in d or "desired" in d:
+                raise fail("methods", "replaces controllers and desired; give either methods or those two")
+            method_specs = check_methods(d["methods"], lambda flat: Scenario.from_dict(merged).with_overrides(flat))
+            controllers = tuple(dict.fromkeys(m.controller for m in method_specs))
+            desired = tuple(dict.fromkeys(m.desired for m in method_specs))
         return cls(name, description, ref, base_out, runs, seed, controllers, desired, chunk_size, goal, start,
-                   perturb, require_in_view, source, plant)
+                   perturb, require_in_view, source, plant, method_specs)
 
     # -- views ------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -346,17 +359,23 @@ class CampaignSpec:
             "perturb": self.perturb,
             "require_in_view": self.require_in_view,
             "plant": self.plant,
+            **({"methods": [m.to_dict() for m in self.method_specs]} if self.method_specs else {}),
         }
 
     @classmethod
     def from_context(cls, c: Mapping[str, Any], chunk_size: int = DEFAULT_CHUNK_SIZE) -> CampaignSpec:
         return cls(c["name"], c["description"], c["scenario"], c["base_scenario"], c["runs"], c["seed"],
                    tuple(c["controllers"]), tuple(c["desired"]), chunk_size, c["goal"], c["start"], c["perturb"],
-                   c["require_in_view"], plant=c.get("plant"))
+                   c["require_in_view"], plant=c.get("plant"),
+                   method_specs=methods_from_context(c["methods"]) if c.get("methods") else None)
 
     def methods(self) -> list[tuple[str, str]]:
         """Every (controller, desired) each start runs with, in record order."""
-        return [(c, d) for c in self.controllers for d in self.desired]
+        return [(m.controller, m.desired) for m in self.method_list()]
+
+    def method_list(self) -> tuple[Method, ...]:
+        """Every method each start runs with (its settings included), in record order."""
+        return self.method_specs or default_methods(self.controllers, self.desired)
 
     def study(self, chunk_size: int | None = None) -> Study:
         return Study(
@@ -478,33 +497,6 @@ def _check_start(s: dict[str, Any], base: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-def _flatten_tables(d: Mapping[str, Any], prefix: str = "", lists: bool = False) -> dict[str, Any]:
-    """Nested tables as dotted names (``simulation.seed``); with ``lists``, a list as ``name[i]``
-    and the metrics' ``warnings`` as one ``; ``-joined string."""
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        p = f"{prefix}{k}"
-        if isinstance(v, Mapping):
-            out.update(_flatten_tables(v, p + ".", lists))
-        elif lists and k == "warnings":
-            out[p] = "; ".join(map(str, v))
-        elif lists and isinstance(v, list | tuple):
-            out.update({f"{p}[{i}]": x for i, x in enumerate(v)})
-        else:
-            out[p] = v
-    return out
-
-
-def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
-    out = json.loads(json.dumps(base))
-    for k, v in over.items():
-        if isinstance(v, Mapping) and isinstance(out.get(k), dict):
-            out[k] = _merge(out[k], v)
-        else:
-            out[k] = v
-    return out
-
-
 # -- where campaigns and base scenarios are found ----------------------------------------------------
 
 
@@ -588,11 +580,12 @@ def run_starts(spec: CampaignSpec, runs: range) -> list[dict[str, Any]]:
     runs (the mean per run of its batch, not a per-run figure)."""
     drawn = [(run, *spec.run_scenario(run)) for run in runs]
     runnable = [(run, sc) for run, _start, _cols, sc, _why in drawn if sc is not None]
-    by_method: dict[tuple[str, str], dict[int, dict[str, Any]]] = {}
-    for c, d in spec.methods():
+    by_method: dict[str, dict[int, dict[str, Any]]] = {}
+    for m in spec.method_list():
+        c, d, flat = m.controller, m.desired, m.overrides()
         t0 = time.perf_counter()
         try:
-            raw = _simulate_all([sc for _run, sc in runnable], c, d, spec.plant)
+            raw = _simulate_all([sc.with_overrides(flat) if flat else sc for _run, sc in runnable], c, d, spec.plant)
         except KeyboardInterrupt:
             raise
         except Exception as e:  # a checked scenario that cannot run is a bug: say which runs
@@ -605,16 +598,16 @@ def run_starts(spec: CampaignSpec, runs: range) -> list[dict[str, Any]]:
             flat.pop("controller", None)
             flat.pop("desired_motion", None)
             cols[run] = {**flat, **_timing_columns(r["timings"]), "timing.compute_time_s": per_run}
-        by_method[(c, d)] = cols
+        by_method[m.name] = cols
     records = []
     for run, start, columns, scenario, why in drawn:
         head = {**start_columns(spec, start), **columns}
-        for c, d in spec.methods():
-            rec: dict[str, Any] = {"run": run, "controller": c, "desired": d, **head}
+        for m in spec.method_list():
+            rec: dict[str, Any] = {"run": run, "controller": m.controller, "desired": m.desired, **m.columns(), **head}
             if scenario is None:
                 rec.update({"status": stats.NO_START if not start.found else stats.INVALID, "status_detail": why})
             else:
-                rec.update(by_method[(c, d)][run])
+                rec.update(by_method[m.name][run])
             rec["outcome"] = stats.outcome(rec, spec.require_in_view)
             records.append(rec)
     return records

@@ -52,6 +52,8 @@ DEFINITIONS = {
     "outcome_order": "no_start/invalid (not run) > fault:<status> > stalled > left_view > not_converged > success",
     "interval": "Wilson score interval, 95 %, no continuity correction",
     "quantiles": "inverse empirical CDF; convergence_time_s counts never-converged runs as +inf (null: not reached)",
+    "target_lost": "status target_lost: with visibility = sensor, too few features measured for lost_timeout",
+    "peak_camera_speed": "per run the largest applied ‖v‖ and ‖ω‖ (reported with a [limits] table); p50/p90/max over runs",
     "integrated_cost_mean_ok": "mean of integrated_cost over the runs with status ok",
     "update_us": "percentiles over runs of each run's median C/GMRES update time, and the worst single update",
 }
@@ -85,6 +87,7 @@ def campaign_summary(spec: CampaignLike, records: Sequence[Mapping[str, Any]], r
             "invalid": sum(r.get("status") == stats.INVALID for r in per_run.values()),
         },
         "methods": stats.summarize(records, spec.require_in_view),
+        "method_settings": {m.name: m.settings for m in getattr(spec, "method_specs", None) or ()},
         "definitions": DEFINITIONS,
         "command": command,
     }
@@ -117,9 +120,10 @@ def markdown(s: Mapping[str, Any], figures: bool = True) -> str:
         f"{st['draws']} draws rejected (a feature outside D or behind the camera), acceptance "
         f"{_n(st['acceptance_rate'], '.1%')}; {st['invalid']} rejected by the scenario checks. Seed {s['seed']}.",
         "",
-        "| method | valid | **success** [95 % CI] | left D | conv. time p50 / p90 (s) | same, converged only | "
+        "| method | valid | **success** [95 % CI] | left D | target lost | conv. time p10 / p50 / p90 (s) | "
+        "same, converged only | peak ‖v‖ p50 / max (m/s) | peak ‖ω‖ p50 / max (rad/s) | "
         "mean ∫ cost (ok) | stalls | fallbacks (runs) | update µs p50 / p90 / max | failures |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for key, m in s["methods"].items():
         ci = m["success_interval"]
@@ -130,9 +134,14 @@ def markdown(s: Mapping[str, Any], figures: bool = True) -> str:
         u = m["update_us"]
         fb = "—" if m["fallbacks_total"] is None else f"{m['fallbacks_total']} ({m['runs_with_fallbacks']})"
         failures = ", ".join(f"{k}: {v}" for k, v in m["failures"].items()) or "none"
+        lost = "—" if m.get("target_lost_share") is None else f"{100 * m['target_lost_share']:.1f} % ({m['target_lost']})"
+        sp = m.get("peak_camera_speed") or {}
+        lin, ang = sp.get("linear_m_s") or {}, sp.get("angular_rad_s") or {}
         lines.append(
-            f"| `{key}` | {m['valid']} | {rate} | {left} | {_n(ct['p50'])} / {_n(ct['p90'])} | "
-            f"{_n(cc['p50'])} / {_n(cc['p90'])} (n = {cc['n']}) | {_n(m['integrated_cost_mean_ok'], '.4g')} | "
+            f"| `{key}` | {m['valid']} | {rate} | {left} | {lost} | {_n(ct.get('p10'))} / {_n(ct['p50'])} / "
+            f"{_n(ct['p90'])} | {_n(cc['p50'])} / {_n(cc['p90'])} (n = {cc['n']}) | {_n(lin.get('p50'))} / "
+            f"{_n(lin.get('max'))} | {_n(ang.get('p50'))} / {_n(ang.get('max'))} | "
+            f"{_n(m['integrated_cost_mean_ok'], '.4g')} | "
             f"{_n(m['stalls'])} | {fb} | {_n(u['p50_of_run_p50'])} / {_n(u['p90_of_run_p50'])} / "
             f"{_n(u['max_of_run_max'])} | {failures} |"
         )

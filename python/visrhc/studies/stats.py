@@ -152,8 +152,31 @@ def _mean(values: Iterable[Any]) -> float | None:
 
 
 def method_key(record: Mapping[str, Any]) -> str:
-    """``controller/desired`` of a record: the method it ran."""
+    """The method a record ran: its ``method`` label when the campaign names its methods,
+    else ``controller/desired``."""
+    if record.get("method") is not None:
+        return str(record["method"])
     return f"{record.get('controller')}/{record.get('desired')}"
+
+
+#: The status of a run that lost its target (``visibility = "sensor"``: too few features
+#: measured for longer than ``lost_timeout``).
+TARGET_LOST = "target_lost"
+#: The columns of the applied camera speed (the core reports them with a ``[limits]`` table).
+SPEED_COLUMNS = ("limits.max_applied_speed_m_s", "limits.max_applied_angular_speed_rad_s")
+
+
+def peak_speed(valid: Sequence[Mapping[str, Any]]) -> dict[str, Any] | None:
+    """Per run the largest ‖v‖ and ‖ω‖ of the applied camera command: their p50, p90 and
+    maximum over runs (None when the records do not report the applied speed)."""
+    out: dict[str, Any] = {}
+    for col, key in zip(SPEED_COLUMNS, ("linear_m_s", "angular_rad_s"), strict=True):
+        v = [r.get(col) for r in valid]
+        if all(_real(x) is None for x in v):
+            return None
+        out[key] = {"p50": quantile(v, 0.5), "p90": quantile(v, 0.9),
+                    "max": max(x for x in (_real(y) for y in v) if x is not None)}
+    return out
 
 
 def summarize_method(records: Sequence[Mapping[str, Any]], require_in_view: bool = True) -> dict[str, Any]:
@@ -185,13 +208,19 @@ def summarize_method(records: Sequence[Mapping[str, Any]], require_in_view: bool
         "left_view": left,
         "left_view_share": left / n if n else None,
         "left_view_interval": list(wilson_interval(left, n)) if n else None,
+        "target_lost": (lost := sum(str(r.get("status")) == TARGET_LOST for r in valid)),
+        "target_lost_share": lost / n if n else None,
+        "target_lost_interval": list(wilson_interval(lost, n)) if n else None,
+        "peak_camera_speed": peak_speed(valid),
         "converged": sum(t is not None for t in times),
         "convergence_time_s": {
+            "p10": quantile_with_never(times, 0.1),
             "p50": quantile_with_never(times, 0.5),
             "p90": quantile_with_never(times, 0.9),
         },
         "convergence_time_s_converged": {
             "n": sum(t is not None for t in times),
+            "p10": quantile([t for t in times if t is not None], 0.1),
             "p50": quantile([t for t in times if t is not None], 0.5),
             "p90": quantile([t for t in times if t is not None], 0.9),
         },
