@@ -95,15 +95,15 @@ from visrhc.studies.campaign_spec import (
     choices,
     fail,
     fixed,
-    flatten_tables as _flatten_tables,
     integer,
-    merge as _merge,
     number,
     rotation,
     rotation_vector,
     table,
     vec3,
 )
+from visrhc.studies.campaign_spec import flatten_tables as _flatten_tables
+from visrhc.studies.campaign_spec import merge as _merge
 from visrhc.studies.engine import Study, StudyReport, run_study
 from visrhc.studies.methods import Method, check_methods, default_methods
 from visrhc.studies.methods import from_context as methods_from_context

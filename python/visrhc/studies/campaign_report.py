@@ -53,7 +53,7 @@ DEFINITIONS = {
     "interval": "Wilson score interval, 95 %, no continuity correction",
     "quantiles": "inverse empirical CDF; convergence_time_s counts never-converged runs as +inf (null: not reached)",
     "target_lost": "status target_lost: with visibility = sensor, too few features measured for lost_timeout",
-    "peak_camera_speed": "per run the largest applied ‖v‖ and ‖ω‖ (reported with a [limits] table); p50/p90/max over runs",
+    "peak_camera_speed": "per run the largest applied ‖v‖ and ‖ω‖ (with a [limits] table); p50/p90/max over runs",
     "integrated_cost_mean_ok": "mean of integrated_cost over the runs with status ok",
     "update_us": "percentiles over runs of each run's median C/GMRES update time, and the worst single update",
 }
@@ -131,14 +131,16 @@ def markdown(s: Mapping[str, Any], figures: bool = True) -> str:
             f"**{100 * m['success_rate']:.1f} %** [{100 * ci[0]:.1f}, {100 * ci[1]:.1f}] ({m['successes']})")
         left = "—" if m["left_view_share"] is None else f"{100 * m['left_view_share']:.1f} % ({m['left_view']})"
         ct, cc = m["convergence_time_s"], m["convergence_time_s_converged"]
+        cq = m.get("convergence_time_s_quantiles") or {}
         u = m["update_us"]
         fb = "—" if m["fallbacks_total"] is None else f"{m['fallbacks_total']} ({m['runs_with_fallbacks']})"
         failures = ", ".join(f"{k}: {v}" for k, v in m["failures"].items()) or "none"
-        lost = "—" if m.get("target_lost_share") is None else f"{100 * m['target_lost_share']:.1f} % ({m['target_lost']})"
+        tl = m.get("target_lost_share")
+        lost = "—" if tl is None else f"{100 * tl:.1f} % ({m['target_lost']})"
         sp = m.get("peak_camera_speed") or {}
         lin, ang = sp.get("linear_m_s") or {}, sp.get("angular_rad_s") or {}
         lines.append(
-            f"| `{key}` | {m['valid']} | {rate} | {left} | {lost} | {_n(ct.get('p10'))} / {_n(ct['p50'])} / "
+            f"| `{key}` | {m['valid']} | {rate} | {left} | {lost} | {_n(cq.get('p10'))} / {_n(ct['p50'])} / "
             f"{_n(ct['p90'])} | {_n(cc['p50'])} / {_n(cc['p90'])} (n = {cc['n']}) | {_n(lin.get('p50'))} / "
             f"{_n(lin.get('max'))} | {_n(ang.get('p50'))} / {_n(ang.get('max'))} | "
             f"{_n(m['integrated_cost_mean_ok'], '.4g')} | "

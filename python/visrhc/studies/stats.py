@@ -214,13 +214,13 @@ def summarize_method(records: Sequence[Mapping[str, Any]], require_in_view: bool
         "peak_camera_speed": peak_speed(valid),
         "converged": sum(t is not None for t in times),
         "convergence_time_s": {
-            "p10": quantile_with_never(times, 0.1),
             "p50": quantile_with_never(times, 0.5),
             "p90": quantile_with_never(times, 0.9),
         },
+        # The spread a user compares methods by: never converged counted as +inf, as above.
+        "convergence_time_s_quantiles": {f"p{q}": quantile_with_never(times, q / 100) for q in (10, 25, 50, 75, 90)},
         "convergence_time_s_converged": {
             "n": sum(t is not None for t in times),
-            "p10": quantile([t for t in times if t is not None], 0.1),
             "p50": quantile([t for t in times if t is not None], 0.5),
             "p90": quantile([t for t in times if t is not None], 0.9),
         },

@@ -1,0 +1,142 @@
+"""Campaign methods (controller, desired motion and settings) and the every-method campaigns."""
+
+import copy
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from visrhc import _core
+from visrhc.studies import campaign as cp
+from visrhc.studies import stats
+
+from ..conftest import canonical
+
+CAMPAIGNS = Path(cp.__file__).parents[1] / "campaigns"
+SHIPPED = ("every_method_ideal", "every_method_sensor", "every_method_sensor_30hz", "wide_starts")
+METHODS = ["rhc/navigation", "rhc/constant", "passivity/constant", "ibvs/current", "ibvs/desired", "ibvs/mean",
+           "pbvs/observer", "pbvs/pnp", "vpc/constant"]
+
+
+def small(name: str, runs: int = 4, duration: float = 1.0, **changes) -> cp.CampaignSpec:
+    d = tomllib.loads((CAMPAIGNS / f"{name}.toml").read_text(encoding="utf-8"))
+    d["runs"] = runs
+    d.setdefault("overrides", {}).setdefault("simulation", {})["duration"] = duration
+    d.update(changes)
+    return cp.CampaignSpec.from_dict(d, base_dir=CAMPAIGNS)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_every_method_campaigns_load_with_a_description_first(name) -> None:
+    s = cp.CampaignSpec.load(name)
+    assert s.runs == 1000 and [m.name for m in s.method_list()] == METHODS
+    first = (CAMPAIGNS / f"{name}.toml").read_text(encoding="utf-8").splitlines()[0]
+    assert first.startswith("# ") and len(first) > 20
+    # The three sensing conditions sample the starts of random_starts.toml.
+    if name != "wide_starts":
+        assert s.start == cp.CampaignSpec.load("random_starts").start
+
+
+def test_the_conditions_set_what_they_say() -> None:
+    ideal, sensor, hz30 = (cp.CampaignSpec.load(n) for n in SHIPPED[:3])
+    assert ideal.base["simulation"].get("visibility") in (None, "ideal") and "estimate" not in ideal.perturb
+    for s in (sensor, hz30):
+        assert s.base["simulation"]["visibility"] == "sensor" and s.base["camera"]["width"] == 640
+        assert s.perturb["image_noise"] == [0.5, 0.5]
+        assert s.perturb["estimate"]["estimate_position_std"] > 0 and s.perturb["estimate"]["estimate_rotation_std"] > 0
+    assert hz30.base["camera"]["frame_rate"] == 30.0 and sensor.base["camera"].get("frame_rate") is None
+    wide = cp.CampaignSpec.load("wide_starts")
+    assert wide.start["tilt_max"] == 0.6 and wide.start["roll_max"] == pytest.approx(3.141592653589793)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_small_runs_are_identical_on_one_and_two_workers(tmp_path, name) -> None:
+    spec = small(name)
+    reference = canonical(cp.run_chunk(spec.to_dict(), 0, spec.runs))
+    assert len(reference) == 4 * len(METHODS)
+    one = cp.run_campaign(spec, tmp_path / "one", workers=1, chunk_size=4, figures=False, dashboard=False, echo=None)
+    two = cp.run_campaign(spec, tmp_path / "two", workers=2, chunk_size=1, figures=False, dashboard=False, echo=None)
+    assert canonical(one.records) == reference and canonical(two.records) == reference
+    assert list(one.summary["methods"]) == METHODS
+
+
+def test_each_methods_record_is_what_the_core_gives_its_scenario_with_the_settings() -> None:
+    spec = small("every_method_ideal", runs=1)
+    records = cp.run_starts(spec, range(1))
+    _start, _cols, scenario, _why = spec.run_scenario(0)
+    for m, r in zip(spec.method_list(), records, strict=True):
+        assert r["method"] == m.name and (r["controller"], r["desired"]) == (m.controller, m.desired)
+        sc = scenario.with_overrides(m.overrides()) if m.settings else scenario
+        raw = _core.simulate(sc._core, controller=m.controller, desired=m.desired, log=False)["metrics"]
+        assert r["final_position_error_m"] == raw["final_position_error_m"], m.name
+        assert r["integrated_cost"] == raw["integrated_cost"], m.name
+    by = {r["method"]: r for r in records}
+    # The settings reach the controller: the three interaction matrices give three laws.
+    costs = {by[f"ibvs/{k}"]["integrated_cost"] for k in ("current", "desired", "mean")}
+    assert len(costs) == 3
+
+
+def test_the_speed_meter_leaves_every_command_as_it_is() -> None:
+    d = tomllib.loads((CAMPAIGNS / "every_method_ideal.toml").read_text(encoding="utf-8"))
+    d["runs"] = 2  # run 1 sends IBVS with the current interaction matrix past 1000 m/s
+    d["overrides"]["simulation"] = {"duration": 1.0}
+    metered = cp.run_starts(cp.CampaignSpec.from_dict(d, base_dir=CAMPAIGNS), range(2))
+    del d["overrides"]["limits"]
+    plain = cp.run_starts(cp.CampaignSpec.from_dict(d, base_dir=CAMPAIGNS), range(2))
+    for a, b in zip(metered, plain, strict=True):
+        for k in ("final_position_error_m", "final_rotation_error_rad", "integrated_cost", "min_fov_margin"):
+            assert a[k] == b[k], (a["method"], k)
+        assert 0 < a["limits.max_applied_speed_m_s"] < 1e12 and "limits.max_applied_speed_m_s" not in b
+        assert a["limits.saturated_fraction"] == 0.0
+
+
+BASE = {"scenario": "seed", "runs": 2, "start": {"position_min": [-0.3, -0.35, -1.6],
+                                                  "position_max": [0.3, 0.35, -1.1]}}
+
+
+@pytest.mark.parametrize(("methods", "extra", "message"), [
+    ([{"controller": "ibvs", "desired": "constant", "settings": {"ibvs": {"interaction": "median"}}}], {},
+     "methods[0].settings.ibvs.interaction: must be one of"),
+    ([{"controller": "lqr", "desired": "constant"}], {}, "methods[0].controller: 'lqr' is not one of"),
+    ([{"controller": "rhc"}], {}, "methods[0].desired: is required"),
+    ([{"controller": "rhc", "desired": "constant"}, {"controller": "rhc", "desired": "constant"}], {},
+     "methods[1].name: 'rhc/constant' names an earlier method too"),
+    ([{"controller": "rhc", "desired": "constant", "settings": {"simulation": {"duration": 1.0}}}], {},
+     "methods[0].settings.simulation: unknown field"),
+    ([{"controller": "rhc", "desired": "constant", "speed": 1}], {}, "methods[0].speed: unknown field"),
+    ([], {}, "methods: must be a non-empty array"),
+    ([{"controller": "rhc", "desired": "constant"}], {"controllers": ["rhc"]}, "methods: replaces controllers"),
+])
+def test_bad_methods_are_one_line_errors_naming_the_field(methods, extra, message) -> None:
+    d = copy.deepcopy(BASE) | {"methods": methods} | extra
+    with pytest.raises(cp.CampaignError) as e:
+        cp.CampaignSpec.from_dict(d)
+    assert str(e.value).startswith(message) and "\n" not in str(e.value)
+
+
+def test_without_methods_the_records_and_manifest_are_those_of_controllers_times_desired() -> None:
+    s = cp.CampaignSpec.from_dict(copy.deepcopy(BASE) | {"controllers": ["passivity"],
+                                                         "overrides": {"simulation": {"duration": 0.2}}})
+    assert "methods" not in s.to_dict() and s.methods() == [("passivity", "navigation"), ("passivity", "constant")]
+    assert all("method" not in r for r in cp.run_starts(s, range(1)))
+
+
+def test_target_lost_and_peak_speed_statistics_against_hand_counts() -> None:
+    rec = [{"status": "target_lost", "min_fov_margin": -0.1, "limits.max_applied_speed_m_s": 2.0,
+            "limits.max_applied_angular_speed_rad_s": 0.5},
+           {"status": "ok", "min_fov_margin": 0.1, "convergence_time_s": 3.0, "limits.max_applied_speed_m_s": 1.0,
+            "limits.max_applied_angular_speed_rad_s": 1.5},
+           {"status": "ok", "min_fov_margin": 0.1, "convergence_time_s": 2.0, "limits.max_applied_speed_m_s": 3.0,
+            "limits.max_applied_angular_speed_rad_s": 1.0},
+           {"status": "no_start"}]
+    m = stats.summarize_method(rec)
+    assert (m["valid"], m["target_lost"]) == (3, 1) and m["target_lost_share"] == pytest.approx(1 / 3)
+    assert m["target_lost_interval"] == list(stats.wilson_interval(1, 3))
+    assert m["failures"] == {"fault:target_lost": 1}
+    sp = m["peak_camera_speed"]
+    assert sp["linear_m_s"] == {"p50": 2.0, "p90": 3.0, "max": 3.0}
+    assert sp["angular_rad_s"] == {"p50": 1.0, "p90": 1.5, "max": 1.5}
+    # Times 2, 3 and one never converged (+inf) of three valid runs.
+    assert m["convergence_time_s_quantiles"] == {"p10": 2.0, "p25": 2.0, "p50": 3.0, "p75": None, "p90": None}
+    assert stats.summarize_method([{"status": "ok", "min_fov_margin": 0.1}])["peak_camera_speed"] is None
+    assert stats.method_key({"method": "ibvs/mean", "controller": "ibvs", "desired": "constant"}) == "ibvs/mean"
