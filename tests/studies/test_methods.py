@@ -140,3 +140,21 @@ def test_target_lost_and_peak_speed_statistics_against_hand_counts() -> None:
     assert m["convergence_time_s_quantiles"] == {"p10": 2.0, "p25": 2.0, "p50": 3.0, "p75": None, "p90": None}
     assert stats.summarize_method([{"status": "ok", "min_fov_margin": 0.1}])["peak_camera_speed"] is None
     assert stats.method_key({"method": "ibvs/mean", "controller": "ibvs", "desired": "constant"}) == "ibvs/mean"
+
+
+def test_side_by_side_figure_reads_each_campaigns_summary(tmp_path) -> None:
+    from visrhc.studies import methods_figure
+
+    dirs = []
+    for name in ("every_method_ideal", "every_method_sensor"):
+        r = cp.run_campaign(small(name, runs=2, duration=0.2), tmp_path / name, workers=1, figures=False,
+                            dashboard=False, echo=None)
+        dirs.append(r.report.out_dir)
+    summaries = methods_figure.read_summaries(dirs)
+    assert [s["campaign"] for s in summaries] == ["every_method_ideal", "every_method_sensor"]
+    assert list(summaries[0]["methods"]) == METHODS
+    assert summaries[0]["method_settings"]["ibvs/mean"] == {"ibvs": {"interaction": "mean"}}
+    out = methods_figure.plot_side_by_side(summaries, tmp_path / "side.png")
+    assert out.stat().st_size > 1000
+    with pytest.raises(FileNotFoundError, match="no summary.json"):
+        methods_figure.read_summaries([tmp_path / "nowhere"])
