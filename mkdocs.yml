@@ -68,6 +68,7 @@ nav:
       - Baselines: baselines.md
       - Planner escape and VPC: planner-escape-and-vpc.md
       - Studies and campaigns: studies.md
+      - How often each method works: methods.md
       - What happens at the edges: edges.md
       - MuJoCo: mujoco.md
   - Reference:
