@@ -11,6 +11,11 @@ Three lines from import to a figure::
     result = visrhc.simulate(visrhc.Scenario.load("scenarios/seed.toml"))
     result.plot_image_plane()
 
+Everything else a user needs sits in one subpackage: :mod:`visrhc.studies` (campaigns and
+sweeps), :mod:`visrhc.camera` (calibration, rendering, detection), :mod:`visrhc.mujoco`,
+:mod:`visrhc.figures`, :mod:`visrhc.reproduce`; every error derives from
+:class:`visrhc.errors.VisrhcError`.
+
 Poses are 4x4 homogeneous numpy arrays, twists are ``[v, w]`` 6-arrays (translation first).
 """
 
@@ -18,11 +23,15 @@ Poses are 4x4 homogeneous numpy arrays, twists are ``[v, w]`` 6-arrays (translat
 from visrhc import _startup  # noqa: F401
 from visrhc._core import (
     CONTROLLERS,
+    CONVERGED_POSITION_M,
+    CONVERGED_ROTATION_RAD,
     DESIRED_MOTIONS,
     Arm,
+    BoundedRhcSolver,
     Camera,
-    RobotFaultError,
-    ScenarioError,
+    Intrinsics,
+    RhcSolver,
+    VpcSolver,
     adjoint,
     error_vector,
     hat,
@@ -32,22 +41,30 @@ from visrhc._core import (
     se3_exp,
     se3_inverse,
     se3_log,
+    solve_pnp,
     vee,
 )
 from visrhc._version import __version__ as __version__
+from visrhc.errors import Interrupted, RobotFaultError, ScenarioError, ServoFaultError, VisrhcError
 from visrhc.result import RunStatus, SimulationResult
 from visrhc.scenario import Scenario
-from visrhc.servo import JointStep, PlannedPath, ServoFaultError, ServoLoop, ServoStep, plan_path
+from visrhc.servo import JointStep, PlannedPath, ServoLoop, ServoStep, plan_path
 from visrhc.simulate import CancelToken, SimulationInterrupted, simulate
 
 __all__ = [
     "CONTROLLERS",
+    "CONVERGED_POSITION_M",
+    "CONVERGED_ROTATION_RAD",
     "DESIRED_MOTIONS",
     "Arm",
-    "CancelToken",
+    "BoundedRhcSolver",
     "Camera",
+    "CancelToken",
+    "Interrupted",
+    "Intrinsics",
     "JointStep",
     "PlannedPath",
+    "RhcSolver",
     "RobotFaultError",
     "RunStatus",
     "Scenario",
@@ -57,6 +74,8 @@ __all__ = [
     "ServoStep",
     "SimulationInterrupted",
     "SimulationResult",
+    "VisrhcError",
+    "VpcSolver",
     "adjoint",
     "error_vector",
     "hat",
@@ -68,5 +87,6 @@ __all__ = [
     "se3_inverse",
     "se3_log",
     "simulate",
+    "solve_pnp",
     "vee",
 ]

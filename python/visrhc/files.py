@@ -19,11 +19,13 @@ import stat
 from collections.abc import Callable
 from pathlib import Path
 
+from visrhc.errors import VisrhcError
+
 #: The default size cap (bytes): a scenario, calibration or campaign file is a few kilobytes.
 MAX_TEXT_BYTES = 1 << 20
 
 
-class FileReadError(ValueError):
+class FileReadError(VisrhcError, ValueError):
     """A file that cannot be read as asked (one line: the path and the reason)."""
 
 

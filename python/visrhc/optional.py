@@ -10,6 +10,8 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
+from visrhc.errors import VisrhcError
+
 __all__ = ["MissingDependencyError", "require"]
 
 # module -> the package that provides it
@@ -20,7 +22,7 @@ _PACKAGES = {
 }
 
 
-class MissingDependencyError(ImportError):
+class MissingDependencyError(VisrhcError, ImportError):
     """An optional package is not installed; the message says which extra brings it."""
 
 

@@ -28,6 +28,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from visrhc.errors import VisrhcError
 from visrhc.interrupts import critical, test_hook
 
 #: The files whose presence marks a directory as a visrhc result (a run, a reproduction, a sweep,
@@ -35,7 +36,7 @@ from visrhc.interrupts import critical, test_hook
 RESULT_MARKERS = ("metrics.json", "comparison.json", "summary.json", "interrupted.json")
 
 
-class OutputError(ValueError):
+class OutputError(VisrhcError, ValueError):
     """An output directory that cannot or may not be written; the message names it."""
 
 

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from visrhc import _core, files
-from visrhc._core import ScenarioError
+from visrhc.errors import ScenarioError
 
 #: The largest scenario file read (bytes): a scenario is a few kilobytes of TOML.
 MAX_FILE_BYTES = 1 << 20
@@ -117,7 +117,7 @@ class Scenario:
         "The loop's camera (:class:`visrhc.Camera`): focal length and field of view D "
         "(λ = 1 and D in normalized coordinates for a pixel camera)."
     )
-    intrinsics = _FromCore("The pixel camera (:class:`visrhc._core.Intrinsics`), or ``None`` for a metric one.")
+    intrinsics = _FromCore("The pixel camera (:class:`visrhc.Intrinsics`), or ``None`` for a metric one.")
     depth_sign = _FromCore("The side of the camera the features are on: -1 (the seed) or +1 (OpenCV's frame).")
     points = _FromCore("The feature points in the object frame, (m, 3).")
     initial_pose = _FromCore("The true initial pose g_co(0), 4×4.")
@@ -126,6 +126,12 @@ class Scenario:
     period = _FromCore("The control period (s).")
     num_steps = _FromCore("The number of control periods of a run.")
     warnings = _FromCore("Warnings of the checks (``list[str]``), e.g. an opted-out Lemma 1 bound.")
+
+    def target_poses(self, times: Any) -> np.ndarray:
+        """The target's pose at each of ``times`` (s, ascending), ``(len, 4, 4)``, as the plant
+        moves it under ``target.motion``: in the arm's base frame (``g_bo(t)``) with a
+        ``[robot]`` table, else relative to its pose at ``t = 0``."""
+        return self._core.target_poses(times)
 
     def __repr__(self) -> str:
         return (
@@ -216,7 +222,12 @@ def _checked(read: Any, arg: Any) -> _core.Scenario:
         msg = str(e).strip()
         if msg.isprintable():
             raise
-        raise ScenarioError("".join(c if c.isprintable() else repr(c)[1:-1] for c in msg)) from None
+        raise ScenarioError(_printable(msg), _printable(e.path), _printable(e.reason)) from None
+
+
+def _printable(text: str | None) -> str | None:
+    """``text`` with each control character written as its escape (``\\n``)."""
+    return None if text is None else "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 def _plain(v: Any) -> Any:

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from visrhc import _core
-from visrhc._core import ServoFaultError
+from visrhc.errors import ServoFaultError
 from visrhc.scenario import Scenario
 
 

@@ -10,6 +10,7 @@ from typing import Literal
 from visrhc import _core
 from visrhc._core import CancelToken
 from visrhc.camera.rendered import RenderedMeasurement, is_rendered
+from visrhc.errors import Interrupted
 from visrhc.result import RunSetup, RunStatus, SimulationResult
 from visrhc.scenario import Scenario
 
@@ -18,7 +19,7 @@ ProgressCallback = Callable[[int, int], bool | None]
 MeasureCallback = Callable[..., tuple]
 
 
-class SimulationInterrupted(KeyboardInterrupt):
+class SimulationInterrupted(Interrupted):
     """A run stopped by Ctrl-C (or a cancelled :class:`CancelToken`): a
     ``KeyboardInterrupt`` that carries the run so far as ``.result`` (status
     ``interrupted``, the log and metrics up to the stop)."""

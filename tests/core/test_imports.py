@@ -90,12 +90,15 @@ def test_the_loop_reads_scenario_simulate_result() -> None:
     g = graph()
     assert {"visrhc.scenario", "visrhc.result"} <= g["visrhc.simulate"]
     # A scenario reads its camera's calibration file (ROS/OpenCV) through calibration,
-    # which needs only the optional-package guard; both read files by the one reader, a leaf.
-    assert g["visrhc.scenario"] <= {"visrhc.camera.calibration", "visrhc.files"}
-    assert g["visrhc.camera.calibration"] <= {"visrhc.optional", "visrhc.files"}
-    assert g["visrhc.files"] == set()
+    # which needs only the optional-package guard; both read files by the one reader, a leaf,
+    # and raise the errors of the one vocabulary, another leaf.
+    assert g["visrhc.scenario"] <= {"visrhc.camera.calibration", "visrhc.files", "visrhc.errors"}
+    assert g["visrhc.camera.calibration"] <= {"visrhc.optional", "visrhc.files", "visrhc.errors"}
+    assert g["visrhc.files"] <= {"visrhc.errors"}
+    assert g["visrhc.errors"] == set()
     assert g["visrhc.result"] == {"visrhc.figures.runs", "visrhc.outdir", "visrhc.interrupts"}
-    assert g["visrhc.outdir"] <= {"visrhc.interrupts"}  # every writer of results uses it; it defers Ctrl-C
+    # Every writer of results uses it; it defers Ctrl-C.
+    assert g["visrhc.outdir"] <= {"visrhc.interrupts", "visrhc.errors"}
     assert g["visrhc.figures.runs"] <= {"visrhc.registry", "visrhc.tables", "visrhc.figures.arm"}
     assert g["visrhc.figures.arm"] == set()  # the arm's figures: a leaf beside plots
 

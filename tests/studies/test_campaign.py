@@ -240,7 +240,7 @@ def test_a_chunks_batch_call_gives_each_run_what_simulate_gives_it() -> None:
     for r in records:
         _start, _cols, scenario, _why = s.run_scenario(r["run"])
         one = visrhc.simulate(scenario, controller=r["controller"], desired=r["desired"])
-        flat = cp._flatten_tables(one.metrics, lists=True)
+        flat = stats.flatten(one.metrics, lists=True)
         assert {k: r[k] for k in flat if k not in ("controller", "desired_motion")} == {
             k: v for k, v in flat.items() if k not in ("controller", "desired_motion")}
         if r["controller"] == "rhc":

@@ -14,7 +14,7 @@ import pytest
 
 from visrhc.cli import main
 from visrhc.studies import campaign as cp
-from visrhc.studies import engine
+from visrhc.studies import engine, stats
 
 from ..conftest import canonical
 from ..interrupt import interrupt_study
@@ -82,7 +82,7 @@ def test_a_record_is_what_visrhc_run_of_the_drawn_scenario_gives(tmp_path, spec_
         assert main(["run", str(path), "--out", str(out), "--controller", r["controller"], "--desired",
                      r["desired"], "--no-plots", "--quiet"]) == 0
         metrics = json.loads((out / "metrics.json").read_text())
-        flat = cp._flatten_tables(metrics, lists=True)
+        flat = stats.flatten(metrics, lists=True)
         keys = [k for k in flat if k not in ("controller", "desired_motion") and flat[k] is not None]
         assert len(keys) >= 15 and "final_position_error_m" in keys
         assert {k: flat[k] for k in keys} == {k: r[k] for k in keys}

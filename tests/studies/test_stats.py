@@ -124,3 +124,46 @@ def test_summarize_counts_rates_causes_and_excludes_runs_that_did_not_start() ->
     assert c["successes"] == 0 and c["failures"] == {"left_view": 1}
     assert c["fallbacks_total"] == 2 and c["runs_with_fallbacks"] == 1
     assert c["stalls"] == 0
+
+
+def test_flatten_names_nested_tables_by_dotted_path_and_spreads_lists() -> None:
+    d = {"status": "ok", "solver": {"fallbacks": 2, "timing": {"p50": 1.5}}, "depth_range_m": [0.9, 1.4],
+         "warnings": ["a", "b"]}
+    assert stats.flatten(d) == {"status": "ok", "solver.fallbacks": 2, "solver.timing.p50": 1.5,
+                                "depth_range_m": [0.9, 1.4], "warnings": ["a", "b"]}
+    assert stats.flatten(d, lists=True, skip=("status", "solver.timing")) == {
+        "solver.fallbacks": 2, "depth_range_m[0]": 0.9, "depth_range_m[1]": 1.4, "warnings": "a; b"}
+
+
+@pytest.mark.parametrize("stalled, margin, conv, expected", [
+    (False, 0.1, 1.0, True), (True, 0.1, 1.0, False), (False, 0.0, 1.0, False), (False, 0.1, None, False)])
+def test_a_sweep_judges_success_by_the_study_outcome(stalled, margin, conv, expected) -> None:
+    from visrhc.studies.sweep import RunRecord
+
+    metrics = {"status": "ok", "min_fov_margin": margin, "convergence_time_s": conv,
+               "planner": {"stalled": stalled}}
+    r = RunRecord(0, "rhc", "navigation", {}, "ok", "", metrics)
+    assert r.success is expected
+    assert r.success == (stats.outcome({"status": "ok", **stats.flatten(metrics)}) == stats.SUCCESS)
+
+
+def test_a_sweeps_quantiles_read_the_empirical_cdf() -> None:
+    from visrhc.studies.sweep import distribution
+
+    values = [3.0, 1.0, 4.0, 1.0, 5.0, 9.0, 2.0, 6.0, float("nan"), None]
+    d = distribution(values)
+    finite = np.array([3.0, 1.0, 4.0, 1.0, 5.0, 9.0, 2.0, 6.0])
+    for p in (5, 50, 95):
+        assert d[f"p{p}"] == float(np.quantile(finite, p / 100, method="inverted_cdf"))
+        assert d[f"p{p}"] in finite  # a value some run really had
+    assert (d["n"], d["min"], d["max"]) == (8, 1.0, 9.0)
+    assert d["p50"] == stats.quantile(values, 0.5) == 3.0
+
+
+def test_the_convergence_thresholds_are_the_cores() -> None:
+    import visrhc
+    from visrhc.mujoco import run as mujoco_run
+
+    assert visrhc.CONVERGED_POSITION_M == 1e-3 and visrhc.CONVERGED_ROTATION_RAD == 1e-3
+    assert mujoco_run.CONVERGED_POSITION_M is visrhc._core.CONVERGED_POSITION_M
+    assert mujoco_run.CONVERGED_ROTATION_RAD is visrhc._core.CONVERGED_ROTATION_RAD

@@ -204,12 +204,12 @@ def test_cli_writes_every_file_and_the_counts_add_up(tmp_path: Path, capsys) -> 
         assert g["ok"] + sum(g["faults"].values()) == g["valid"]
         assert g["successes"] <= min(g["converged"], g["in_view"]) and g["converged"] <= g["ok"]
         success = sum(r["status"] == "ok" and r["convergence_time_s"] != "" and float(r["min_fov_margin"]) > 0
-                      for r in mine)
+                      and r.get("planner.stalled") != "True" for r in mine)
         assert g["successes"] == success
         assert g["success_rate"] == pytest.approx(success / g["valid"])
         margins = [float(r["min_fov_margin"]) for r in mine if r["status"] != "invalid"]
         d = g["metrics"]["min_fov_margin"]
-        assert d["n"] == len(margins) and d["p50"] == pytest.approx(float(np.percentile(margins, 50)))
+        assert d["n"] == len(margins) and d["p50"] == float(np.quantile(margins, 0.5, method="inverted_cdf"))
         assert set(d) == {"n", "p5", "p50", "p95", "min", "max"}
         assert "solver.fallbacks" in g["metrics"]
     # The seed comparison holds under small perturbations: the planner keeps the features in

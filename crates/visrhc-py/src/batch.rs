@@ -30,9 +30,10 @@ fn simulate_batch<'py>(
                 .iter()
                 .enumerate()
                 .map(|(i, s)| {
-                    diagram::simulate_metrics(s, opts).map_err(|e| format!("scenarios[{i}]: {e}"))
+                    diagram::simulate_metrics(s, opts)
+                        .map_err(|e| e.within(&format!("scenarios[{i}]")))
                 })
-                .collect::<Result<Vec<_>, String>>()
+                .collect::<Result<Vec<_>, _>>()
         })
         .map_err(ScenarioError::new_err)
     })?;

@@ -11,7 +11,7 @@ use crate::args::{add_functions, Vector};
 use crate::{guard, sim_options, PyScenario, ScenarioError};
 
 fn scenario_err(e: visrhc_core::error::FieldError) -> PyErr {
-    ScenarioError::new_err(e.to_string())
+    ScenarioError::new_err(e)
 }
 
 /// The samples of a timing loop `f` of the core, run without the GIL (a panic caught as

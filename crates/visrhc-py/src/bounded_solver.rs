@@ -27,10 +27,13 @@ solver_pymethods!(error_poses PyBoundedRhcSolver, "BoundedRhcSolver", {
     fn new(scenario: &PyScenario) -> PyResult<Self> {
         let s = &scenario.inner;
         let limits = s.limits.ok_or_else(|| {
-            ScenarioError::new_err("limits: the bounded solver needs a [limits] table")
+            ScenarioError::new_err(visrhc_core::error::FieldError::new(
+                "limits",
+                "the bounded solver needs a [limits] table",
+            ))
         })?;
         let inner = visrhc_core::diagram::bounded_rhc_controller(s, limits)
-            .map_err(|e| ScenarioError::new_err(e.to_string()))?;
+            .map_err(|e| ScenarioError::new_err(e))?;
         Ok(Self { inner })
     }
 

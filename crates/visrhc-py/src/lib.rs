@@ -17,6 +17,7 @@ mod batch;
 mod bench;
 mod bounded_solver;
 mod camera;
+mod errors;
 mod intrinsics;
 mod measure;
 mod ocp;
@@ -35,13 +36,15 @@ pub(crate) use args::{
     vec_arg, vec_out,
 };
 pub(crate) use camera::PyCamera;
-pub(crate) use scenario::{sim_options, PyScenario, ScenarioError};
+pub(crate) use errors::ScenarioError;
+pub(crate) use scenario::{sim_options, PyScenario};
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // Load numpy's C API now: loaded lazily after a run, its import could meet a
     // pending KeyboardInterrupt and fail ("Failed to access NumPy array API capsule").
     let _ = PyArray1::<f64>::zeros(m.py(), 0, false);
+    errors::register(m)?;
     scenario::register(m)?;
     simulate::register(m)?;
     camera::register(m)?;

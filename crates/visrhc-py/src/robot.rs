@@ -8,7 +8,6 @@
 //! `RobotFaultError`; no panic reaches Python.
 
 use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
-use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 
 use visrhc_core::robot::{
@@ -18,13 +17,6 @@ use visrhc_core::robot::{
 
 use crate::args::{Mat, Vector};
 use crate::{all_finite, guard, mat_out, pose_arg, pose_out, twist_arg, value_error, vec_out};
-
-pyo3::create_exception!(
-    _core,
-    RobotFaultError,
-    PyRuntimeError,
-    "The arm cannot carry out the command (a joint at its limit, a singular configuration)."
-);
 
 /// An arm preset (`"ur5"`, `"ur5e"`, `"panda"`) with a camera at `hand_eye` (4×4, the
 /// camera in the flange frame; identity if omitted).
@@ -117,6 +109,7 @@ impl PyArm {
 }
 
 fn fault(e: impl std::fmt::Display) -> PyErr {
+    use crate::errors::RobotFaultError;
     RobotFaultError::new_err(e.to_string())
 }
 
@@ -286,7 +279,6 @@ impl PyArm {
 }
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add("RobotFaultError", m.py().get_type::<RobotFaultError>())?;
     m.add_class::<PyArm>()?;
     m.add_class::<PyJointCommand>()
 }

@@ -12,13 +12,8 @@ use crate::args::Mat;
 use crate::args::{guard, mat_out, pose_out, to_python, value_error};
 use crate::camera::PyCamera;
 use crate::intrinsics;
-
-pyo3::create_exception!(
-    _core,
-    ScenarioError,
-    PyValueError,
-    "A scenario that cannot be used; the message names the field."
-);
+use crate::ScenarioError;
+use visrhc_core::error::FieldError;
 
 /// A checked scenario (see `scenarios/seed.toml` for the format).
 #[pyclass(name = "Scenario", module = "visrhc._core", frozen)]
@@ -34,7 +29,7 @@ impl PyScenario {
         guard("Scenario.from_toml", || {
             Scenario::from_toml_str(text)
                 .map(|inner| Self { inner })
-                .map_err(|e| ScenarioError::new_err(e.to_string()))
+                .map_err(|e| ScenarioError::new_err(e))
         })
     }
 
@@ -45,15 +40,17 @@ impl PyScenario {
             // Through a JSON value, so that Python's types stay apart: pythonize reads a
             // number field with `float(x)`, which would take `True` as 1.0.
             let value: serde_json::Value = pythonize::depythonize(d).map_err(|e| {
-                ScenarioError::new_err(format!(
-                    "scenario: must be nested dicts, lists, strings, numbers and booleans ({e})"
+                ScenarioError::new_err(FieldError::new(
+                    "scenario",
+                    format!("must be nested dicts, lists, strings, numbers and booleans ({e})"),
                 ))
             })?;
             // TOML has no null, so a null here is a NaN or a None, wherever it sits; Option
             // fields would otherwise read it as absent and take their defaults silently.
             if let Some(path) = first_null(&value, String::new()) {
-                return Err(ScenarioError::new_err(format!(
-                    "{path}: must be a finite number, got NaN or None"
+                return Err(ScenarioError::new_err(FieldError::new(
+                    path,
+                    "must be a finite number, got NaN or None",
                 )));
             }
             let spec: ScenarioSpec = serde_path_to_error::deserialize(value).map_err(|e| {
@@ -64,11 +61,11 @@ impl PyScenario {
                     "scenario",
                     kind.as_deref(),
                 );
-                ScenarioError::new_err(e.to_string())
+                ScenarioError::new_err(e)
             })?;
             Scenario::from_spec(spec)
                 .map(|inner| Self { inner })
-                .map_err(|e| ScenarioError::new_err(e.to_string()))
+                .map_err(|e| ScenarioError::new_err(e))
         })
     }
 
@@ -79,7 +76,7 @@ impl PyScenario {
         let v = self
             .inner
             .value_in_effect(path)
-            .map_err(|e| ScenarioError::new_err(e.to_string()))?;
+            .map_err(|e| ScenarioError::new_err(e))?;
         to_python(py, &v)
     }
 
@@ -278,11 +275,19 @@ fn first_null(value: &serde_json::Value, path: String) -> Option<String> {
 }
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add("ScenarioError", m.py().get_type::<ScenarioError>())?;
     m.add_class::<PyScenario>()?;
     m.add(
         "CONTROLLERS",
         pyo3::types::PyTuple::new(m.py(), ControllerKind::ALL.iter().map(|k| k.name()))?,
+    )?;
+    // The convergence criterion of every verdict (against g_cdf, held to the end).
+    m.add(
+        "CONVERGED_POSITION_M",
+        visrhc_core::sim::metrics::CONVERGED_POSITION_M,
+    )?;
+    m.add(
+        "CONVERGED_ROTATION_RAD",
+        visrhc_core::sim::metrics::CONVERGED_ROTATION_RAD,
     )?;
     m.add(
         "DESIRED_MOTIONS",

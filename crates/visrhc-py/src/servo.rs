@@ -16,12 +16,7 @@ use crate::{
     all_finite, guard, pose_out, sim_options, value_error, vec_out, PyScenario, ScenarioError,
 };
 
-pyo3::create_exception!(
-    _core,
-    ServoFaultError,
-    PyRuntimeError,
-    "The servo loop cannot produce a command (estimate on the image plane, non-finite value)."
-);
+use crate::errors::ServoFaultError;
 
 /// The servo loop of a scenario: observer (eqs. 4–8), desired motion (Sec. V), error
 /// system (eqs. 9–11), controller (eq. 15 or eq. 20) and camera command (eq. 28).
@@ -54,7 +49,7 @@ impl PyServoLoop {
     ) -> PyResult<Self> {
         let opts = sim_options(controller, desired)?;
         let s = &scenario.inner;
-        let inner = servo_loop(s, opts).map_err(|e| ScenarioError::new_err(e.to_string()))?;
+        let inner = servo_loop(s, opts).map_err(|e| ScenarioError::new_err(e))?;
         Ok(Self {
             inner,
             period: s.spec.simulation.period,
@@ -168,7 +163,7 @@ impl PyServoLoop {
                     .joint_step(t, &self.features, q, &mut qdot[..dof])
             }
             .map_err(|f| match f {
-                ServoFault::Robot(r) => crate::robot::RobotFaultError::new_err(r.to_string()),
+                ServoFault::Robot(r) => crate::errors::RobotFaultError::new_err(r.to_string()),
                 other => ServoFaultError::new_err(other.to_string()),
             })
         })?;
@@ -349,6 +344,5 @@ impl PyServoLoop {
 }
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add("ServoFaultError", m.py().get_type::<ServoFaultError>())?;
     m.add_class::<PyServoLoop>()
 }

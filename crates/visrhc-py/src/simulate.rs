@@ -15,7 +15,8 @@ use visrhc_core::sim::measure::Measure;
 use visrhc_core::sim::{self, Proceed, RunStatus};
 
 use crate::args::{guard, to_python};
-use crate::scenario::{sim_options, PyScenario, ScenarioError};
+use crate::scenario::{sim_options, PyScenario};
+use crate::ScenarioError;
 
 /// A flag another thread sets to stop runs early (status `interrupted`): a sweep's
 /// worker runs see Ctrl-C through it, since only the main thread receives signals.
@@ -93,7 +94,7 @@ fn simulate<'py>(
                     let d = detector.as_mut().map(|d| d as &mut dyn Measure);
                     diagram::simulate_recording(inner, opts, record, &mut hook, d)
                 })
-                .map_err(|e| ScenarioError::new_err(e.to_string()));
+                .map_err(|e| ScenarioError::new_err(e));
         };
         // The callback continues the run unless it returns False; a KeyboardInterrupt
         // in it interrupts the run, another exception stops it and is raised after it.
@@ -119,7 +120,7 @@ fn simulate<'py>(
         };
         let d = detector.as_mut().map(|d| d as &mut dyn Measure);
         diagram::simulate_recording(inner, opts, record, &mut cb, d)
-            .map_err(|e| ScenarioError::new_err(e.to_string()))
+            .map_err(|e| ScenarioError::new_err(e))
     })?;
     if let Some(e) = callback_error {
         return Err(e);

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from visrhc import _core
+from visrhc.errors import VisrhcError
 from visrhc.files import read_bounded_text
 from visrhc.scenario import Scenario
 
@@ -44,7 +45,7 @@ _CHILD = (
 CALLGRIND_MAX_BYTES = 64 << 20
 
 
-class InstructionCountError(RuntimeError):
+class InstructionCountError(VisrhcError, RuntimeError):
     """valgrind is missing or its run failed (the message is one line)."""
 
 

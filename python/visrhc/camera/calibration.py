@@ -39,13 +39,14 @@ from pathlib import Path
 
 import numpy as np
 
+from visrhc.errors import VisrhcError
 from visrhc.files import read_bounded_text
 from visrhc.optional import require
 
 __all__ = ["Calibration", "CalibrationError", "load_calibration"]
 
 
-class CalibrationError(ValueError):
+class CalibrationError(VisrhcError, ValueError):
     """A calibration file that cannot be used: ``<file>: <field>: <reason>``, one line."""
 
 

@@ -20,9 +20,9 @@ from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
 
 from visrhc import _core
-from visrhc._core import ScenarioError
 from visrhc.cli import bench, campaign, reproduce, run, sweep, validate
 from visrhc.cli.common import EXIT_INTERRUPTED, EXIT_USAGE, Parser, UserError
+from visrhc.errors import ScenarioError
 
 #: The commands in the order ``visrhc --help`` lists them.
 COMMANDS = (run, validate, reproduce, bench, sweep, campaign)

@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable
 from typing import Any, NoReturn
 
+from visrhc.errors import VisrhcError
 from visrhc.interrupts import EXIT_INTERRUPTED as EXIT_INTERRUPTED  # the exit code, re-exported
 
 EXIT_USAGE = 2
@@ -22,7 +23,7 @@ EXIT_CHUNK_FAILED = 1
 DESCRIPTION_WIDTH = 94
 
 
-class UserError(Exception):
+class UserError(VisrhcError):
     """A mistake of the user's, reported in one line with exit code 2."""
 
 

@@ -15,7 +15,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     each failing one is named with its first problem and its field. Exit code 0 when all pass, 2
     when any failed.
     """
-    from visrhc._core import ScenarioError
+    from visrhc.errors import ScenarioError
     from visrhc.mujoco import is_mujoco_scenario
     from visrhc.scenario import Scenario
 

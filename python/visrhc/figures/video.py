@@ -36,13 +36,14 @@ from typing import Any
 
 import numpy as np
 
+from visrhc.errors import VisrhcError
 from visrhc.figures.arm import cube_axes
 from visrhc.figures.runs import COLORS, MM, Run, _units
 
 FORMATS = (".gif", ".mp4")
 
 
-class VideoError(ValueError):
+class VideoError(VisrhcError, ValueError):
     """A video that cannot be written as asked (format, ffmpeg missing, no samples)."""
 
 

@@ -23,7 +23,7 @@ import os
 import sys
 from types import ModuleType
 
-from visrhc._core import ScenarioError
+from visrhc.errors import ScenarioError
 
 __all__ = ["MujocoUnavailableError", "import_mujoco", "is_mujoco_scenario"]
 

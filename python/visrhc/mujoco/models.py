@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from visrhc._core import ScenarioError
+from visrhc.errors import ScenarioError
 from visrhc.mujoco import import_mujoco
 from visrhc.optional import MissingDependencyError
 from visrhc.scenario import read_bounded_text

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from visrhc.errors import Interrupted
 from visrhc.tables import num
 
 #: The shipped scenario of the rows.
@@ -90,7 +91,7 @@ def run_rows(scenario: str | Path = MUJOCO_SCENARIO) -> dict[str, Any]:
     return out
 
 
-class _Interrupted(KeyboardInterrupt):
+class _Interrupted(Interrupted):
     def __init__(self, rows: dict[str, Any]) -> None:
         super().__init__("interrupted")
         self.rows = rows

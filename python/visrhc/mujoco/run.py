@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from visrhc import _core
-from visrhc._core import RobotFaultError, ScenarioError, ServoFaultError
+from visrhc.errors import RobotFaultError, ScenarioError, ServoFaultError
 from visrhc.mujoco.models import SHIPPED, ArmModel, TagBody, add_tags, compile_model, model_spec
 from visrhc.scenario import Scenario, _plain, read_bounded_text, resolve_scenario_path
 
@@ -50,9 +50,9 @@ __all__ = ["MujocoRun", "MujocoScenario", "load_scenario", "measurement_at", "ru
 
 _PLANT_KEYS = ("kind", "model", "camera", "joints", "actuators")
 _CAMERA_KEYS = ("frame_rate", "margin_px")
-#: Position and rotation tolerances of the convergence verdict (as the core's metrics).
-CONVERGED_POSITION_M = 1e-3
-CONVERGED_ROTATION_RAD = 1e-3
+#: Position and rotation tolerances of the convergence verdict: the core's own.
+CONVERGED_POSITION_M: float = _core.CONVERGED_POSITION_M
+CONVERGED_ROTATION_RAD: float = _core.CONVERGED_ROTATION_RAD
 
 
 @dataclass

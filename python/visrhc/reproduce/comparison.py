@@ -48,6 +48,7 @@ from typing import Any
 
 import numpy as np
 
+from visrhc.errors import Interrupted
 from visrhc.registry import CONTROLLERS, DESIRED, is_ok, run_key, status_text
 from visrhc.reproduce.arm import arm_cells, arm_key, arm_key_of, arm_section, is_arm
 from visrhc.reproduce.bounded import LIMITS_TAGS, limits_cells, limits_findings, limits_keys, limits_rows
@@ -64,6 +65,7 @@ from visrhc.reproduce.tag import (
 from visrhc.result import SimulationResult
 from visrhc.scenario import Scenario
 from visrhc.studies.grid import Cell, Outcome, Progress, run_grid, run_in_pool
+from visrhc.studies.stats import CONVERGENCE_THRESHOLDS
 from visrhc.studies.vary import value_in_effect
 from visrhc.tables import command_line, command_section, convergence_phrase, markdown_table, num, text_table
 
@@ -110,7 +112,7 @@ def run_dir(outcome: Outcome) -> str:
     return f"{outcome.cell.controller}_{outcome.cell.desired}" + (f"_{v}" if v else "")
 
 
-class ReproductionInterrupted(KeyboardInterrupt):
+class ReproductionInterrupted(Interrupted):
     """Ctrl-C stopped the comparison; the runs that finished were written (one directory each)."""
 
 
@@ -258,7 +260,7 @@ def findings(comparison: dict[str, Any], controller: str) -> list[str]:
     ]
     both_conv = all(is_ok(m["status"]) and m["convergence_time_s"] is not None for m in (mp, mq))
     out.append(
-        ("Both converge to g_cdf (1 mm, 1e-3 rad): " if both_conv else "Against g_cdf: ")
+        (f"Both converge to g_cdf ({CONVERGENCE_THRESHOLDS}): " if both_conv else "Against g_cdf: ")
         + f"the proposed run {convergence_phrase(mp)}, the previous one {convergence_phrase(mq)}."
     )
     zq = mq["depth_range_m"]

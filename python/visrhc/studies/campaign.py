@@ -56,7 +56,7 @@ values), ``status``, ``status_detail``, ``outcome`` (:func:`visrhc.studies.stats
 deterministic metric flattened (``solver.fallbacks``, ``planner.stalled``,
 ``depth_range_m[0]``), and wall-clock figures apart under ``timing.*`` (the solver's update
 times from the core's timings; ``compute_time_s``, the mean per run of its batch). A chunk's
-starts go to the core in one call per method (``_core.simulate_batch``, the GIL released).
+starts go to the core in one call per method (its batch entry point, the GIL released).
 
 *Rendered scenarios* (``simulation.measurement = "rendered"``, issue 9) run one by one, each
 with a renderer and detector of its own seeded by the run's ``simulation.seed`` (drawn per run,
@@ -82,8 +82,8 @@ from typing import Any
 import numpy as np
 
 from visrhc import _core
-from visrhc._core import ScenarioError
 from visrhc.camera.rendered import RenderedMeasurement, is_rendered
+from visrhc.errors import ScenarioError
 from visrhc.files import read_bounded_text
 from visrhc.registry import CONTROLLERS, DESIRED, status_text
 from visrhc.scenario import Scenario, resolve_scenario_path, shipped_scenarios
@@ -283,7 +283,7 @@ class CampaignSpec:
         overrides = d.get("overrides", {})
         if not isinstance(overrides, Mapping):
             raise fail("overrides", f"must be a table of scenario fields, got {overrides!r}")
-        flat = _flatten_tables(overrides)
+        flat = stats.flatten(overrides)
         for path in flat:
             for sampled in SAMPLED_FIELDS:
                 if path == sampled or path.startswith(sampled + "."):
@@ -320,7 +320,7 @@ class CampaignSpec:
             checked = Scenario.from_dict(merged)
         except ScenarioError as e:
             msg = str(e)
-            field = msg.split(":", 1)[0]
+            field = e.path or ""
             prefix = "" if field.startswith("goal") else "overrides." if field in flat or any(
                 p.startswith(field) for p in flat) else "scenario: "
             raise CampaignError(f"{prefix}{msg}") from None
@@ -478,23 +478,6 @@ def _check_start(s: dict[str, Any], base: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
-def _flatten_tables(d: Mapping[str, Any], prefix: str = "", lists: bool = False) -> dict[str, Any]:
-    """Nested tables as dotted names (``simulation.seed``); with ``lists``, a list as ``name[i]``
-    and the metrics' ``warnings`` as one ``; ``-joined string."""
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        p = f"{prefix}{k}"
-        if isinstance(v, Mapping):
-            out.update(_flatten_tables(v, p + ".", lists))
-        elif lists and k == "warnings":
-            out[p] = "; ".join(map(str, v))
-        elif lists and isinstance(v, list | tuple):
-            out.update({f"{p}[{i}]": x for i, x in enumerate(v)})
-        else:
-            out[p] = v
-    return out
-
-
 def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
     out = json.loads(json.dumps(base))
     for k, v in over.items():
@@ -583,7 +566,7 @@ def run_starts(spec: CampaignSpec, runs: range) -> list[dict[str, Any]]:
     """The records of ``runs``: each start run with every method (module docstring), in run
     order and, within a run, in the order of :meth:`CampaignSpec.methods`.
 
-    Each method's runnable starts go to the core in one call (``_core.simulate_batch``, the GIL
+    Each method's runnable starts go to the core in one call (its batch entry point, the GIL
     released for the whole batch); ``timing.compute_time_s`` is that call's wall time over its
     runs (the mean per run of its batch, not a per-run figure)."""
     drawn = [(run, *spec.run_scenario(run)) for run in runs]
@@ -600,7 +583,7 @@ def run_starts(spec: CampaignSpec, runs: range) -> list[dict[str, Any]]:
         per_run = (time.perf_counter() - t0) / max(1, len(runnable))
         cols: dict[int, dict[str, Any]] = {}
         for (run, _sc), r in zip(runnable, raw, strict=True):
-            flat = _flatten_tables(r["metrics"], lists=True)
+            flat = stats.flatten(r["metrics"], lists=True)
             flat["status"] = status_text(flat["status"])
             flat.pop("controller", None)
             flat.pop("desired_motion", None)

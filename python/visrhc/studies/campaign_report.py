@@ -47,8 +47,7 @@ class CampaignLike(Protocol):
     require_in_view: bool
 
 DEFINITIONS = {
-    "success": "status ok, converged (1 mm and 1e-3 rad against g_cdf, held to the end), no planner stall, "
-               "and (when required) every true feature strictly inside D at every control sample",
+    "success": stats.SUCCESS_DEFINITION,
     "outcome_order": "no_start/invalid (not run) > fault:<status> > stalled > left_view > not_converged > success",
     "interval": "Wilson score interval, 95 %, no continuity correction",
     "quantiles": "inverse empirical CDF; convergence_time_s counts never-converged runs as +inf (null: not reached)",

@@ -19,9 +19,10 @@ from typing import Any
 import numpy as np
 
 from visrhc._core import se3_exp, se3_log
+from visrhc.errors import VisrhcError
 
 
-class CampaignError(ValueError):
+class CampaignError(VisrhcError, ValueError):
     """A campaign spec that cannot run: one line starting with the field path."""
 
 

@@ -58,6 +58,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from visrhc.errors import Interrupted, VisrhcError
 from visrhc.studies.store import StudyStore
 
 #: Environment variable naming a scheduler to use when none is given (Dask's own name).
@@ -71,7 +72,7 @@ PROTOCOLS = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
 ChunkFn = Callable[[Any, int, int], list[dict[str, Any]]]
 
 
-class EngineError(RuntimeError):
+class EngineError(VisrhcError, RuntimeError):
     """The study could not run as asked (one line: no scheduler, a chunk raised, …)."""
 
 
@@ -80,7 +81,7 @@ class ChunkFailed(EngineError):
     its finished chunks kept."""
 
 
-class StudyInterrupted(KeyboardInterrupt):
+class StudyInterrupted(Interrupted):
     """Ctrl-C stopped the study; ``finished`` of ``chunks`` chunks are on disk in ``out_dir``."""
 
     def __init__(self, out_dir: Path, finished: int, chunks: int):

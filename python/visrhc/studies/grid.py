@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import time
 from collections import Counter
-from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -28,6 +28,7 @@ from visrhc.registry import CONTROLLERS, DESIRED, is_ok, run_key, status_text
 from visrhc.result import RunSetup, SimulationResult
 from visrhc.scenario import Scenario
 from visrhc.simulate import simulate
+from visrhc.studies.stats import flatten
 
 #: ``progress(done, total)``, called in the caller's thread after each simulation.
 Progress = Callable[[int, int], None]
@@ -44,18 +45,8 @@ def solver_timings(result: SimulationResult) -> dict[str, float | None]:
     section that the core reports apart from the deterministic metrics (None without one)."""
     if result.timings is None:
         return {}
-    flat = _flatten({"solver": result.timings})
+    flat = flatten({"solver": result.timings})
     return {name: flat.get(name) for name in TIMING_NAMES if name in flat}
-
-
-def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        if isinstance(v, Mapping):
-            out.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
 
 
 @dataclass(frozen=True)

@@ -16,8 +16,9 @@ Block: none of the paper's loop; this is how a study of many closed-loop runs is
 3. ``stalled``: the planner reported a stall at a spurious minimum (``planner.stalled``).
 4. ``left_view``: some true feature left the field of view D at some sample
    (``min_fov_margin`` ≤ 0), when the study requires view to be kept (the default).
-5. ``not_converged``: no ``convergence_time_s`` (SPEC: 1 mm and 1e-3 rad against g_cdf,
-   held to the end).
+5. ``not_converged``: no ``convergence_time_s`` (the core's criterion,
+   :data:`CONVERGENCE_CRITERION`: ``visrhc.CONVERGED_POSITION_M`` and
+   ``visrhc.CONVERGED_ROTATION_RAD`` against g_cdf, held to the end).
 6. ``success``: none of the above — status ok, converged by the SPEC definition, no stall,
    every feature strictly inside D at every control sample.
 
@@ -48,6 +49,7 @@ from typing import Any
 
 import numpy as np
 
+from visrhc import _core
 from visrhc.registry import is_ok
 
 #: Outcomes that are not runs of the method (excluded from every rate).
@@ -61,6 +63,13 @@ CAUSES: tuple[str, ...] = ("stalled", "left_view", "not_converged")
 FAULT_PREFIX = "fault:"
 #: The two-sided level of every interval reported.
 CONFIDENCE = 0.95
+#: The convergence verdict of the core, in words (its thresholds are the core's constants).
+CONVERGENCE_THRESHOLDS = (f"{1e3 * _core.CONVERGED_POSITION_M:g} mm, "
+                          f"{_core.CONVERGED_ROTATION_RAD:.0e} rad".replace("e-0", "e-"))
+CONVERGENCE_CRITERION = f"{CONVERGENCE_THRESHOLDS} against g_cdf, held to the end"
+#: What a success is (:func:`outcome`), in the words of every study's summary.
+SUCCESS_DEFINITION = (f"status ok, converged ({CONVERGENCE_CRITERION}), no planner stall, and (when "
+                      "required) every true feature strictly inside D at every control sample")
 
 
 def wilson_interval(successes: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
@@ -149,6 +158,30 @@ def quantile_with_never(times: Sequence[Any], q: float) -> float | None:
 def _mean(values: Iterable[Any]) -> float | None:
     v = [x for x in (_real(y) for y in values) if x is not None]
     return float(np.mean(v)) if v else None
+
+
+def flatten(d: Mapping[str, Any], prefix: str = "", *, lists: bool = False,
+            skip: Sequence[str] = ()) -> dict[str, Any]:
+    """Nested tables as one flat record by dotted name (``solver.fallbacks``, ``simulation.seed``),
+    the one flattener of every study's records.
+
+    With ``lists``, a list is spread as ``name[i]`` (``depth_range_m[0]``) and the metrics'
+    ``warnings`` joined into one ``; ``-separated string; without, a list is kept as one value.
+    Dotted names in ``skip`` (and what lies under them) are left out."""
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        name = f"{prefix}{k}"
+        if name in skip:
+            continue
+        if isinstance(v, Mapping):
+            out.update(flatten(v, name + ".", lists=lists, skip=skip))
+        elif lists and k == "warnings" and isinstance(v, list | tuple):
+            out[name] = "; ".join(map(str, v))
+        elif lists and isinstance(v, list | tuple):
+            out.update({f"{name}[{i}]": x for i, x in enumerate(v)})
+        else:
+            out[name] = v
+    return out
 
 
 def method_key(record: Mapping[str, Any]) -> str:

@@ -41,6 +41,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, BinaryIO
 
+from visrhc.errors import VisrhcError
 from visrhc.files import read_bounded_bytes, read_bounded_text
 from visrhc.outdir import RESULT_MARKERS
 
@@ -60,7 +61,7 @@ MAX_MANIFEST_BYTES = 16 << 20
 MAX_CHUNK_BYTES = 1 << 30
 
 
-class StoreError(ValueError):
+class StoreError(VisrhcError, ValueError):
     """A study directory that cannot be used as asked (one line, names the path and why)."""
 
 

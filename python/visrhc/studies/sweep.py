@@ -52,8 +52,10 @@ desired motion (common random numbers), so the columns can be compared run by ru
 A drawn variant that the scenario checks reject (e.g. a feature outside the field of view
 at the start) is not run: its rows have status ``invalid`` and count apart from the faults.
 A run that faults (a feature reaching the image plane, a non-finite value) is a row with
-that status. Success = status ``ok``, converged (``convergence_time_s`` not null) and
-``min_fov_margin > 0``; the success rate is over the valid runs.
+that status. Success is the one definition of every study (:func:`visrhc.studies.stats.outcome`):
+status ``ok``, no planner stall, ``min_fov_margin > 0`` and converged (``convergence_time_s`` not
+null); the success rate is over the valid runs, and every quantile is read off the empirical CDF
+(:func:`visrhc.studies.stats.quantile`).
 """
 
 from __future__ import annotations
@@ -73,7 +75,16 @@ import numpy as np
 from visrhc.registry import CONTROLLERS, DESIRED, is_ok, run_key
 from visrhc.scenario import Scenario
 from visrhc.studies.grid import TIMING_NAMES, Cell, Outcome, Progress, choices, run_grid
-from visrhc.studies.stats import INVALID, wilson_interval
+from visrhc.studies.stats import (
+    INVALID,
+    SUCCESS,
+    SUCCESS_DEFINITION,
+    flatten,
+    left_view,
+    outcome,
+    quantile,
+    wilson_interval,
+)
 from visrhc.studies.vary import Variant, Variation, draw_variants
 from visrhc.tables import command_section, is_real, markdown_table, num, text_table
 
@@ -123,47 +134,41 @@ class RunRecord:
     def valid(self) -> bool:
         return self.status != INVALID
 
+    def record(self) -> dict[str, Any]:
+        """The run as the flat record :func:`visrhc.studies.stats.outcome` judges."""
+        return {"status": self.status, **self.flat_metrics()}
+
     @property
     def converged(self) -> bool:
         return self.metrics is not None and is_ok(self.status) and self.metrics["convergence_time_s"] is not None
 
     @property
     def in_view(self) -> bool:
-        margin = None if self.metrics is None else self.metrics.get("min_fov_margin")
-        return is_real(margin) and margin > 0.0
+        return self.metrics is not None and not left_view(self.metrics)
 
     @property
     def success(self) -> bool:
-        """Status ok, converged to g_cdf and every feature inside D all along."""
-        return self.converged and self.in_view
+        """The study's one definition (:func:`visrhc.studies.stats.outcome`): status ok, no
+        planner stall, every feature inside D all along, converged to g_cdf."""
+        return outcome(self.record()) == SUCCESS
 
     def flat_metrics(self) -> dict[str, Any]:
         return flatten_metrics(self.metrics) if self.metrics is not None else {}
 
 
-def flatten_metrics(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Scalar metrics by dotted name: ``solver.fallbacks``, ``depth_range_m[0]``."""
-    out: dict[str, Any] = {}
-    for key, v in metrics.items():
-        name = prefix + key
-        if name in SKIPPED_METRICS:
-            continue
-        if isinstance(v, Mapping):
-            out.update(flatten_metrics(v, name + "."))
-        elif isinstance(v, list | tuple):
-            if all(x is None or isinstance(x, int | float | str) for x in v):
-                out.update({f"{name}[{k}]": x for k, x in enumerate(v)})
-        else:
-            out[name] = v
-    return out
+def flatten_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
+    """Scalar metrics by dotted name (``solver.fallbacks``, ``depth_range_m[0]``), the columns of
+    ``runs.csv``: :func:`visrhc.studies.stats.flatten` without the metrics that repeat a column."""
+    return flatten(metrics, lists=True, skip=SKIPPED_METRICS)
 
 
 def distribution(values: Sequence[Any]) -> dict[str, Any]:
-    """n, p5, p50, p95, min and max of the finite numbers among ``values`` (None when n = 0)."""
+    """n, p5, p50, p95, min and max of the finite numbers among ``values`` (None when n = 0); the
+    quantiles by the rule of every study, :func:`visrhc.studies.stats.quantile`."""
     v = np.array([float(x) for x in values if is_real(x) and math.isfinite(x)], dtype=float)
     out: dict[str, Any] = {"n": int(v.size)}
     for p in PERCENTILES:
-        out[f"p{p}"] = float(np.percentile(v, p)) if v.size else None
+        out[f"p{p}"] = quantile(v.tolist(), p / 100.0)
     out["min"] = float(v.min()) if v.size else None
     out["max"] = float(v.max()) if v.size else None
     return out
@@ -460,9 +465,9 @@ def summary_markdown(s: dict[str, Any], figure: str | None) -> str:
         "",
         markdown_table(list(groups), [(label, [f(g) for g in groups.values()]) for label, f in rows]),
         "",
-        "Success: status ok, converged (1 mm, 1e-3 rad against g_cdf, held to the end) and min FOV margin > 0; "
-        "the rate is over the valid runs, with its Wilson 95 % interval in brackets. Percentiles are over the "
-        "valid runs that have the figure "
+        f"Success: {SUCCESS_DEFINITION}; "
+        "the rate is over the valid runs, with its Wilson 95 % interval in brackets. Quantiles (read off the "
+        "empirical CDF) are over the valid runs that have the figure "
         "(faulted runs count with their values up to the fault; convergence time only over converged runs). "
         "Min FOV margin: distance to the nearest image border as a fraction of the image size (< 0: outside D).",
         "",

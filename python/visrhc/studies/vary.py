@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from visrhc._core import ScenarioError
+from visrhc.errors import ScenarioError, VisrhcError
 from visrhc.scenario import Scenario
 
 KINDS: tuple[str, ...] = ("normal", "uniform", "set")
@@ -23,7 +23,7 @@ KINDS: tuple[str, ...] = ("normal", "uniform", "set")
 SEED_FIELD = "simulation.seed"
 
 
-class VariationError(ValueError):
+class VariationError(VisrhcError, ValueError):
     """A variation spec that cannot be parsed or does not fit the scenario (one line)."""
 
 
