@@ -16,7 +16,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 # The entry points, imported on first use: a campaign pulls in Dask and pandas, which
-# ``import visrhc`` must not pay for.
+# ``import visrhc`` must not pay for. No name here is also a submodule's.
 _WHERE = {
     "CampaignError": "campaign_spec",
     "CampaignResult": "campaign",
@@ -36,7 +36,7 @@ _WHERE = {
     "run_campaign": "campaign",
     "run_grid": "grid",
     "summarize": "stats",
-    "sweep": "sweep",
+    "run_sweep": "sweep",
     "wilson_interval": "stats",
 }
 
@@ -58,8 +58,8 @@ __all__ = [
     "quantile",
     "run_campaign",
     "run_grid",
+    "run_sweep",
     "summarize",
-    "sweep",
     "wilson_interval",
 ]
 
@@ -71,7 +71,7 @@ if TYPE_CHECKING:
     from visrhc.studies.grid import run_grid
     from visrhc.studies.stats import outcome, quantile, summarize, wilson_interval
     from visrhc.studies.store import StoreError, StudyStore
-    from visrhc.studies.sweep import SweepResult, sweep
+    from visrhc.studies.sweep import SweepResult, run_sweep
     from visrhc.studies.vary import Variation, VariationError
 
 

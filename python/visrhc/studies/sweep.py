@@ -416,6 +416,11 @@ def _pcts(d: dict[str, Any] | None, digits: int = 3) -> str:
     return " / ".join(num(d[f"p{p}"], digits, none="—") for p in PERCENTILES)
 
 
+#: The sweep entry point under the name :mod:`visrhc.studies` exports it by (beside
+#: :func:`visrhc.studies.run_campaign`).
+run_sweep = sweep
+
+
 def summary_markdown(s: dict[str, Any], figure: str | None) -> str:
     """The text of ``summary.md`` from the content of ``summary.json``."""
     groups = s["groups"]
