@@ -222,12 +222,14 @@ def _checked(read: Any, arg: Any) -> _core.Scenario:
         msg = str(e).strip()
         if msg.isprintable():
             raise
-        raise ScenarioError(_printable(msg), _printable(e.path), _printable(e.reason)) from None
+        path = None if e.path is None else _printable(e.path)
+        reason = None if e.reason is None else _printable(e.reason)
+        raise ScenarioError(_printable(msg), path, reason) from None
 
 
-def _printable(text: str | None) -> str | None:
+def _printable(text: str) -> str:
     """``text`` with each control character written as its escape (``\\n``)."""
-    return None if text is None else "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 def _plain(v: Any) -> Any:
