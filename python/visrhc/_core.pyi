@@ -14,7 +14,7 @@ from visrhc.errors import VisrhcError as VisrhcError
 class Arm:
     """An arm preset (`"ur5"`, `"ur5e"`, `"panda"`) with a camera at `hand_eye` (4×4, the
     camera in the flange frame; identity if omitted)."""
-    def __new__(cls, model: Any, hand_eye: ArrayLike | None = ...) -> Arm: ...
+    def __new__(cls, model: str, hand_eye: ArrayLike | None = ...) -> Arm: ...
     def camera_pose(self, q: ArrayLike) -> Any: ...
     @property
     def dof(self) -> Any: ...
@@ -66,7 +66,7 @@ CONVERGED_ROTATION_RAD: float
 
 class Camera:
     """A pinhole camera (eq. 3) with the field of view `D`."""
-    def __new__(cls, focal_length: Any, fov_x: Any, fov_y: Any, depth_sign: float | None = ...) -> Camera: ...
+    def __new__(cls, focal_length: float, fov_x: float, fov_y: float, depth_sign: float | None = ...) -> Camera: ...
     @property
     def depth_sign(self) -> Any: ...
     @property
@@ -94,18 +94,18 @@ class Intrinsics:
     `k1, k2, p1, p2, k3` and a margin in pixels for the field of view."""
     def __new__(
         cls,
-        fx: Any,
-        fy: Any,
-        cx: Any,
-        cy: Any,
-        width: Any,
-        height: Any,
-        k1: Any = ...,
-        k2: Any = ...,
-        p1: Any = ...,
-        p2: Any = ...,
-        k3: Any = ...,
-        margin_px: Any = ...,
+        fx: float,
+        fy: float,
+        cx: float,
+        cy: float,
+        width: int,
+        height: int,
+        k1: float | None = ...,
+        k2: float | None = ...,
+        p1: float | None = ...,
+        p2: float | None = ...,
+        k3: float | None = ...,
+        margin_px: float | None = ...,
     ) -> Intrinsics: ...
     @property
     def camera_matrix(self) -> Any: ...
