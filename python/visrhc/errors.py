@@ -33,7 +33,9 @@ class ScenarioError(VisrhcError, ValueError):
     """A scenario that cannot be used.
 
     ``path`` is the dotted field (``rhc.kmax``, ``target.points[2]``), ``reason`` what is
-    wrong with it; the message is ``"path: reason"``.
+    wrong with it; the message is ``"path: reason"``. An error raised with the message alone
+    (a file that cannot be read, a missing optional package) has ``path`` None and the
+    message as its ``reason``.
     """
 
     path: str | None
