@@ -33,7 +33,7 @@ solver_pymethods!(error_poses PyBoundedRhcSolver, "BoundedRhcSolver", {
             ))
         })?;
         let inner = visrhc_core::diagram::bounded_rhc_controller(s, limits)
-            .map_err(|e| ScenarioError::new_err(e))?;
+            .map_err(ScenarioError::new_err)?;
         Ok(Self { inner })
     }
 

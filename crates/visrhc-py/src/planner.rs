@@ -27,7 +27,7 @@ fn plan_path<'py>(
         py.detach(|| {
             diagram::navigation_planner(s)
                 .and_then(|p| plan_path_from(p, duration, dt))
-                .map_err(|e| ScenarioError::new_err(e))
+                .map_err(ScenarioError::new_err)
         })
     })?;
     let n = path.t.len();

@@ -29,7 +29,7 @@ impl PyScenario {
         guard("Scenario.from_toml", || {
             Scenario::from_toml_str(text)
                 .map(|inner| Self { inner })
-                .map_err(|e| ScenarioError::new_err(e))
+                .map_err(ScenarioError::new_err)
         })
     }
 
@@ -65,7 +65,7 @@ impl PyScenario {
             })?;
             Scenario::from_spec(spec)
                 .map(|inner| Self { inner })
-                .map_err(|e| ScenarioError::new_err(e))
+                .map_err(ScenarioError::new_err)
         })
     }
 
@@ -76,7 +76,7 @@ impl PyScenario {
         let v = self
             .inner
             .value_in_effect(path)
-            .map_err(|e| ScenarioError::new_err(e))?;
+            .map_err(ScenarioError::new_err)?;
         to_python(py, &v)
     }
 

@@ -49,7 +49,7 @@ impl PyServoLoop {
     ) -> PyResult<Self> {
         let opts = sim_options(controller, desired)?;
         let s = &scenario.inner;
-        let inner = servo_loop(s, opts).map_err(|e| ScenarioError::new_err(e))?;
+        let inner = servo_loop(s, opts).map_err(ScenarioError::new_err)?;
         Ok(Self {
             inner,
             period: s.spec.simulation.period,

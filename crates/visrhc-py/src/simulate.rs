@@ -94,7 +94,7 @@ fn simulate<'py>(
                     let d = detector.as_mut().map(|d| d as &mut dyn Measure);
                     diagram::simulate_recording(inner, opts, record, &mut hook, d)
                 })
-                .map_err(|e| ScenarioError::new_err(e));
+                .map_err(ScenarioError::new_err);
         };
         // The callback continues the run unless it returns False; a KeyboardInterrupt
         // in it interrupts the run, another exception stops it and is raised after it.
@@ -119,8 +119,7 @@ fn simulate<'py>(
             }
         };
         let d = detector.as_mut().map(|d| d as &mut dyn Measure);
-        diagram::simulate_recording(inner, opts, record, &mut cb, d)
-            .map_err(|e| ScenarioError::new_err(e))
+        diagram::simulate_recording(inner, opts, record, &mut cb, d).map_err(ScenarioError::new_err)
     })?;
     if let Some(e) = callback_error {
         return Err(e);

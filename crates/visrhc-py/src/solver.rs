@@ -26,7 +26,7 @@ solver_pymethods!(error_poses PyRhcSolver, "RhcSolver", {
     #[new]
     fn new(scenario: &PyScenario) -> PyResult<Self> {
         let inner = visrhc_core::diagram::rhc_controller(&scenario.inner)
-            .map_err(|e| ScenarioError::new_err(e))?;
+            .map_err(ScenarioError::new_err)?;
         Ok(Self {
             problem: RhcProblem::new(scenario.inner.weights),
             inner,

@@ -28,7 +28,7 @@ solver_pymethods!(PyVpcSolver, "VpcSolver", {
     #[new]
     fn new(scenario: &PyScenario) -> PyResult<Self> {
         let inner = visrhc_core::diagram::vpc_controller(&scenario.inner)
-            .map_err(|e| ScenarioError::new_err(e))?;
+            .map_err(ScenarioError::new_err)?;
         Ok(Self { inner })
     }
 
