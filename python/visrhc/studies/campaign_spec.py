@@ -33,23 +33,6 @@ def fail(path: str, why: str) -> CampaignError:
     return CampaignError(f"{path}: {why}")
 
 
-def flatten_tables(d: Mapping[str, Any], prefix: str = "", lists: bool = False) -> dict[str, Any]:
-    """Nested tables as dotted names (``simulation.seed``); with ``lists``, a list as ``name[i]``
-    and the metrics' ``warnings`` as one ``; ``-joined string."""
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        p = f"{prefix}{k}"
-        if isinstance(v, Mapping):
-            out.update(flatten_tables(v, p + ".", lists))
-        elif lists and k == "warnings":
-            out[p] = "; ".join(map(str, v))
-        elif lists and isinstance(v, list | tuple):
-            out.update({f"{p}[{i}]": x for i, x in enumerate(v)})
-        else:
-            out[p] = v
-    return out
-
-
 def merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
     out = json.loads(json.dumps(base))
     for k, v in over.items():

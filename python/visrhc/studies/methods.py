@@ -27,7 +27,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from visrhc.registry import CONTROLLERS, DESIRED, run_key
-from visrhc.studies.campaign_spec import CampaignError, fail, flatten_tables, table
+from visrhc.studies.campaign_spec import CampaignError, fail, table
+from visrhc.studies.stats import flatten
 
 #: The scenario tables a method's ``settings`` may set: the controllers' and the planner's.
 SETTINGS_TABLES: tuple[str, ...] = ("rhc", "passivity", "ibvs", "pbvs", "vpc", "planner", "cost")
@@ -48,7 +49,7 @@ class Method:
 
     def overrides(self) -> dict[str, Any]:
         """The settings as dotted scenario fields (``ibvs.interaction``)."""
-        return flatten_tables(self.settings)
+        return flatten(self.settings)
 
     def columns(self) -> dict[str, Any]:
         """The record columns that name the method (none for a plain controller × desired)."""
@@ -101,7 +102,7 @@ def check_methods(v: Any, check_settings: Callable[[dict[str, Any]], None]) -> t
                 raise fail(f"{path}.settings.{key}", f"must be a table of [{key}] fields, got {sub!r}")
         settings = {k: dict(s) for k, s in settings.items()}
         try:
-            check_settings(flatten_tables(settings))
+            check_settings(flatten(settings))
         except (CampaignError, ValueError) as e:
             raise CampaignError(f"{path}.settings.{e}") from None
         out.append(Method(name, c, d, settings))
