@@ -36,6 +36,8 @@ lint: setup
 # The binding crate (visrhc-py) has no Rust tests: the Python suite tests it, on the wheel.
 test-rust:
 	cargo test --workspace --exclude visrhc-py $(RUST_PROFILE)
+	cargo run -q -p visrhc-core --example seed $(RUST_PROFILE) > /dev/null
+	cargo run -q -p visrhc-core --example servo_loop $(RUST_PROFILE) > /dev/null
 
 test-python: setup
 	$(BIN)/python -m pytest -q -n $(JOBS) --durations=15

@@ -17,7 +17,7 @@ use visrhc_core::scenario::Scenario;
 const SEED: &str = include_str!("../../../scenarios/seed.toml");
 const DELTA: f64 = 0.002;
 
-/// The seed scenario's controller (q = 10, r = 1, ρ = 6.5, the C/GMRES numbers of SPEC.md).
+/// The seed scenario's controller (q = 10, r = 1, ρ = 6.5, the C/GMRES numbers of `scenarios/seed.toml`).
 fn controller() -> RhcController {
     diagram::rhc_controller(&Scenario::from_toml_str(SEED).unwrap()).unwrap()
 }

@@ -5,7 +5,7 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use visrhc_core::diagram::{self, simulate, simulate_metrics, Choices};
+use visrhc_core::diagram::{self, simulate, Choices, Record, SimulateOptions};
 use visrhc_core::scenario::DesiredKind;
 use visrhc_core::scenario::{ControllerKind, Scenario};
 
@@ -49,10 +49,16 @@ fn whole_runs(c: &mut Criterion) {
     g.bench_function("rhc_navigation_metrics_only", |b| {
         b.iter(|| {
             black_box(
-                simulate_metrics(&s, rhc_nav)
-                    .unwrap()
-                    .metrics
-                    .integrated_cost,
+                simulate(
+                    &s,
+                    SimulateOptions {
+                        record: Record::MetricsOnly,
+                        ..rhc_nav.into()
+                    },
+                )
+                .unwrap()
+                .metrics
+                .integrated_cost,
             )
         })
     });

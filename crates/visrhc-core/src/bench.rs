@@ -8,12 +8,11 @@ use nalgebra::Matrix4;
 
 use crate::control::rhc::{RhcController, RhcOcp};
 use crate::control::rhc_problem::bounded::CommandMap;
-use crate::diagram::{self, simulate, simulate_recording, Choices, Record};
-use crate::error::FieldError;
+use crate::diagram::{self, simulate, Choices, Record, SimulateOptions};
 use crate::error_system::ErrorState;
+use crate::field_error::FieldError;
 use crate::lie::{Pose, Twist};
 use crate::scenario::{ControllerKind, DesiredKind, Scenario};
-use crate::sim::Proceed;
 
 fn pose_at(flat: &[f64], k: usize) -> Pose {
     Pose::from_matrix(&Matrix4::from_row_slice(&flat[16 * k..16 * k + 16]))
@@ -174,7 +173,13 @@ pub fn time_simulations(
     (0..repeats)
         .map(|_| {
             let start = Instant::now();
-            let r = simulate_recording(s, opts, record, &mut |_, _| Proceed::Continue, None)?;
+            let r = simulate(
+                s,
+                SimulateOptions {
+                    record,
+                    ..opts.into()
+                },
+            )?;
             std::hint::black_box(r.metrics.integrated_cost);
             Ok(start.elapsed().as_secs_f64())
         })

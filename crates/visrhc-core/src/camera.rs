@@ -1,5 +1,5 @@
 //! The pinhole camera block: perspective projection (paper eq. 3), the field of
-//! view `D` (SPEC.md) and the image Jacobian `J_L` (eqs. 29–33).
+//! view `D` and the image Jacobian `J_L` (eqs. 29–33).
 //!
 //! Features are stacked `f = [f_x1, f_y1, f_x2, f_y2, …]` in metres on the image
 //! plane. Nothing here assumes `z > 0`: the seed scenario looks along `−z`.

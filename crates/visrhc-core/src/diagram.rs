@@ -19,7 +19,7 @@ use crate::control::pbvs::PbvsController;
 use crate::control::rhc::RhcController;
 use crate::control::rhc_problem::bounded::BoundedRhcProblem;
 use crate::control::vpc::VpcController;
-use crate::error::FieldError;
+use crate::field_error::FieldError;
 use crate::lie::Twist;
 use crate::planner::{DesiredMotion, NavigationPlanner};
 use crate::scenario::{ControllerKind, DesiredKind, FeedforwardKind, Scenario};
@@ -82,7 +82,7 @@ pub fn bounded_rhc_controller(
     })
 }
 
-/// The navigation planner from `g_cd(0) = ḡ_co(0)` to `g_cdf` (SPEC.md, Sec. V),
+/// The navigation planner from `g_cd(0) = ḡ_co(0)` to `g_cdf` (paper Sec. V),
 /// time-scaled to the scenario's `[limits]` if it has them (`planner`, "Time scaling").
 pub fn navigation_planner(s: &Scenario) -> Result<NavigationPlanner, FieldError> {
     Ok(NavigationPlanner::new(
@@ -185,30 +185,6 @@ pub fn plant_setup(s: &Scenario) -> PlantSetup<'_> {
     }
 }
 
-/// Runs a scenario: its servo loop around the plant of [`crate::sim`].
-/// `progress(step, total)` is called every [`sim::PROGRESS_EVERY`] steps or
-/// [`sim::CHECK_INTERVAL_S`] of wall time, whichever is sooner; what it returns can stop
-/// the run (status `cancelled` or `interrupted`, the log and metrics so far kept).
-pub fn simulate_with_progress(
-    s: &Scenario,
-    choices: Choices,
-    progress: &mut dyn FnMut(usize, usize) -> Proceed,
-) -> Result<SimResult, FieldError> {
-    simulate_measured(s, choices, progress, None)
-}
-
-/// [`simulate_with_progress`] with the renderer and detector of a scenario whose
-/// `simulation.measurement` is `rendered` ([`sim::measure`]); an exact scenario ignores
-/// it, a rendered one without it is an error naming the field.
-pub fn simulate_measured(
-    s: &Scenario,
-    choices: Choices,
-    progress: &mut dyn FnMut(usize, usize) -> Proceed,
-    detector: Option<&mut dyn Measure>,
-) -> Result<SimResult, FieldError> {
-    simulate_recording(s, choices, Record::Log, progress, detector)
-}
-
 /// What a run records beside its metrics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Record {
@@ -232,25 +208,47 @@ impl Record {
     }
 }
 
-/// A scenario run to the end, keeping the metrics only ([`Record::MetricsOnly`]).
-pub fn simulate_metrics(s: &Scenario, choices: Choices) -> Result<SimResult, FieldError> {
-    simulate_recording(
-        s,
-        choices,
-        Record::MetricsOnly,
-        &mut |_, _| Proceed::Continue,
-        None,
-    )
+/// How [`simulate`] runs a scenario; [`Default`] (and `From<Choices>`) is the
+/// scenario's own controller and desired motion, the log kept, no progress hook and no
+/// detector.
+#[derive(Default)]
+pub struct SimulateOptions<'a> {
+    /// The controller and desired motion overriding the scenario's.
+    pub choices: Choices,
+    /// What the run records beside its metrics.
+    pub record: Record,
+    /// `progress(step, total)`, called every [`sim::PROGRESS_EVERY`] steps or
+    /// [`sim::CHECK_INTERVAL_S`] of wall time, whichever is sooner; what it returns can
+    /// stop the run (status `cancelled` or `interrupted`, the log and metrics so far
+    /// kept). A cancel token is a hook returning [`Proceed::Interrupt`] once set.
+    pub progress: Option<&'a mut dyn FnMut(usize, usize) -> Proceed>,
+    /// The renderer and detector of a scenario whose `simulation.measurement` is
+    /// `rendered` ([`sim::measure`]); an exact scenario ignores it, a rendered one
+    /// without it is an error naming the field.
+    pub measure: Option<&'a mut dyn Measure>,
 }
 
-/// [`simulate_measured`] recording what `record` says.
-pub fn simulate_recording(
+impl From<Choices> for SimulateOptions<'_> {
+    fn from(choices: Choices) -> Self {
+        Self {
+            choices,
+            ..Self::default()
+        }
+    }
+}
+
+/// Runs a scenario: its servo loop around the plant of [`crate::sim`], as `options`
+/// say (a bare [`Choices`] runs it to the end with its log).
+pub fn simulate<'a>(
     s: &Scenario,
-    choices: Choices,
-    record: Record,
-    progress: &mut dyn FnMut(usize, usize) -> Proceed,
-    detector: Option<&mut dyn Measure>,
+    options: impl Into<SimulateOptions<'a>>,
 ) -> Result<SimResult, FieldError> {
+    let SimulateOptions {
+        choices,
+        record,
+        progress,
+        measure,
+    } = options.into();
     let controller = choices.controller_in(s);
     let labels = RunLabels {
         controller: controller.name(),
@@ -263,10 +261,7 @@ pub fn simulate_recording(
         log: record == Record::Log,
         ..plant_setup(s)
     };
-    sim::run_measured(&setup, labels, servo, progress, detector)
-}
-
-/// Runs a scenario to the end.
-pub fn simulate(s: &Scenario, choices: Choices) -> Result<SimResult, FieldError> {
-    simulate_with_progress(s, choices, &mut |_, _| Proceed::Continue)
+    let mut go_on = |_: usize, _: usize| Proceed::Continue;
+    let progress = progress.unwrap_or(&mut go_on);
+    sim::run_measured(&setup, labels, servo, progress, measure)
 }

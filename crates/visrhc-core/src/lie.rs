@@ -1,4 +1,4 @@
-//! SE(3) / SO(3) vocabulary (paper Sec. II-A, SPEC.md "Conventions").
+//! SE(3) / SO(3) vocabulary (paper Sec. II-A).
 //!
 //! A pose `g = (p, R)` maps object-frame points into the frame it is read from:
 //! `g · q = R q + p`. A twist is a body velocity `V = [v; ω]`, translation first,
@@ -12,7 +12,7 @@
 
 use nalgebra::{Matrix3, Matrix4, Matrix6, Rotation3, Vector3, Vector6};
 
-use crate::error::FieldError;
+use crate::field_error::FieldError;
 use crate::linalg::is_rotation;
 
 /// A body velocity (twist) `[v; ω]`.

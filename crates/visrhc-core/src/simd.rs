@@ -10,7 +10,7 @@
 
 use std::sync::OnceLock;
 
-use crate::error::FieldError;
+use crate::field_error::FieldError;
 
 /// The arithmetic the hot path runs with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -34,7 +34,7 @@
 use nalgebra::{Matrix2, Vector2};
 
 use crate::choices::choices;
-use crate::error::{require_positive, FieldError};
+use crate::field_error::{require_positive, FieldError};
 use crate::lie::{Pose, Twist};
 use crate::settings::settings;
 

@@ -1,6 +1,6 @@
 //! `Cgmres::update`, `RhcController::update` and the whole servo loop step allocate
 //! nothing on the heap: a counting global allocator (this test binary only, counting
-//! per thread) sees zero allocations across many updates, fallbacks and re-seeds included.
+//! per thread) sees zero allocations across many updates, fallbacks and re-initializes included.
 
 use nalgebra::Vector3;
 use visrhc_core::control::rhc::{RhcController, RhcSettings};
@@ -58,7 +58,7 @@ fn updates_allocate_nothing() {
     }
     let solver_allocs = allocations() - before;
 
-    // The controller, including the fallback and re-seed paths (Newton init on).
+    // The controller, including the fallback and re-initialization paths (Newton init on).
     let d = RhcSettings::default();
     let settings = RhcSettings {
         newton_init: true,
@@ -141,7 +141,7 @@ fn servo_loop_steps_allocate_nothing() {
 }
 
 /// The VPC's update (visual predictive control, issue 10) allocates nothing: its own
-/// C/GMRES on the 12-state point model, with the fallback and the Newton re-seed.
+/// C/GMRES on the 12-state point model, with the fallback and the Newton re-initialization.
 #[test]
 fn vpc_updates_allocate_nothing() {
     use visrhc_core::camera::{Camera, FeatureModel};

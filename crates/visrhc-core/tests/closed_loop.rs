@@ -2,7 +2,7 @@
 
 mod fixtures;
 
-use visrhc_core::diagram::{simulate, simulate_metrics, Choices};
+use visrhc_core::diagram::{simulate, Choices, Record, SimulateOptions};
 use visrhc_core::scenario::DesiredKind;
 use visrhc_core::scenario::{ControllerKind, Scenario};
 use visrhc_core::sim::{Metrics, RunStatus, SimResult};
@@ -197,7 +197,14 @@ fn a_metrics_only_run_reports_the_logged_runs_metrics() {
         (thrown, PASSIVITY, RunStatus::ImagePlane),
     ];
     for (s, c, status) in cases {
-        let (logged, bare) = (simulate(&s, c).unwrap(), simulate_metrics(&s, c).unwrap());
+        let metrics_only = SimulateOptions {
+            record: Record::MetricsOnly,
+            ..c.into()
+        };
+        let (logged, bare) = (
+            simulate(&s, c).unwrap(),
+            simulate(&s, metrics_only).unwrap(),
+        );
         assert_eq!(bare.metrics.status, status);
         assert!(!logged.log.is_empty());
         assert!(bare.log.is_empty() && bare.log.column("t").unwrap().is_empty());

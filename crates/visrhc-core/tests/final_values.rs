@@ -3,7 +3,7 @@
 //! for each status that ends a run early (a fault inside the step, a fault after it, a
 //! cancel and an interrupt) and for a complete run, with the log kept at every sample.
 
-use visrhc_core::diagram::{simulate, simulate_with_progress, Choices};
+use visrhc_core::diagram::{simulate, Choices, SimulateOptions};
 use visrhc_core::scenario::Scenario;
 use visrhc_core::sim::{Proceed, RunStatus, SimResult};
 
@@ -71,14 +71,18 @@ fn a_cancelled_an_interrupted_and_a_complete_run_report_the_last_logged_phi() {
         (Proceed::Cancel, RunStatus::Cancelled),
         (Proceed::Interrupt, RunStatus::Interrupted),
     ] {
-        let r = simulate_with_progress(&s, Choices::default(), &mut |k, _| {
+        let mut stop_at_500 = |k: usize, _: usize| {
             if k >= 500 {
                 answer
             } else {
                 Proceed::Continue
             }
-        })
-        .unwrap();
+        };
+        let options = SimulateOptions {
+            progress: Some(&mut stop_at_500),
+            ..SimulateOptions::default()
+        };
+        let r = simulate(&s, options).unwrap();
         assert_final_phi_is_the_logs(&r, status);
     }
     assert_final_phi_is_the_logs(&simulate(&s, Choices::default()).unwrap(), RunStatus::Ok);

@@ -30,7 +30,11 @@ fn simulate_batch<'py>(
                 .iter()
                 .enumerate()
                 .map(|(i, s)| {
-                    diagram::simulate_metrics(s, opts).map_err(|e| format!("scenarios[{i}]: {e}"))
+                    let options = diagram::SimulateOptions {
+                        record: diagram::Record::MetricsOnly,
+                        ..opts.into()
+                    };
+                    diagram::simulate(s, options).map_err(|e| format!("scenarios[{i}]: {e}"))
                 })
                 .collect::<Result<Vec<_>, String>>()
         })

@@ -10,7 +10,7 @@ use visrhc_core::diagram::Record;
 use crate::args::{add_functions, Vector};
 use crate::{guard, sim_options, PyScenario, ScenarioError};
 
-fn scenario_err(e: visrhc_core::error::FieldError) -> PyErr {
+fn scenario_err(e: visrhc_core::field_error::FieldError) -> PyErr {
     ScenarioError::new_err(e.to_string())
 }
 
@@ -19,7 +19,7 @@ fn scenario_err(e: visrhc_core::error::FieldError) -> PyErr {
 fn timed<'py>(
     py: Python<'py>,
     what: &'static str,
-    f: impl FnOnce() -> Result<Vec<f64>, visrhc_core::error::FieldError> + Send,
+    f: impl FnOnce() -> Result<Vec<f64>, visrhc_core::field_error::FieldError> + Send,
 ) -> PyResult<Vector<'py>> {
     let v = guard(what, || py.detach(|| f().map_err(scenario_err)))?;
     Ok(v.into_pyarray(py))
@@ -104,7 +104,7 @@ fn run_counted(py: Python<'_>, scenario: &PyScenario, name: &str) -> PyResult<us
         "rhc_update" => counted::rhc_updates(s, &bench::rhc_benchmark_states(s)?),
         "planner_step" => counted::planner_steps(s, s.num_steps()),
         "seed_run" => counted::simulation(s, visrhc_core::diagram::Choices::default()),
-        _ => Err(visrhc_core::error::FieldError::new(
+        _ => Err(visrhc_core::field_error::FieldError::new(
             "workload",
             format!("unknown {name:?}; expected one of rhc_update, planner_step, seed_run"),
         )),

@@ -10,7 +10,7 @@ use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use visrhc_core::diagram::{self, Record};
+use visrhc_core::diagram::{self, Record, SimulateOptions};
 use visrhc_core::sim::measure::Measure;
 use visrhc_core::sim::{self, Proceed, RunStatus};
 
@@ -90,8 +90,13 @@ fn simulate<'py>(
                             Err(_) => Proceed::Interrupt,
                         }
                     };
-                    let d = detector.as_mut().map(|d| d as &mut dyn Measure);
-                    diagram::simulate_recording(inner, opts, record, &mut hook, d)
+                    let options = SimulateOptions {
+                        choices: opts,
+                        record,
+                        progress: Some(&mut hook),
+                        measure: detector.as_mut().map(|d| d as &mut dyn Measure),
+                    };
+                    diagram::simulate(inner, options)
                 })
                 .map_err(|e| ScenarioError::new_err(e.to_string()));
         };
@@ -117,9 +122,13 @@ fn simulate<'py>(
                 }
             }
         };
-        let d = detector.as_mut().map(|d| d as &mut dyn Measure);
-        diagram::simulate_recording(inner, opts, record, &mut cb, d)
-            .map_err(|e| ScenarioError::new_err(e.to_string()))
+        let options = SimulateOptions {
+            choices: opts,
+            record,
+            progress: Some(&mut cb),
+            measure: detector.as_mut().map(|d| d as &mut dyn Measure),
+        };
+        diagram::simulate(inner, options).map_err(|e| ScenarioError::new_err(e.to_string()))
     })?;
     if let Some(e) = callback_error {
         return Err(e);

@@ -3,7 +3,7 @@
 //! `V_wc = −λ L̂⁺ (s − s*)` on the point features, with the interaction matrix `L̂`
 //! at the current depth (the observer's estimate), at the desired depth, or their mean.
 //!
-//! Conventions (SPEC.md): the camera command `V_wc` is the camera's body velocity, so
+//! Conventions (the crate's): the camera command `V_wc` is the camera's body velocity, so
 //! a point `p` of the object moves in the camera frame as `ṗ = −v − ω × p`, the
 //! convention under which the classical interaction matrix of a normalised point
 //! `(x, y) = (X/Z, Y/Z)` is
@@ -16,7 +16,7 @@ use nalgebra::{Matrix2x6, Matrix6, Vector2, Vector6};
 
 use crate::camera::FeatureModel;
 use crate::choices::choices;
-use crate::error::{require_positive, FieldError};
+use crate::field_error::{require_positive, FieldError};
 use crate::lie::{Pose, Twist};
 use crate::linalg::pinv_sym6_apply;
 use crate::settings::settings;

@@ -48,7 +48,7 @@ use nalgebra::{Matrix3, Matrix6, Vector3};
 
 use crate::choices::choices;
 use crate::control::ibvs::SpeedCap;
-use crate::error::{num, require_positive, FieldError};
+use crate::field_error::{num, require_positive, FieldError};
 use crate::lie::Twist;
 
 /// `|s|` past which the barrier is continued by its Taylor polynomial: `√(1 − S0²) = 10⁻³`.

@@ -5,7 +5,7 @@
 //! camera then moves on a straight line and the rotation on a geodesic, both
 //! exponentially; the features are not controlled at all and may leave the image.
 //!
-//! In this project's terms (SPEC.md): `g_co` is the object in the camera frame and
+//! In this crate's terms: `g_co` is the object in the camera frame and
 //! `g_cd` its desired value, so the current camera seen from the desired one is
 //! `g_cd g_co⁻¹`; under the plant's `ġ_co = −V_wc^ g_co` (eq. 2) it moves as
 //! `ġ = g V_wc^`, the body-velocity convention of the reference. The pose comes from
@@ -15,7 +15,7 @@
 use crate::camera::{FeatureModel, Image};
 use crate::choices::choices;
 use crate::control::ibvs::SpeedCap;
-use crate::error::{require_positive, FieldError};
+use crate::field_error::{require_positive, FieldError};
 use crate::lie::{Pose, Twist};
 use crate::pnp::PnpSolver;
 use crate::settings::settings;

@@ -4,19 +4,19 @@
 //! of Lemma 1, `u_k = (ρ/2) R⁻¹ x`, as the fallback whenever the solver's optimality
 //! residual is non-finite or too large.
 //!
-//! # Fallback and re-seeding
+//! # Fallback and re-initialization
 //!
 //! When `‖F‖` of the tracked solution at the present state
 //! ([`crate::solver::cgmres::CgmresReport::residual`]) is non-finite or above
 //! [`GuardedSettings::max_residual`], or the updated first input is not finite,
 //! [`RhcController::update`] returns `u_k` with
-//! `fallback = true` and re-seeds the solver at the current sample as at the start:
+//! `fallback = true` and re-initializes the solver at the current sample as at the start:
 //! `U` = the zero-horizon solution at the current state (which *is* `u_k`, the input
 //! just applied), `U̇ = 0`, the horizon ramp restarted at the current time (so, with
-//! `α > 0`, the next update starts from `T ≈ 0` where that seed is exact and the
+//! `α > 0`, the next update starts from `T ≈ 0` where that initialization is exact and the
 //! continuation regrows the horizon), plus Newton–GMRES on the full horizon when
-//! [`GuardedSettings::newton_init`] is set. A non-finite state cannot seed anything: the
-//! solver is then re-seeded at the next finite state instead. One bad step therefore
+//! [`GuardedSettings::newton_init`] is set. A non-finite state cannot start anything: the
+//! solver is then re-initialized at the next finite state instead. One bad step therefore
 //! never leaves a poisoned `U` or `U̇` behind. The guard is [`GuardedCgmres`], which
 //! the VPC ([`super::vpc`]) shares.
 
@@ -24,8 +24,8 @@ use super::limits::TwistLimits;
 use super::rhc_problem::bounded::{BoundedRhcProblem, CommandMap};
 use super::rhc_problem::{prediction_state, HeldTarget, RhcProblem};
 use super::CostWeights;
-use crate::error::{require_positive, FieldError};
 use crate::error_system::{ErrorState, Vector12};
+use crate::field_error::{require_positive, FieldError};
 use crate::solver::cgmres::{Cgmres, InitReport};
 use crate::solver::guarded::{GuardedCgmres, GuardedSettings, Outcome};
 use crate::solver::OcpProblem;
@@ -140,9 +140,9 @@ impl RhcController<BoundedRhcProblem> {
     /// being moved by the change of `V_cd`. Allocation-free.
     pub fn set_command_map(&mut self, t: f64, map: CommandMap) {
         let old = self.solver().problem().command_map_at(t);
-        let seeded = self.guard.is_seeded();
+        let initialized = self.guard.is_initialized();
         let solver = self.guard.solver_mut();
-        if seeded {
+        if initialized {
             if let Some(a_inv) = map.a.try_inverse() {
                 let shift = a_inv * (old.b - map.b);
                 let lin = a_inv * old.a;
@@ -199,7 +199,7 @@ impl<P: RhcOcp> RhcController<P> {
     /// Initializes the solver at `(t₀, s)`: zero-horizon solution (the CLF law),
     /// horizon ramp starting at `t₀`, optional Newton–GMRES.
     pub fn init(&mut self, t0: f64, s: &ErrorState) -> InitReport {
-        self.guard.seed(t0, &prediction_state(s))
+        self.guard.reinitialize(t0, &prediction_state(s))
     }
 
     /// One sample: `z` from `s` (`r = so3_log(R)`), one C/GMRES update, the first
@@ -213,8 +213,8 @@ impl<P: RhcOcp> RhcController<P> {
         // falls back to that instead.
         let u = match step.outcome {
             Outcome::Applied(u) => u,
-            Outcome::Reseeded(own) => own.unwrap_or_else(|| self.weights.clf_law(&s.x)),
-            Outcome::Unseeded => self.weights.clf_law(&s.x),
+            Outcome::Reinitialized(own) => own.unwrap_or_else(|| self.weights.clf_law(&s.x)),
+            Outcome::Uninitialized => self.weights.clf_law(&s.x),
         };
         RhcStep {
             u,
@@ -403,7 +403,7 @@ mod tests {
         assert!(step.fallback && !step.residual.is_finite());
         let step = ctrl.update(21.0 * DELTA, &s);
         assert!(!step.fallback && step.residual.is_finite(), "{step:?}");
-        // The re-seed restarted the ramp: the first input is the CLF law again.
+        // The re-initialization restarted the ramp: the first input is the CLF law again.
         assert!((step.u - w.clf_law(&s.x)).norm() < 1e-2 * w.clf_law(&s.x).norm());
         assert_eq!(ctrl.fallbacks(), 1);
     }

@@ -3,8 +3,8 @@
 //! [`super::vpc_problem`] per sample on the project's own solver, the first camera twist
 //! applied, and the zero-horizon law (the transpose-Jacobian gradient law on the
 //! barrier-augmented image cost) as the fallback whenever the solver's residual is
-//! non-finite or too large — re-seeding exactly as the receding horizon controller does
-//! ([`super::rhc`], *Fallback and re-seeding*).
+//! non-finite or too large — re-initializing exactly as the receding horizon controller does
+//! ([`super::rhc`], *Fallback and re-initialization*).
 //!
 //! The state comes from the visual motion observer: the feature points predicted through
 //! the camera model from the rebuilt pose `ĝ_co = ḡ_co g_ee` (eq. 10), the goal image `s*`
@@ -22,7 +22,7 @@ use nalgebra::{Vector3, Vector6};
 
 use super::vpc_problem::{VpcProblem, VpcState, VpcWeights, VPC_INPUTS, VPC_POINTS, VPC_STATES};
 use crate::camera::FeatureModel;
-use crate::error::{require_positive, FieldError};
+use crate::field_error::{require_positive, FieldError};
 use crate::lie::{Pose, Twist};
 use crate::settings::settings;
 use crate::solver::cgmres::{Cgmres, CgmresSettings, Horizon, DEFAULT_GMRES_RTOL};
@@ -199,18 +199,18 @@ impl VpcController {
 
     /// The zero-horizon start at `(t₀, x₀)` (module doc of [`super::vpc_problem`]).
     pub fn init(&mut self, t0: f64, x0: &VpcState) {
-        self.guard.seed(t0, x0);
+        self.guard.reinitialize(t0, x0);
     }
 
     /// One sample from the prediction state `x` (goal set by [`Self::set_goal`]): one
     /// C/GMRES update, the first input — or the zero-horizon law with `fallback = true`
-    /// and a re-seed. Allocates nothing and never panics.
+    /// and a re-initialization. Allocates nothing and never panics.
     pub fn update_state(&mut self, t: f64, x: &VpcState) -> VpcStep {
         let step = self.guard.update(t, x);
         let v_wc = match step.outcome {
             Outcome::Applied(u) => u,
-            Outcome::Reseeded(_) => self.guard.solver().first_input(),
-            Outcome::Unseeded => Twist::zeros(),
+            Outcome::Reinitialized(_) => self.guard.solver().first_input(),
+            Outcome::Uninitialized => Twist::zeros(),
         };
         VpcStep {
             v_wc,

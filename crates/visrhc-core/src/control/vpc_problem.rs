@@ -21,7 +21,7 @@
 //!
 //! # The field of view: a recentred relaxed log barrier
 //!
-//! Every predicted feature must stay in `D` (SPEC.md): for each coordinate the two
+//! Every predicted feature must stay in `D` ([`crate::camera::Camera::contains`]): for each coordinate the two
 //! margins `c_lo = (f − f_m)/(f_M − f_m)` and `c_hi = 1 − c_lo` (the quantity of the
 //! `min_fov_margin` metric) must stay positive. C/GMRES needs a smooth Hamiltonian and
 //! has no active-set logic, so the constraint enters the cost as a barrier:

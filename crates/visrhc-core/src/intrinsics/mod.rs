@@ -13,7 +13,7 @@
 //!   `cv::circle` and `cv::connectedComponentsWithStats`), so the sensor spans
 //!   `(−½, W − ½) × (−½, H − ½)`; the margin shrinks that rectangle on every side.
 //! * **Frames.** OpenCV's camera frame is x right, y down, z forward. The paper's model
-//!   frame has a depth sign (SPEC.md, `depth_sign`): with `+1` it *is* OpenCV's frame.
+//!   frame has a depth sign (`depth_sign`): with `+1` it *is* OpenCV's frame.
 //!   With `−1` (the seed: the object on the −z side) it is the OpenGL camera frame,
 //!   x right, y up, looking along −z, and OpenCV's frame is that one turned by π about
 //!   x: `(X, Y, Z)_cv = (x, −y, −z)` ([`opencv_point`]). The paper's metric feature
@@ -50,7 +50,7 @@
 use nalgebra::{Matrix2, Matrix2x3, Vector2, Vector3};
 
 use crate::camera::Camera;
-use crate::error::FieldError;
+use crate::field_error::FieldError;
 
 /// A point closer to the camera than this (depth along the optical axis, metres) is
 /// not projected (as [`crate::camera::MIN_DEPTH`]).

@@ -2,7 +2,7 @@
 //! ([`plan_path`]) for a sampled path.
 
 use crate::camera::FeatureModel;
-use crate::error::FieldError;
+use crate::field_error::FieldError;
 use crate::lie::{Pose, Twist};
 
 use super::{NavigationPlanner, NavigationSettings, PlannerStatus};

@@ -61,7 +61,7 @@ use nalgebra::{DMatrix, Vector2, Vector3};
 
 use crate::camera::{Camera, FeatureModel, MIN_DEPTH};
 use crate::control::limits::TwistLimits;
-use crate::error::FieldError;
+use crate::field_error::FieldError;
 use crate::lie::{Pose, Twist};
 use crate::linalg::{is_rotation, pinv_sym6_apply};
 

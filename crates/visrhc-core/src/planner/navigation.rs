@@ -1,5 +1,5 @@
 //! The image-space navigation function of the planner block (paper Sec. V-B,
-//! eqs. 36–41, as restated in SPEC.md "Image-space navigation function planner").
+//! eqs. 36–41).
 //!
 //! For the stacked image `f = [f_x1, f_y1, …, f_xm, f_ym]` and each coordinate `j`
 //! (x-bounds of `D` for x coordinates, y-bounds for y):
@@ -26,7 +26,7 @@
 use nalgebra::{DMatrix, Vector2};
 
 use crate::camera::Camera;
-use crate::error::FieldError;
+use crate::field_error::FieldError;
 
 /// Relative tolerance of the symmetry check of `K_s`.
 const SYMMETRY_RTOL: f64 = 1e-12;

@@ -5,7 +5,7 @@ use nalgebra::DMatrix;
 
 use super::navigation;
 
-use crate::error::{num, FieldError};
+use crate::field_error::{num, FieldError};
 
 /// The settings of the navigation-function planner.
 #[derive(Clone, Debug, PartialEq)]

@@ -36,7 +36,7 @@ fn seed_path() -> PlannedPath {
     .unwrap()
 }
 
-/// The seed scenario (SPEC.md): Theorem 2's monitors hold at every 2 ms sample, the
+/// The seed scenario (paper Sec. VI): Theorem 2's monitors hold at every 2 ms sample, the
 /// planner reaches g_cdf, and the camera backs away once (depth grows, then shrinks).
 #[test]
 fn seed_planner_keeps_phi_monotone_and_features_in_view_and_reaches_goal() {

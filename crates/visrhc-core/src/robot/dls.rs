@@ -32,7 +32,7 @@ use nalgebra::{Cholesky, SMatrix, SVector};
 
 use super::kinematics::{manipulability, Arm, ArmJacobian, JointVector};
 use super::{require_finite, RobotFault};
-use crate::error::FieldError;
+use crate::field_error::FieldError;
 use crate::lie::Twist;
 use crate::settings::settings;
 

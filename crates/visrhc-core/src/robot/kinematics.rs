@@ -1,5 +1,5 @@
 //! Forward kinematics and the geometric Jacobian of a serial arm from its DH table
-//! (the robot block the paper's Remark 3 leaves out; SPEC.md "Conventions").
+//! (the robot block the paper's Remark 3 leaves out).
 //!
 //! Design note.
 //! - **DH, not product of exponentials.** Both makers publish DH tables (Universal

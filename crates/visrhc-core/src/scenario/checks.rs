@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 
 use super::spec::*;
 use crate::camera::{Camera, MIN_DEPTH};
-use crate::error::{num, FieldError};
+use crate::field_error::{num, FieldError};
 use crate::intrinsics::{Distortion, Intrinsics, IntrinsicsSpec};
 use crate::lie::{Pose, Twist};
 use crate::planner::NavigationSettings;

@@ -6,7 +6,7 @@ use nalgebra::Vector3;
 
 use super::checks::{finite, nonnegative, positive};
 use super::spec::ScenarioSpec;
-use crate::error::{num, FieldError};
+use crate::field_error::{num, FieldError};
 use crate::intrinsics::{opencv_point, Intrinsics};
 use crate::lie::Pose;
 use crate::sim::measure::{MeasurementKind, RenderSettings, Texture};
@@ -381,7 +381,7 @@ mod tests {
     #[test]
     fn a_rendered_run_without_a_detector_is_an_error_not_a_panic() {
         let s = Scenario::from_toml_str(DOTS).unwrap();
-        let e = crate::diagram::simulate(&s, Default::default()).unwrap_err();
+        let e = crate::diagram::simulate(&s, crate::diagram::Choices::default()).unwrap_err();
         assert_eq!(e.path, "simulation.measurement");
     }
 }

@@ -4,7 +4,7 @@ use super::checks::one_line;
 use super::controllers::quoted;
 use super::exact;
 use super::spec::MotionSpec;
-use crate::error::FieldError;
+use crate::field_error::FieldError;
 
 /// A deserialization error at `path` (serde_path_to_error's, `.` for the whole file)
 /// in the user's terms: `root` names the whole file; an unknown name of a choice

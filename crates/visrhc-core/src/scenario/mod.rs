@@ -6,7 +6,7 @@
 //! the checked values the blocks are built from (by the `diagram` module, which
 //! depends on this one). Unknown keys are rejected, so a misspelt key never silently
 //! falls back to a default.
-//! `scenarios/seed.toml` holds the paper's Section VI scenario (SPEC.md).
+//! `scenarios/seed.toml` holds the paper's Section VI scenario.
 
 mod checks;
 mod controllers;
@@ -38,8 +38,8 @@ use crate::control::pbvs::PbvsSettings;
 use crate::control::rhc::RhcSettings;
 use crate::control::vpc::VpcSettings;
 use crate::control::CostWeights;
-use crate::error::FieldError;
 use crate::error_system::Vector12;
+use crate::field_error::FieldError;
 use crate::intrinsics::Intrinsics;
 use crate::lie::Pose;
 use crate::planner::NavigationSettings;
@@ -131,7 +131,17 @@ pub struct Scenario {
     pub warnings: Vec<String>,
 }
 
+/// The paper's scenario (Sec. VI), as shipped in `scenarios/seed.toml`; a copy lives in
+/// the crate so that the published package carries it (a test keeps the two identical).
+pub const SEED_TOML: &str = include_str!("../../scenarios/seed.toml");
+
 impl Scenario {
+    /// The paper's scenario of Sec. VI ([`SEED_TOML`]), checked.
+    pub fn seed() -> Self {
+        // Checked by the crate's own tests on every build of the shipped file.
+        Self::from_toml_str(SEED_TOML).expect("the embedded seed scenario is valid")
+    }
+
     /// Parses and checks a TOML scenario.
     pub fn from_toml_str(text: &str) -> Result<Self, FieldError> {
         let de = toml::de::Deserializer::parse(text)

@@ -6,7 +6,7 @@
 use super::checks::{finite_all, pose};
 use super::controllers::quoted;
 use super::spec::{DlsSpec, FrameSpec, RobotSpec};
-use crate::error::FieldError;
+use crate::field_error::FieldError;
 use crate::lie::{Pose, Twist};
 use crate::robot::{from_pose, to_pose, AnyArm, ArmModel, DlsSettings, EyeInHand, IkSettings};
 

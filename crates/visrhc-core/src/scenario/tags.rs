@@ -25,7 +25,7 @@ use nalgebra::Vector3;
 
 use super::checks::{all_at_most, pose, positive, MAX_LENGTH_M};
 use super::spec::TargetSpec;
-use crate::error::FieldError;
+use crate::field_error::FieldError;
 use crate::lie::Pose;
 
 /// tag36h11 has 587 codes.

@@ -498,3 +498,14 @@ fn the_vpc_refuses_any_number_of_points_but_four() {
     // The seed's four points with the VPC are one too.
     assert!(edited(SEED, "controller = \"rhc\"", "controller = \"vpc\"").is_ok());
 }
+
+/// The crate's embedded seed scenario is the shipped file, byte for byte, and reads.
+#[test]
+fn embedded_seed_is_the_shipped_file() {
+    assert_eq!(super::SEED_TOML, SEED);
+    let s = Scenario::seed();
+    assert_eq!(
+        s.to_toml_string(),
+        Scenario::from_toml_str(SEED).unwrap().to_toml_string()
+    );
+}

@@ -1,4 +1,4 @@
-//! The reported figures of a run (SPEC.md "Reported figures"), accumulated sample by
+//! The reported figures of a run, accumulated sample by
 //! sample over every control sample, logged or not.
 
 use nalgebra::{Matrix3, Vector2, Vector3};
@@ -15,7 +15,7 @@ pub const CONVERGED_POSITION_M: f64 = 1e-3;
 pub const CONVERGED_ROTATION_RAD: f64 = 1e-3;
 /// Within this of `π` (rad) the rotation error sits at the controllers' second
 /// equilibrium: `e_R = vee((R − Rᵀ)/2) = 0` at `θ = π`, so eqs. 15 and 20 apply no
-/// rotation there (SPEC.md).
+/// rotation there.
 pub const PI_EQUILIBRIUM_RAD: f64 = 1e-2;
 /// Warning of a run whose last second stayed within [`PI_EQUILIBRIUM_RAD`] of `θ = π`.
 pub const WARN_ROTATION_AT_PI: &str = "rotation_equilibrium_at_pi";

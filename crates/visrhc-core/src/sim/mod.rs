@@ -30,7 +30,7 @@ use std::time::Instant;
 use nalgebra::Vector2;
 
 use crate::camera::{FeatureModel, ProjectionFault};
-use crate::error::FieldError;
+use crate::field_error::FieldError;
 use crate::intrinsics::Intrinsics;
 use crate::lie::Pose;
 use crate::planner::DesiredMotion;
@@ -126,7 +126,7 @@ fn measurement_status(f: &ProjectionFault) -> RunStatus {
 }
 
 /// What the plant loop needs of a run beside its servo loop: the scenario's numbers,
-/// borrowed. [`crate::diagram::simulate_with_progress`] reads it off a checked scenario,
+/// borrowed. [`crate::diagram::simulate`] reads it off a checked scenario,
 /// so that `sim` does not depend on the scenario module.
 #[derive(Debug, Clone, Copy)]
 pub struct PlantSetup<'a> {

@@ -1,17 +1,17 @@
 //! The guard both receding-horizon controllers (the RHC of paper Sec. IV-B and the VPC)
 //! put around their C/GMRES solver: apply the updated first input (eq. 20) only while
 //! the optimality residual `‖F‖` is finite and at most `max_residual`, else count a
-//! fallback and re-seed the solver at the current sample as at the start (the
+//! fallback and re-initialization the solver at the current sample as at the start (the
 //! zero-horizon solution, optionally Newton–GMRES on the full horizon), or — at a
-//! non-finite state, which cannot seed anything — at the next finite one. What is
+//! non-finite state, which cannot start anything — at the next finite one. What is
 //! applied on a fallback is the controller's own law ([`crate::control::rhc`],
-//! *Fallback and re-seeding*).
+//! *Fallback and re-initialization*).
 
 use nalgebra::SVector;
 
 use super::cgmres::{Cgmres, CgmresSettings, InitReport};
 use super::OcpProblem;
-use crate::error::{require_positive, FieldError};
+use crate::field_error::{require_positive, FieldError};
 use crate::settings::settings;
 
 /// Newton–GMRES initialization stops when `‖F‖` is below this (or after the
@@ -21,7 +21,7 @@ const NEWTON_TOLERANCE: f64 = 1e-10;
 settings! {
     /// The settings of a guarded C/GMRES solver: the solver's own (sampling period
     /// included) and the guard's two. Defaults: the seed scenario's C/GMRES numbers
-    /// (SPEC.md), `max_residual = 1`, no Newton initialization.
+    /// (`scenarios/seed.toml`), `max_residual = 1`, no Newton initialization.
     #[derive(Clone, Copy, Debug, PartialEq)]
     pub struct GuardedSettings {
         /// `T(t)`, `N`, `ζ`, `h`, `kmax` and `δ` of the solver.
@@ -48,11 +48,11 @@ impl GuardedSettings {
 pub enum Outcome<const NU: usize> {
     /// The updated solution's first input, trusted: apply it (eq. 20).
     Applied(SVector<f64, NU>),
-    /// Not trusted; the solver was re-seeded at this sample, from the problem's own
+    /// Not trusted; the solver was re-initialized at this sample, from the problem's own
     /// zero-horizon solution ([`OcpProblem::zero_horizon`]) when it has one, given here.
-    Reseeded(Option<SVector<f64, NU>>),
-    /// Not trusted, at a non-finite state: the solver re-seeds at the next finite one.
-    Unseeded,
+    Reinitialized(Option<SVector<f64, NU>>),
+    /// Not trusted, at a non-finite state: the solver re-initializes at the next finite one.
+    Uninitialized,
 }
 
 /// What one [`GuardedCgmres::update`] did.
@@ -78,9 +78,9 @@ pub struct GuardedCgmres<P, const NX: usize, const NU: usize> {
     solver: Cgmres<P, NX, NU>,
     settings: GuardedSettings,
     newton_iterations: usize,
-    /// Set when the solver has no valid seed (never initialized, or the last
+    /// Set when the solver has no valid initialization (never initialized, or the last
     /// fallback happened at a non-finite state).
-    needs_seed: bool,
+    needs_init: bool,
     fallbacks: usize,
 }
 
@@ -97,7 +97,7 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> GuardedCgmres<P, N
             solver: Cgmres::new(problem, settings.solver)?,
             settings,
             newton_iterations,
-            needs_seed: true,
+            needs_init: true,
             fallbacks: 0,
         })
     }
@@ -121,26 +121,26 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> GuardedCgmres<P, N
         self.fallbacks
     }
 
-    /// False until the first seed, and after a fallback at a non-finite state.
-    pub fn is_seeded(&self) -> bool {
-        !self.needs_seed
+    /// False until the first initialization, and after a fallback at a non-finite state.
+    pub fn is_initialized(&self) -> bool {
+        !self.needs_init
     }
 
     /// Seeds the solver at `(t, x)`: the problem's own zero-horizon solution
     /// ([`OcpProblem::zero_horizon`]) or else [`Cgmres::init`]'s, the horizon ramp
     /// restarted at `t`, then Newton–GMRES when `newton_init` is set (which is
     /// [`Cgmres::init_newton`] for a problem without its own).
-    pub fn seed(&mut self, t: f64, x: &SVector<f64, NX>) -> InitReport {
-        self.seed_from_own(t, x).0
+    pub fn reinitialize(&mut self, t: f64, x: &SVector<f64, NX>) -> InitReport {
+        self.reinitialize_from_own(t, x).0
     }
 
-    /// [`Self::seed`], with the problem's own zero-horizon solution it started from.
-    fn seed_from_own(
+    /// [`Self::reinitialize`], with the problem's own zero-horizon solution it started from.
+    fn reinitialize_from_own(
         &mut self,
         t: f64,
         x: &SVector<f64, NX>,
     ) -> (InitReport, Option<SVector<f64, NU>>) {
-        self.needs_seed = false;
+        self.needs_init = false;
         let own = self.solver.problem().zero_horizon(t, x);
         let rep = match &own {
             Some(u0) => self.solver.init_from(t, x, u0),
@@ -155,13 +155,13 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> GuardedCgmres<P, N
         (rep, own)
     }
 
-    /// One sample at `(t, x)`: a seed first if there is none and `x` is finite, one
+    /// One sample at `(t, x)`: an initialization first if there is none and `x` is finite, one
     /// C/GMRES update, and the guard's verdict on it (module doc). Allocates nothing and
     /// never panics.
     pub fn update(&mut self, t: f64, x: &SVector<f64, NX>) -> GuardedStep<NU> {
         let finite = crate::linalg::all_finite(x.as_slice());
-        if self.needs_seed && finite {
-            self.seed(t, x);
+        if self.needs_init && finite {
+            self.reinitialize(t, x);
         }
         let rep = self.solver.update(t, x);
         let u = self.solver.first_input();
@@ -173,10 +173,10 @@ impl<P: OcpProblem<NX, NU>, const NX: usize, const NU: usize> GuardedCgmres<P, N
         } else {
             self.fallbacks += 1;
             if finite {
-                Outcome::Reseeded(self.seed_from_own(t, x).1)
+                Outcome::Reinitialized(self.reinitialize_from_own(t, x).1)
             } else {
-                self.needs_seed = true;
-                Outcome::Unseeded
+                self.needs_init = true;
+                Outcome::Uninitialized
             }
         };
         GuardedStep {
@@ -243,28 +243,28 @@ mod tests {
     }
 
     #[test]
-    fn an_untrusted_update_reseeds_at_the_zero_horizon_solution() {
-        // A new state at every sample, so ‖F‖ > 0 at every update (at the seed's own
+    fn an_untrusted_update_reinitializes_at_the_zero_horizon_solution() {
+        // A new state at every sample, so ‖F‖ > 0 at every update (at the initialization's own
         // state and time it can be exactly 0), and above 1e-300: each update falls
-        // back and re-seeds.
+        // back and re-initializes.
         let x = |k: usize| Vector1::new(0.7 - 0.1 * k as f64);
         let mut g = guard(None, 1e-300);
-        g.seed(0.0, &x(0));
+        g.reinitialize(0.0, &x(0));
         for k in 1..=3 {
             let step = g.update(0.01 * k as f64, &x(k));
-            assert_eq!(step.outcome, Outcome::Reseeded(None));
-            assert!(step.fallback() && step.residual > 0.0 && g.is_seeded());
+            assert_eq!(step.outcome, Outcome::Reinitialized(None));
+            assert!(step.fallback() && step.residual > 0.0 && g.is_initialized());
             assert_eq!(g.fallbacks(), k);
             // The Newton–GMRES of `Cgmres::init` from u = 0 on the affine H_u.
             let u = g.solver().first_input()[0];
             assert!((u - zero_horizon_u(x(k)[0])).abs() < 1e-12, "{u}");
         }
-        // A problem's own zero-horizon solution is the seed, as it is.
+        // A problem's own zero-horizon solution is the initialization, as it is.
         let mut g = guard(Some(0.25), 1e-300);
-        g.seed(0.0, &x(0));
+        g.reinitialize(0.0, &x(0));
         let u = zero_horizon_u(x(1)[0]) + 0.25;
         let own = Some(Vector1::new(u));
-        assert_eq!(g.update(0.01, &x(1)).outcome, Outcome::Reseeded(own));
+        assert_eq!(g.update(0.01, &x(1)).outcome, Outcome::Reinitialized(own));
         assert_eq!(g.solver().inputs(), &[u; 10]);
     }
 
@@ -272,15 +272,15 @@ mod tests {
     fn a_non_finite_state_waits_for_the_next_finite_one() {
         let x = Vector1::new(0.7);
         let mut g = guard(None, 1.0);
-        assert!(!g.is_seeded());
+        assert!(!g.is_initialized());
         let step = g.update(0.0, &x);
         assert_eq!(step.outcome, Outcome::Applied(g.solver().first_input()));
-        assert!(g.is_seeded() && g.fallbacks() == 0);
+        assert!(g.is_initialized() && g.fallbacks() == 0);
         let step = g.update(0.002, &Vector1::new(f64::NAN));
-        assert_eq!(step.outcome, Outcome::Unseeded);
-        assert!(step.fallback() && !step.residual.is_finite() && !g.is_seeded());
+        assert_eq!(step.outcome, Outcome::Uninitialized);
+        assert!(step.fallback() && !step.residual.is_finite() && !g.is_initialized());
         let step = g.update(0.004, &x);
-        assert!(!step.fallback() && step.residual.is_finite() && g.is_seeded());
+        assert!(!step.fallback() && step.residual.is_finite() && g.is_initialized());
         assert_eq!(g.fallbacks(), 1);
     }
 

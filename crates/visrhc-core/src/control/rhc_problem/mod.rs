@@ -14,7 +14,7 @@
 //!
 //! # Model, cost and Hamiltonian (per subsystem `i ∈ {c, e}`, `V_wo = 0`)
 //!
-//! With `ṗ = −ω × p − v`, `Ṙ = −ω^ R` (eq. 13, SPEC.md) and `u_i = [v; ω]`:
+//! With `ṗ = −ω × p − v`, `Ṙ = −ω^ R` (eq. 13) and `u_i = [v; ω]`:
 //!
 //! - `ṗ = p × ω − v`, `ṙ = −J_l⁻¹(r) ω`, with
 //!   `J_l⁻¹(r) = I − ½ r^ + β(θ) r^²`, `β(θ) = 1/θ² − cot(θ/2)/(2θ)`;

@@ -26,7 +26,7 @@ use nalgebra::SVector;
 use super::gmres::{Gmres, GmresReport};
 use super::kernels::{Kernels, Portable};
 use super::{OcpProblem, Stage, StageCache, Sweep};
-use crate::error::{require_positive, FieldError};
+use crate::field_error::{require_positive, FieldError};
 
 /// The largest Krylov dimension used by the Newton–GMRES initialization on the full
 /// horizon (the number of unknowns when that is smaller).
@@ -88,7 +88,7 @@ pub const DEFAULT_GMRES_RTOL: f64 = 1e-8;
 
 /// The settings of [`Cgmres`], the one settings type of the solver (the controllers' guard
 /// wraps it with its own two: [`super::guarded::GuardedSettings`]). The defaults are the
-/// seed scenario's (SPEC.md).
+/// seed scenario's (`scenarios/seed.toml`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CgmresSettings {
     /// The horizon ramp `T(t)`.
