@@ -205,7 +205,7 @@ pub fn time_planner_steps(s: &Scenario, steps: usize) -> Result<Vec<f64>, FieldE
 }
 
 /// Instruction counting (`visrhc bench --instructions`): each workload runs its unit of
-/// work inside one `#[inline(never)]` function, named in [`COUNTED`], that callgrind's
+/// work inside one `#[inline(never)]` function, named in [`counted::COUNTED`], that callgrind's
 /// `--toggle-collect` selects, so that the count covers that unit and everything it calls
 /// and nothing of the set-up (the closed loop that makes the states, the solver's `init`).
 /// The functions return how many units ran, to divide the count by.
