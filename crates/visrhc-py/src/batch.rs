@@ -30,8 +30,11 @@ fn simulate_batch<'py>(
                 .iter()
                 .enumerate()
                 .map(|(i, s)| {
-                    diagram::simulate_metrics(s, opts)
-                        .map_err(|e| e.within(&format!("scenarios[{i}]")))
+                    let options = diagram::SimulateOptions {
+                        record: diagram::Record::MetricsOnly,
+                        ..opts.into()
+                    };
+                    diagram::simulate(s, options).map_err(|e| e.within(&format!("scenarios[{i}]")))
                 })
                 .collect::<Result<Vec<_>, _>>()
         })

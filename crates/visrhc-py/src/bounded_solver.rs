@@ -27,7 +27,7 @@ solver_pymethods!(error_poses PyBoundedRhcSolver, "BoundedRhcSolver", {
     fn new(scenario: &PyScenario) -> PyResult<Self> {
         let s = &scenario.inner;
         let limits = s.limits.ok_or_else(|| {
-            ScenarioError::new_err(visrhc_core::error::FieldError::new(
+            ScenarioError::new_err(visrhc_core::field_error::FieldError::new(
                 "limits",
                 "the bounded solver needs a [limits] table",
             ))

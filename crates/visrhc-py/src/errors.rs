@@ -11,7 +11,7 @@ use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::PyType;
 
-use visrhc_core::error::FieldError;
+use visrhc_core::field_error::FieldError;
 
 static SCENARIO: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 static ROBOT_FAULT: PyOnceLock<Py<PyType>> = PyOnceLock::new();

@@ -13,7 +13,7 @@ use crate::args::{guard, mat_out, pose_out, to_python, value_error};
 use crate::camera::PyCamera;
 use crate::intrinsics;
 use crate::ScenarioError;
-use visrhc_core::error::FieldError;
+use visrhc_core::field_error::FieldError;
 
 /// A checked scenario (see `scenarios/seed.toml` for the format).
 #[pyclass(name = "Scenario", module = "visrhc._core", frozen)]
