@@ -45,7 +45,8 @@ solver_pymethods!(PyVpcSolver, "VpcSolver", {
             crate::value_error("g_cd", "puts a feature on or behind the image plane")
         })?;
         self.inner.set_goal(&goal);
-        mat_out(py, goal.iter().flatten().copied().collect(), VPC_POINTS, 2)
+        let image = self.inner.solver().problem().goal();
+        mat_out(py, image.iter().flatten().copied().collect(), VPC_POINTS, 2)
     }
 
     /// The zero-horizon start at `t` from the state `x` (12,).

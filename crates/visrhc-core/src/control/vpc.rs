@@ -1,5 +1,5 @@
-//! Visual predictive control with the field of view as a constraint (issue 10, item 3;
-//! Allibert, Courtial & Chaumette, IEEE T-RO 2010): one C/GMRES update of the problem of
+//! Visual predictive control with the field of view as a constraint (Allibert,
+//! Courtial & Chaumette, IEEE T-RO 2010): one C/GMRES update of the problem of
 //! [`super::vpc_problem`] per sample on the project's own solver, the first camera twist
 //! applied, and the zero-horizon law (the transpose-Jacobian gradient law on the
 //! barrier-augmented image cost) as the fallback whenever the solver's residual is
@@ -66,6 +66,8 @@ settings! {
             q: 5.0,
             r: Vector6::new(0.1, 0.1, 0.1, 0.1, 0.1, 0.01),
             terminal: 0.0,
+            pose_terminal: 0.0,
+            pose_stage: 0.0,
             barrier: 0.01,
             relaxation: 0.01,
         },
@@ -86,11 +88,17 @@ impl VpcSettings {
                 ));
             }
         }
-        if !(w.terminal.is_finite() && w.terminal >= 0.0) {
-            return Err(FieldError::new(
-                "terminal_weight",
-                format!("must be finite and ≥ 0, got {}", w.terminal),
-            ));
+        for (name, value) in [
+            ("terminal_weight", w.terminal),
+            ("pose_terminal_weight", w.pose_terminal),
+            ("pose_weight", w.pose_stage),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(FieldError::new(
+                    name,
+                    format!("must be finite and ≥ 0, got {value}"),
+                ));
+            }
         }
         require_positive("barrier_weight", w.barrier)?;
         if !(w.relaxation > 0.0 && w.relaxation < 0.5) {
@@ -177,23 +185,18 @@ impl VpcController {
         x
     }
 
-    /// The normalised goal image `s*` of `g_cd`; `None` when a desired point is on or
-    /// behind the image plane.
-    pub fn goal_of(&self, g_cd: &Pose) -> Option<[[f64; 2]; VPC_POINTS]> {
-        let mut s = [[0.0; 2]; VPC_POINTS];
-        for (si, p) in s.iter_mut().zip(&self.points) {
-            let q = g_cd.act(p);
-            if !(q.z * self.depth_sign > crate::camera::MIN_DEPTH) {
-                return None;
-            }
-            *si = [q.x / q.z, q.y / q.z];
-        }
-        Some(s)
+    /// The goal of `g_cd`: its points in the camera frame `p*`, whose image is `s*`
+    /// (eq. 3); `None` when a desired point is on or behind the image plane.
+    pub fn goal_of(&self, g_cd: &Pose) -> Option<VpcState> {
+        let goal = self.state_of(g_cd);
+        let in_front =
+            (0..VPC_POINTS).all(|i| goal[3 * i + 2] * self.depth_sign > crate::camera::MIN_DEPTH);
+        in_front.then_some(goal)
     }
 
-    /// Sets the goal image held over the horizon (the continuation sees a change as a
+    /// Sets the goal held over the horizon (the continuation sees a change as a
     /// disturbance of `F`).
-    pub fn set_goal(&mut self, goal: &[[f64; 2]; VPC_POINTS]) {
+    pub fn set_goal(&mut self, goal: &VpcState) {
         self.guard.solver_mut().problem_mut().set_goal(goal);
     }
 
@@ -272,6 +275,35 @@ mod tests {
         assert!(max_res < 0.5);
     }
 
+    /// With the pose error through the object model in the stage cost (`w_S = 80`,
+    /// `α = 5`), the same loop converges to 1 mm / 1e-3 rad within 6 s, every feature
+    /// still in `D` and no fallback.
+    #[test]
+    fn seed_constant_goal_converges_with_the_pose_stage_cost() {
+        let m = model();
+        let mut s = VpcSettings::default();
+        s.weights.pose_stage = 80.0;
+        s.guard.solver.horizon.alpha = 5.0;
+        let mut c = VpcController::new(s, &m).unwrap();
+        let (mut g, g_cdf) = seed_poses();
+        let mut worst = f64::INFINITY;
+        let mut f = vec![nalgebra::Vector2::zeros(); 4];
+        for k in 0..3000 {
+            m.project_into(&g, &mut f).unwrap();
+            worst = f.iter().map(|p| m.camera.margin(p)).fold(worst, f64::min);
+            let step = c.update(k as f64 * 0.002, &g, &g_cdf).unwrap();
+            assert!(!step.fallback, "k = {k}: {step:?}");
+            g = Pose::exp(&(step.v_wc * -0.002)).compose(&g);
+        }
+        let err = (g.translation() - g_cdf.translation()).norm();
+        let rot = crate::lie::so3_log(g_cdf.inverse().compose(&g).rotation()).norm();
+        println!("min margin {worst:.4}, final error {err:.2e} m, {rot:.2e} rad");
+        // Measured: min margin 0.0109, 1.2e-7 m and 3.8e-6 rad at 6 s (below 1 mm /
+        // 1e-3 rad from 3.05 s).
+        assert!(worst > 0.005, "{worst}");
+        assert!(err < 1e-3 && rot < 1e-3, "{err} {rot}");
+    }
+
     #[test]
     fn settings_are_validated_by_field() {
         let d = VpcSettings::default();
@@ -283,6 +315,11 @@ mod tests {
         assert_eq!(err(|s| s.weights.q = 0.0), "q");
         assert_eq!(err(|s| s.weights.r[4] = -1.0), "r");
         assert_eq!(err(|s| s.weights.terminal = f64::NAN), "terminal_weight");
+        assert_eq!(
+            err(|s| s.weights.pose_terminal = -1.0),
+            "pose_terminal_weight"
+        );
+        assert_eq!(err(|s| s.weights.pose_stage = f64::INFINITY), "pose_weight");
         assert_eq!(err(|s| s.weights.barrier = 0.0), "barrier_weight");
         assert_eq!(err(|s| s.weights.relaxation = 0.5), "relaxation");
         assert_eq!(

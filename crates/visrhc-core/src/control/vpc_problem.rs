@@ -1,5 +1,5 @@
 //! The finite-horizon problem of visual predictive control with the field of view as a
-//! constraint (issue 10, item 3; Allibert, Courtial & Chaumette, "Predictive control for
+//! constraint (Allibert, Courtial & Chaumette, "Predictive control for
 //! constrained image-based visual servoing", IEEE T-RO 2010), as a second [`OcpProblem`]
 //! next to the receding horizon problem of eqs. 17–19, for the same C/GMRES solver.
 //!
@@ -14,10 +14,18 @@
 //! `s_i = (X_i/Z_i, Y_i/Z_i) = f_i/λ` (eq. 3); `s*` is the image of the desired pose,
 //! held over the horizon. Over the horizon
 //!
-//! `J = ∫ [L(x) + uᵀ R u] dτ + w_T L(x(t+T))`,
-//! `L(x) = Σ_i q ‖s_i − s_i*‖² + μ Σ_i Σ_{j∈{x,y}} B̃(s_ij)`,
+//! `J = ∫ [L(x) + w_S P(x) + uᵀ R u] dτ + w_T L(x(t+T)) + w_P P(x(t+T))`,
+//! `L(x) = Σ_i q ‖s_i − s_i*‖² + μ Σ_i Σ_{j∈{x,y}} B̃(s_ij)`, `P(x) = ½ Σ_i ‖p_i − p_i*‖²`,
 //!
-//! with `R = diag(r)` and `w_T` (seconds) the weight of the terminal cost.
+//! with `R = diag(r)`, `w_T` (seconds) the weight of the terminal image cost and `p*` the
+//! points of the desired pose in the camera frame (`s*` is their image).
+//!
+//! `P` is the pose error seen through the object model: for `p_i = R p_oi + t`,
+//! `P = ½ m ‖Δt + ΔR ō‖² + tr((I − R*ᵀR) Σ_i q_i q_iᵀ)` with `ō` the points' centroid and
+//! `q_i = p_oi − ō` — a translation error plus a weighted `φ(R)` (eq. 14's form). The
+//! image cost alone is nearly flat along the tilt–translation direction of a
+//! near-planar target (the smallest singular value of the 8×6 interaction matrix);
+//! `P` is not, so `w_S > 0` removes the slow mode the image cost leaves there.
 //!
 //! # The field of view: a recentred relaxed log barrier
 //!
@@ -51,13 +59,13 @@
 //! `H = L(x) + uᵀRu + Σ_i λ_iᵀ(p_i × ω − v)`, and with `n = s_i`, `g = ∂L/∂s_i`
 //! (`g_j = 2q(n_j − n_j*) + μ B̃'(n_j)`):
 //!
-//! - `H_{p_i} = [g_x/Z, g_y/Z, −(g_x n_x + g_y n_y)/Z] + ω × λ_i`,
+//! - `H_{p_i} = [g_x/Z, g_y/Z, −(g_x n_x + g_y n_y)/Z] + w_S (p_i − p_i*) + ω × λ_i`,
 //! - `H_v = 2 r_v ⊙ v − Σ_i λ_i`, `H_ω = 2 r_ω ⊙ ω + Σ_i λ_i × p_i`,
-//! - terminal costate `λ_N = w_T ∂L/∂x`.
+//! - terminal costate `λ_N = w_T ∂L/∂x + w_P (x − p*)`.
 //!
-//! At `T = 0` the optimum is `u = −(w_T/2) R⁻¹ (∂ẋ/∂u)ᵀ ∂L/∂x`: a gradient (transpose
-//! Jacobian) image-based law on `L`, barrier included — the zero-horizon start of
-//! C/GMRES.
+//! At `T = 0` the optimum is `u = −½ R⁻¹ (∂ẋ/∂u)ᵀ (w_T ∂L/∂x + w_P ∂P/∂x)`: a gradient
+//! (transpose Jacobian) law on the terminal cost, barrier included — the zero-horizon
+//! start of C/GMRES (`u = 0` when both terminal weights are zero).
 
 use nalgebra::{SVector, Vector3, Vector6};
 
@@ -91,8 +99,13 @@ pub struct VpcWeights {
     pub q: f64,
     /// The diagonal of `R` on `[v; ω]`.
     pub r: Vector6<f64>,
-    /// `w_T` (s): the terminal cost is `w_T L(x(t+T))`.
+    /// `w_T` (s): the terminal cost holds `w_T L(x(t+T))`.
     pub terminal: f64,
+    /// `w_P` (1/m²): the terminal cost holds `w_P P(x(t+T))`, the pose error through the
+    /// object model.
+    pub pose_terminal: f64,
+    /// `w_S` (1/(m² s)): the stage cost holds `w_S P(x)`.
+    pub pose_stage: f64,
     /// `μ`, the weight of the barrier.
     pub barrier: f64,
     /// `δ`, the margin below which the barrier is quadratic (relaxed); in `(0, ½)`.
@@ -114,6 +127,8 @@ pub struct VpcProblem {
     axes: [Axis; 2],
     /// `s*`, normalised.
     goal: [[f64; 2]; VPC_POINTS],
+    /// `p*`: the points of the desired pose in the camera frame, whose image is `s*`.
+    goal_points: VpcState,
     /// Per goal coordinate: `b(c_lo*) + b(c_hi*)` and `b'(c_lo*) − b'(c_hi*)`.
     goal_barrier: [[(f64, f64); 2]; VPC_POINTS],
 }
@@ -131,10 +146,17 @@ impl VpcProblem {
             weights,
             axes,
             goal: [[0.0; 2]; VPC_POINTS],
+            goal_points: VpcState::zeros(),
             goal_barrier: [[(0.0, 0.0); 2]; VPC_POINTS],
         };
         let centre = axes.map(|a| a.lo + 0.5 * a.width);
-        p.set_goal(&[centre; VPC_POINTS]);
+        let mut at_centre = VpcState::zeros();
+        for i in 0..VPC_POINTS {
+            at_centre
+                .fixed_rows_mut::<3>(3 * i)
+                .copy_from(&Vector3::new(centre[0], centre[1], 1.0));
+        }
+        p.set_goal(&at_centre);
         p
     }
 
@@ -142,11 +164,20 @@ impl VpcProblem {
         &self.weights
     }
 
-    /// The goal image `s*` (normalised coordinates `f*/λ`) held over the horizon.
-    pub fn set_goal(&mut self, goal: &[[f64; 2]; VPC_POINTS]) {
-        self.goal = *goal;
+    /// The goal held over the horizon: the points `p*` of the desired pose in the camera
+    /// frame (in front of the camera), and through them the goal image `s*` (normalised
+    /// coordinates `f*/λ`, eq. 3).
+    pub fn set_goal(&mut self, goal_points: &VpcState) {
+        self.goal_points = *goal_points;
+        for (i, s) in self.goal.iter_mut().enumerate() {
+            let o = 3 * i;
+            *s = [
+                goal_points[o] / goal_points[o + 2],
+                goal_points[o + 1] / goal_points[o + 2],
+            ];
+        }
         let d = self.weights.relaxation;
-        for (i, s) in goal.iter().enumerate() {
+        for (i, s) in self.goal.iter().enumerate() {
             for (j, a) in self.axes.iter().enumerate() {
                 let c = (s[j] - a.lo) / a.width;
                 let (blo, dlo) = relaxed_log_barrier(c, d);
@@ -158,6 +189,10 @@ impl VpcProblem {
 
     pub fn goal(&self) -> &[[f64; 2]; VPC_POINTS] {
         &self.goal
+    }
+
+    pub fn goal_points(&self) -> &VpcState {
+        &self.goal_points
     }
 
     /// `B̃(n)` and `dB̃/dn` for coordinate `j` of point `i` (module doc).
@@ -207,12 +242,23 @@ impl VpcProblem {
 
     /// The stage cost `L(x) + uᵀRu`.
     pub fn stage_cost(&self, x: &VpcState, u: &Vector6<f64>) -> f64 {
-        self.state_cost(x) + u.component_mul(&self.weights.r).dot(u)
+        let w = &self.weights;
+        let pose = if w.pose_stage != 0.0 {
+            w.pose_stage * self.pose_cost(x)
+        } else {
+            0.0
+        };
+        self.state_cost(x) + pose + u.component_mul(&w.r).dot(u)
     }
 
-    /// The terminal cost `w_T L(x)`.
+    /// `P(x) = ½ Σ_i ‖p_i − p_i*‖²`, the pose error through the object model (module doc).
+    pub fn pose_cost(&self, x: &VpcState) -> f64 {
+        0.5 * (x - self.goal_points).norm_squared()
+    }
+
+    /// The terminal cost `w_T L(x) + w_P P(x)`.
     pub fn terminal_cost(&self, x: &VpcState) -> f64 {
-        self.weights.terminal * self.state_cost(x)
+        self.weights.terminal * self.state_cost(x) + self.weights.pose_terminal * self.pose_cost(x)
     }
 }
 
@@ -244,12 +290,19 @@ impl OcpProblem<VPC_STATES, VPC_INPUTS> for VpcProblem {
     fn terminal_grad(&self, _t: f64, x: &VpcState, out: &mut VpcState) {
         self.state_cost_grad(x, out);
         *out *= self.weights.terminal;
+        if self.weights.pose_terminal != 0.0 {
+            *out += (x - self.goal_points) * self.weights.pose_terminal;
+        }
     }
 
     #[inline]
     fn hx_hu(&self, s: &Stage<VPC_STATES, VPC_INPUTS>, hx: &mut VpcState, hu: &mut Vector6<f64>) {
         let (x, u, lambda) = (s.x, s.u, s.lambda);
         self.state_cost_grad(x, hx);
+        if self.weights.pose_stage != 0.0 {
+            // ∂P/∂x = x − p*.
+            *hx += (x - self.goal_points) * self.weights.pose_stage;
+        }
         let w = Vector3::new(u[3], u[4], u[5]);
         let mut sum_l = Vector3::zeros();
         let mut sum_lxp = Vector3::zeros();
@@ -282,6 +335,8 @@ mod tests {
             q: 10.0,
             r: Vector6::new(1.0, 2.0, 0.5, 0.3, 0.7, 1.1),
             terminal: 0.4,
+            pose_terminal: 3.0,
+            pose_stage: 2.0,
             barrier: 0.02,
             relaxation: 0.05,
         }
@@ -294,13 +349,8 @@ mod tests {
             Vector3::new(-0.23, -0.3, -1.35),
             Vector3::new(0.0, 0.0, FRAC_PI_2),
         );
-        p.set_goal(&goal_of(&g_cdf));
+        p.set_goal(&state_of(&g_cdf));
         p
-    }
-
-    fn goal_of(g: &Pose) -> [[f64; 2]; VPC_POINTS] {
-        let x = state_of(g);
-        std::array::from_fn(|i| [x[3 * i] / x[3 * i + 2], x[3 * i + 1] / x[3 * i + 2]])
     }
 
     fn state_of(g: &Pose) -> VpcState {

@@ -301,6 +301,8 @@ pub(super) fn check_vpc(spec: Option<&VpcSpec>, period: f64) -> Result<VpcSettin
         w.r = nalgebra::Vector6::from_column_slice(&r.0);
     }
     w.terminal = t.terminal_weight.unwrap_or(w.terminal);
+    w.pose_stage = t.pose_weight.unwrap_or(w.pose_stage);
+    w.pose_terminal = t.pose_terminal_weight.unwrap_or(w.pose_terminal);
     w.barrier = t.barrier_weight.unwrap_or(w.barrier);
     w.relaxation = t.relaxation.unwrap_or(w.relaxation);
     let g = &mut s.guard;

@@ -548,6 +548,8 @@ impl Scenario {
             ("q", json!(vp.weights.q)),
             ("r", json!(vp.weights.r.as_slice())),
             ("terminal_weight", json!(vp.weights.terminal)),
+            ("pose_weight", json!(vp.weights.pose_stage)),
+            ("pose_terminal_weight", json!(vp.weights.pose_terminal)),
             ("barrier_weight", json!(vp.weights.barrier)),
             ("relaxation", json!(vp.weights.relaxation)),
             ("max_residual", json!(vp.guard.max_residual)),

@@ -440,6 +440,11 @@ pub struct VpcSpec {
     pub r: Option<Fixed<6>>,
     /// `w_T` (s), the weight of the terminal image cost.
     pub terminal_weight: Option<f64>,
+    /// `w_S` (1/(m² s)), the weight of the pose error through the object model,
+    /// `½ Σ ‖p_i − p_i*‖²`, in the stage cost.
+    pub pose_weight: Option<f64>,
+    /// `w_P` (1/m²), the weight of the same pose error in the terminal cost.
+    pub pose_terminal_weight: Option<f64>,
     /// `μ`, the weight of the field-of-view barrier.
     pub barrier_weight: Option<f64>,
     /// `δ`, the margin of `D` below which the barrier is relaxed to a quadratic.
