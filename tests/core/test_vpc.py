@@ -67,16 +67,36 @@ def test_vpc_needs_four_points(seed):
 needs_casadi = pytest.mark.skipif(not reference_vpc.available(), reason="casadi is not installed")
 
 
+def _pose_weighted(seed):
+    """The seed with the pose error through the object model in the stage cost (docs/vpc.md)."""
+    d = seed.to_dict()
+    d["vpc"] = {"pose_weight": 80.0, "alpha": 5.0}
+    return visrhc.Scenario.from_dict(d)
+
+
 @pytest.fixture(scope="module")
 def reference(seed):
     solver = _core.VpcSolver(seed._core)
     return reference_vpc.CasadiVpc(reference_vpc.VpcWeights.of(seed), solver.steps)
 
 
+def test_pose_weighted_vpc_converges_on_the_seed_keeping_every_feature_in_view(seed):
+    """With ``pose_weight = 80``, ``alpha = 5`` the seed's constant goal converges to
+    1 mm / 1e-3 rad within 6 s, every true feature inside D at every sample."""
+    r = visrhc.simulate(_pose_weighted(seed), controller="vpc", desired="constant")
+    m = r.metrics
+    assert m["status"] == "ok", m["status_detail"]
+    assert m["convergence_time_s"] is not None and m["convergence_time_s"] < 6.0  # measured 3.046
+    assert m["final_position_error_m"] < 1e-3
+    assert m["fov_violation_fraction"] == 0.0 and m["min_fov_margin"] > 0.005  # measured 0.0109
+    assert m["solver"]["fallbacks"] == 0
+
+
 @needs_casadi
 def test_prediction_model_and_cost_agree_with_casadi(seed, reference):
     solver = _core.VpcSolver(seed._core)
-    goal = solver.set_goal(seed.goal_pose)
+    solver.set_goal(seed.goal_pose)
+    goal = solver.state_of(seed.goal_pose)
     rng = np.random.default_rng(3)
     for _ in range(30):
         w = rng.normal(size=3) * 0.5
@@ -90,23 +110,31 @@ def test_prediction_model_and_cost_agree_with_casadi(seed, reference):
 
 
 @needs_casadi
+@pytest.mark.parametrize("formulation", ["image", "pose"])
 @pytest.mark.parametrize("start", ["seed", "tilted"])
-def test_cgmres_tracks_the_ipopt_optimum(seed, reference, start):
+def test_cgmres_tracks_the_ipopt_optimum(seed, start, formulation):
     """The seed's constant-goal loop on the exact plant (g ← exp(−V^δ) g): once the
     continuation has settled, the C/GMRES input sequence is the IPOPT optimum of the same
-    discretized problem to 1e-4 relative, and IPOPT's cost is no lower by more than 1e-7."""
+    discretized problem to 1e-4 relative, and IPOPT's cost is no lower by more than 1e-7;
+    with the image cost alone and with the pose term."""
+    # The slower horizon ramp (alpha = 5) of the pose-weighted problem settles later.
+    checkpoints = (150, 250, 500, 1000) if formulation == "image" else (250, 500, 1000, 1500)
+    if formulation == "pose":
+        seed = _pose_weighted(seed)
     solver = _core.VpcSolver(seed._core)
-    goal = solver.set_goal(seed.goal_pose)
+    reference = reference_vpc.CasadiVpc(reference_vpc.VpcWeights.of(seed), solver.steps)
+    solver.set_goal(seed.goal_pose)
+    goal = solver.state_of(seed.goal_pose)
     g = seed.initial_pose.copy()
     if start == "tilted":
         g = visrhc.se3_exp(np.array([0.02, -0.03, 0.05, 0.05, -0.04, 0.3])) @ g
     checked = []
-    for k in range(1001):
+    for k in range(checkpoints[-1] + 1):
         t = k * DT
         v = solver.update(t, solver.state_of(g))["v_wc"]
         # U ← U + δU̇ is the sequence for the next sample: compare it there.
         g = visrhc.se3_exp(-v * DT) @ g
-        if k in (150, 250, 500, 1000):
+        if k in checkpoints:
             x = solver.state_of(g)
             horizon = solver.horizon(t + DT)
             mine = solver.inputs()

@@ -7,13 +7,15 @@ it by single shooting with its exact Hessian:
 - state: the four feature points in the camera frame ``x = [p_1 … p_4]``, input the camera
   twist ``u = [v; ω]``; ``ṗ_i = p_i × ω − v`` (eq. 2 with a static target), ``N`` forward
   Euler steps of ``T/N``;
-- cost ``Σ Δτ (L(x_i) + u_iᵀ R u_i) + w_T L(x_N)``, ``L = Σ q ‖s_i − s*_i‖² + μ Σ B̃``, with
+- cost ``Σ Δτ (L(x_i) + w_S P(x_i) + u_iᵀ R u_i) + w_T L(x_N) + w_P P(x_N)``,
+  ``L = Σ q ‖s_i − s*_i‖² + μ Σ B̃``, ``P = ½ Σ ‖p_i − p*_i‖²`` (the pose error through the
+  object model, ``p*`` the points of the desired pose in the camera frame), with
   ``s_i = (X_i/Z_i, Y_i/Z_i)`` and, per image coordinate with margins ``c_lo = (n − n_m)/w``,
   ``c_hi = 1 − c_lo``, the relaxed log barrier ``b(c) = −ln c`` above ``δ`` and
   ``½[((c − 2δ)/δ)² − 1] − ln δ`` below, recentred at the goal:
   ``B̃ = b(c_lo) + b(c_hi) − b(c*_lo) − b(c*_hi) − (b'(c*_lo) − b'(c*_hi))(c_lo − c*_lo)``.
 
-The goal image ``s*`` (normalised) is a parameter of :meth:`CasadiVpc.solve`.
+The goal points ``p*`` (12,), whose image is ``s*``, are a parameter of :meth:`CasadiVpc.solve`.
 """
 
 from __future__ import annotations
@@ -42,6 +44,8 @@ class VpcWeights:
     q: float
     r: np.ndarray  # the 6 diagonal entries of R
     terminal: float
+    pose: float
+    pose_terminal: float
     barrier: float
     relaxation: float
     lo: np.ndarray  # the lower bounds of D, normalised (x, y)
@@ -53,12 +57,14 @@ class VpcWeights:
         from visrhc.studies.vary import value_in_effect
 
         v = {k: value_in_effect(scenario, f"vpc.{k}") for k in
-             ("q", "r", "terminal_weight", "barrier_weight", "relaxation")}
+             ("q", "r", "terminal_weight", "pose_weight", "pose_terminal_weight",
+                   "barrier_weight", "relaxation")}
         cam = scenario.to_dict()["camera"]
         lam = cam["focal_length"]
         bounds = np.array([cam["fov_x"], cam["fov_y"]], dtype=float) / lam
         return cls(float(v["q"]), np.asarray(v["r"], dtype=float), float(v["terminal_weight"]),
-                   float(v["barrier_weight"]), float(v["relaxation"]), bounds[:, 0], bounds[:, 1] - bounds[:, 0])
+                   float(v["pose_weight"]), float(v["pose_terminal_weight"]), float(v["barrier_weight"]),
+                   float(v["relaxation"]), bounds[:, 0], bounds[:, 1] - bounds[:, 0])
 
 
 def _b(c: Any, d: float) -> tuple[Any, Any]:
@@ -75,13 +81,20 @@ def dynamics(x: Any, u: Any) -> Any:
     return ca.vertcat(*[ca.cross(x[3 * i : 3 * i + 3], w) - v for i in range(POINTS)])
 
 
+def pose_cost(x: Any, goal: Any) -> Any:
+    """``P = ½ Σ ‖p_i − p*_i‖²``."""
+    d = x - goal
+    return 0.5 * ca.dot(d, d)
+
+
 def state_cost(w: VpcWeights, x: Any, goal: Any) -> Any:
+    """``L(x)`` at the goal points ``p*`` (12,)."""
     total = 0
     for i in range(POINTS):
         p = x[3 * i : 3 * i + 3]
         for j in range(2):
             n = p[j] / p[2]
-            ng = goal[2 * i + j]
+            ng = goal[3 * i + j] / goal[3 * i + 2]
             total += w.q * (n - ng) ** 2
             c = (n - w.lo[j]) / w.width[j]
             cg = (ng - w.lo[j]) / w.width[j]
@@ -103,23 +116,25 @@ class CasadiVpc:
         self.weights, self.steps = weights, steps
         u = ca.SX.sym("U", 6 * steps)
         x0 = ca.SX.sym("x0", 3 * POINTS)
-        goal = ca.SX.sym("s_star", 2 * POINTS)
+        goal = ca.SX.sym("p_star", 3 * POINTS)
         horizon = ca.SX.sym("T")
         dt = horizon / steps
         x, cost = x0, 0
         r = ca.DM(weights.r)
         for i in range(steps):
             ui = u[6 * i : 6 * (i + 1)]
-            cost += (state_cost(weights, x, goal) + ca.dot(ui * r, ui)) * dt
+            stage = state_cost(weights, x, goal) + weights.pose * pose_cost(x, goal)
+            cost += (stage + ca.dot(ui * r, ui)) * dt
             x = x + dt * dynamics(x, ui)
-        cost += weights.terminal * state_cost(weights, x, goal)
+        cost += weights.terminal * state_cost(weights, x, goal) + weights.pose_terminal * pose_cost(x, goal)
         params = ca.vertcat(x0, horizon, goal)
         self._cost = ca.Function("J", [u, params], [cost])
         nlp = {"x": u, "p": params, "f": cost}
         self._solver = ipopt("vpc", nlp, tol, print_level, hessian_approximation="exact")
         xs, us = ca.SX.sym("x", 3 * POINTS), ca.SX.sym("u", 6)
         f = ca.Function("f", [xs, us], [dynamics(xs, us)])
-        lf = ca.Function("L", [xs, us, goal], [state_cost(weights, xs, goal) + ca.dot(us * r, us)])
+        lf = ca.Function("L", [xs, us, goal], [state_cost(weights, xs, goal) + weights.pose * pose_cost(xs, goal)
+                                               + ca.dot(us * r, us)])
         self.dynamics = lambda xx, uu: np.asarray(f(xx, uu)).ravel()
         self.stage_cost = lambda xx, uu, g: float(lf(xx, uu, np.ravel(g)))
 
@@ -133,7 +148,7 @@ class CasadiVpc:
         self, x0: np.ndarray, horizon: float, goal: np.ndarray, warm_start: np.ndarray | None = None
     ) -> tuple[np.ndarray, dict]:
         """The optimal input sequence (N, 6) from ``x0`` over ``horizon`` toward ``goal``
-        ((4, 2), normalised), and IPOPT's stats."""
+        (the goal points ``p*``, (12,)), and IPOPT's stats."""
         u0 = np.zeros(6 * self.steps) if warm_start is None else np.ravel(warm_start)
         sol = self._solver(x0=u0, p=self._p(x0, horizon, goal))
         return np.asarray(sol["x"]).reshape(self.steps, 6), dict(self._solver.stats())
