@@ -191,6 +191,8 @@ def test_pbvs_with_a_speed_cap_respects_it(seed):
     ({"vpc": {"r": [0.1, 0.1, 0.1, 0.1, 0.1]}}, "vpc.r"),
     ({"vpc": {"r": [0.1, 0.1, 0.1, 0.0, 0.1, 0.1]}}, "vpc.r"),
     ({"vpc": {"terminal_weight": -0.5}}, "vpc.terminal_weight"),
+    ({"vpc": {"pose_weight": -1.0}}, "vpc.pose_weight"),
+    ({"vpc": {"pose_terminal_weight": float("nan")}}, "vpc.pose_terminal_weight"),
     ({"vpc": {"barrier_weight": 0.0}}, "vpc.barrier_weight"),
     ({"vpc": {"relaxation": 0.7}}, "vpc.relaxation"),
     ({"vpc": {"max_residual": float("inf")}}, "vpc.max_residual"),
