@@ -66,7 +66,8 @@ nav:
       - Moving targets: moving-targets.md
       - Bounds on the command: bounds.md
       - Baselines: baselines.md
-      - Planner escape and VPC: planner-escape-and-vpc.md
+      - Planner escape: planner-escape-and-vpc.md
+      - A VPC that converges: vpc.md
       - Studies and campaigns: studies.md
       - How often each method works: methods.md
       - What happens at the edges: edges.md
