@@ -134,3 +134,14 @@ def seed_camera() -> visrhc.Camera:
 @pytest.fixture(scope="session")
 def seed_points() -> np.ndarray:
     return np.array([[0.1, 0.1, -0.1], [-0.1, 0.1, 0.0], [-0.1, -0.1, 0.0], [0.1, -0.1, 0.0]])
+
+
+def small_campaign(*, scenario: str = "seed", runs: int = 4, chunk_size: int = 2, duration: float = 0.3,
+                   tilt_max: float | None = 0.2, min_fov_margin: float | None = 0.02) -> str:
+    """The text of a small campaign spec of the proposed method (``runs`` starts in a box around
+    the seed's, short runs): what the study and command-line tests run."""
+    start = "".join(f"{k} = {v}\n" for k, v in (("tilt_max", tilt_max), ("min_fov_margin", min_fov_margin))
+                    if v is not None)
+    return (f'scenario = "{scenario}"\nruns = {runs}\nseed = 3\ncontrollers = ["rhc"]\ndesired = ["navigation"]\n'
+            f"chunk_size = {chunk_size}\n[start]\nposition_min = [-0.3, -0.35, -1.6]\n"
+            f"position_max = [0.3, 0.35, -1.1]\n{start}[overrides.simulation]\nduration = {duration}\n")

@@ -5,7 +5,6 @@ import json
 import socket
 import subprocess
 import sys
-import textwrap
 
 import pytest
 
@@ -16,23 +15,9 @@ from visrhc.cli import main  # noqa: E402
 from visrhc.studies import campaign as cp  # noqa: E402
 from visrhc.studies import engine  # noqa: E402
 
-from ..conftest import one_error_line, run_cli, variant  # noqa: E402
+from ..conftest import one_error_line, run_cli, small_campaign, variant  # noqa: E402
 
-SMALL = textwrap.dedent("""\
-    scenario = "seed"
-    runs = 4
-    seed = 3
-    controllers = ["rhc"]
-    desired = ["navigation"]
-    chunk_size = 2
-    [start]
-    position_min = [-0.3, -0.35, -1.6]
-    position_max = [0.3, 0.35, -1.1]
-    tilt_max = 0.2
-    min_fov_margin = 0.02
-    [overrides.simulation]
-    duration = 0.3
-    """)
+SMALL = small_campaign()
 
 
 def _free_port() -> int:

@@ -8,7 +8,6 @@ import ast
 import json
 import os
 import stat
-import textwrap
 from pathlib import Path
 
 import pytest
@@ -18,23 +17,10 @@ from visrhc.mujoco.models import MAX_MODEL_BYTES
 from visrhc.scenario import MAX_FILE_BYTES
 from visrhc.studies import store
 
-from ..conftest import one_error_line, run_cli
+from ..conftest import one_error_line, run_cli, small_campaign
 
 PACKAGE = Path(files.__file__).parent
 SEED = PACKAGE / "scenarios" / "seed_pixels.toml"
-CAMPAIGN = textwrap.dedent("""\
-    scenario = "{scenario}"
-    runs = 2
-    seed = 3
-    controllers = ["rhc"]
-    desired = ["navigation"]
-    chunk_size = 1
-    [start]
-    position_min = [-0.3, -0.35, -1.6]
-    position_max = [0.3, 0.35, -1.1]
-    [overrides.simulation]
-    duration = 0.2
-    """)
 
 
 def _scenario_with_calibration(d: Path, calibration: Path) -> Path:
@@ -47,7 +33,8 @@ def _scenario_with_calibration(d: Path, calibration: Path) -> Path:
 
 def _campaign(d: Path, scenario: str = "seed") -> Path:
     p = d / "c.toml"
-    p.write_text(CAMPAIGN.format(scenario=scenario))
+    p.write_text(small_campaign(scenario=scenario, runs=2, chunk_size=1, duration=0.2, tilt_max=None,
+                                min_fov_margin=None))
     return p
 
 

@@ -9,7 +9,6 @@ import signal
 import socket
 import subprocess
 import sys
-import textwrap
 import time
 
 import pytest
@@ -23,23 +22,9 @@ from visrhc.studies import (
     store,  # noqa: E402
 )
 
-from ..conftest import one_error_line, run_cli  # noqa: E402
+from ..conftest import one_error_line, run_cli, small_campaign  # noqa: E402
 
-SMALL = textwrap.dedent("""\
-    scenario = "seed"
-    runs = 4
-    seed = 3
-    controllers = ["rhc"]
-    desired = ["navigation"]
-    chunk_size = 2
-    [start]
-    position_min = [-0.3, -0.35, -1.6]
-    position_max = [0.3, 0.35, -1.1]
-    tilt_max = 0.2
-    min_fov_margin = 0.02
-    [overrides.simulation]
-    duration = 0.2
-    """)
+SMALL = small_campaign(duration=0.2)
 
 
 def _spec(tmp_path, name="c.toml", text=SMALL):

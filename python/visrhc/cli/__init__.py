@@ -15,6 +15,7 @@ inside their ``cmd`` functions, so ``visrhc run --help`` loads no plotting stack
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 import warnings
 from collections.abc import Sequence
@@ -67,6 +68,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INTERRUPTED
     finally:
         release_locks()
+        # A command's failure leaves cycles (an exception, its frames and what they hold: a
+        # Dask cluster's client, Arrow buffers) for the collector; collected here, while the
+        # interpreter is whole, rather than during its shutdown, where Arrow's threads may
+        # already be gone and the process aborts.
+        gc.collect()
 
 
 def _run(args: argparse.Namespace) -> int:
