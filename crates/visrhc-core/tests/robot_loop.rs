@@ -378,17 +378,18 @@ fn a_joint_reaching_its_limit_stops_the_run_with_the_joint_and_the_time() {
 #[test]
 fn the_log_size_guard_counts_the_joint_channels() {
     use visrhc_core::sim::log::row_bytes;
-    // A row of 4 features is 1032 bytes on the free camera and 6 · 2 · 8 = 96 more with
-    // the UR5e's q and q̇; 2e6 samples (4000 s at 2 ms) fit 2 GiB only without the joints.
+    // A row of 4 features is 1080 bytes on the free camera and 6 · 2 · 8 = 96 more with
+    // the UR5e's q and q̇; 1.95e6 samples (3900 s at 2 ms) fit 2 GiB only without the joints.
+    assert_eq!(row_bytes(4, 0), 1080);
     assert_eq!(row_bytes(4, 6), row_bytes(4, 0) + 96);
-    let long = with(&[("duration = 6.0", "duration = 4000.0")]);
+    let long = with(&[("duration = 6.0", "duration = 3900.0")]);
     let e = Scenario::from_toml_str(&long).unwrap_err();
     assert_eq!(e.path, "simulation.log_every");
     assert!(e.reason.contains("log every k ≥ 2"), "{e}");
     let i = long.find("[robot]").unwrap();
     assert!(Scenario::from_toml_str(&long[..i]).is_ok());
     let sparse = with(&[
-        ("duration = 6.0", "duration = 4000.0"),
+        ("duration = 6.0", "duration = 3900.0"),
         ("log_every = 1", "log_every = 2"),
     ]);
     assert!(Scenario::from_toml_str(&sparse).is_ok());

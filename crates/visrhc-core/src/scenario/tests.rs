@@ -222,6 +222,9 @@ fn a_scenario_survives_a_round_trip_through_toml() {
     for entry in std::fs::read_dir(dir).unwrap() {
         let path = entry.unwrap().path();
         let text = std::fs::read_to_string(&path).unwrap();
+        if text.parse::<toml::Table>().unwrap().contains_key("plant") {
+            continue; // a MuJoCo scenario: the Python package completes it from its model
+        }
         let s = Scenario::from_toml_str(&text).unwrap_or_else(|e| panic!("{path:?}: {e}"));
         let written = s.to_toml_string();
         let back = Scenario::from_toml_str(&written).unwrap();

@@ -481,11 +481,12 @@ mod tests {
         assert_eq!(names.len(), CHANNELS.len());
         // 3 feature sets, 3 poses, x, u, two twists, six scalars (the pre-table count),
         // the target twist and its estimate (V_wo, V_wo_est), the arm's q and q̇ with
-        // three scalars, the solver's GMRES iterations and the m visibility flags.
+        // three scalars, the solver's GMRES iterations, the frame's capture instant and the m
+        // visibility flags.
         let m = 4;
         assert_eq!(
             row_bytes(m, 0),
-            8 * (6 * m + 3 * 16 + 24 + 12 + 6 + 12 + 3 + 1 + m)
+            8 * (6 * m + 3 * 16 + 24 + 12 + 6 + 12 + 3 + 1 + 1 + m)
         );
         assert_eq!(row_bytes(m, 6) - row_bytes(m, 0), 8 * 12);
         assert!(Log::with_capacity(m, 0, 3).column("nav_phi").is_some());
