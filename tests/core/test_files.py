@@ -111,6 +111,9 @@ WHAT = {"scenario file": ["scenario file", "campaign's scenario file"], "calibra
         "instruction baseline file": ["instruction baseline file"],
         # valgrind's own output, in the scratch directory the count made for it (no user path)
         "callgrind output": [],
+        # the summary.json of a campaign directory that `visrhc campaign` wrote, read back to
+        # draw several campaigns side by side
+        "campaign summary": [],
         # read back by `visrhc sweep` from the directory it has just written itself (no user path)
         "sweep summary": []}
 

@@ -75,6 +75,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         gc.collect()
 
 
+def entry() -> int:
+    """The ``visrhc`` command: :func:`main`, then SIGINT ignored while the process exits, so
+    that a second Ctrl-C landing after the command has finished (its files written, its exit
+    code known) cannot turn exit 130 into a death by signal."""
+    import signal
+
+    code = main()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return code
+
+
 def _run(args: argparse.Namespace) -> int:
     try:
         _core.check_simd_env()  # a misspelt VISRHC_SIMD, before any work
@@ -100,4 +111,4 @@ def _run(args: argparse.Namespace) -> int:
         return EXIT_INTERRUPTED
 
 
-__all__ = ["EXIT_INTERRUPTED", "EXIT_USAGE", "UserError", "build_parser", "main"]
+__all__ = ["EXIT_INTERRUPTED", "EXIT_USAGE", "UserError", "build_parser", "entry", "main"]

@@ -2,6 +2,6 @@
 
 import sys
 
-from visrhc.cli import main
+from visrhc.cli import entry
 
-sys.exit(main())
+sys.exit(entry())

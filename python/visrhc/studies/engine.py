@@ -272,6 +272,11 @@ class _Connection:
             # on a free port, never a fixed one that another study may hold.
             with _sigint_recorded(raising=False) as interrupted:
                 try:
+                    # silence_logs sets this process's loggers; the worker processes read their
+                    # level from the dask config they are spawned with.
+                    import dask
+
+                    dask.config.set({"logging.distributed": "critical"})
                     self.cluster = distributed.LocalCluster(
                         n_workers=n,
                         threads_per_worker=1,

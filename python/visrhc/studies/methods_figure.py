@@ -12,6 +12,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from visrhc.files import read_bounded_text
+
+#: The largest summary.json read back (a campaign writes it; it grows with its methods).
+MAX_SUMMARY_BYTES = 64 << 20
+
 
 def read_summaries(dirs: Sequence[str | Path]) -> list[dict[str, Any]]:
     out = []
@@ -19,7 +24,7 @@ def read_summaries(dirs: Sequence[str | Path]) -> list[dict[str, Any]]:
         p = Path(d) / "summary.json"
         if not p.is_file():
             raise FileNotFoundError(f"{d}: no summary.json (run visrhc campaign NAME --out {d} first)")
-        out.append(json.loads(p.read_text(encoding="utf-8")))
+        out.append(json.loads(read_bounded_text(p, "campaign summary", limit=MAX_SUMMARY_BYTES)))
     return out
 
 
