@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 import shlex
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +43,21 @@ def markdown_table(columns: Sequence[str], rows: Iterable[tuple[str, Sequence[st
     rule = "| --- |" + " --- |" * len(columns)
     body = [f"| {label} | " + " | ".join(cells) + " |" for label, cells in rows]
     return "\n".join([head, rule, *body])
+
+
+def cell_rows(entries: Mapping[str, Any], columns: Sequence[tuple[str, Any]]) -> list[list[str]]:
+    """One row per ``(key, entry)`` of ``entries``: each column's ``cell(key, entry)``, or ``—``
+    where the entry lacks the figure (a ``KeyError`` or ``TypeError`` from its cell)."""
+    rows = []
+    for key, e in entries.items():
+        row = []
+        for _, cell in columns:
+            try:
+                row.append(cell(key, e))
+            except (KeyError, TypeError):
+                row.append("—")
+        rows.append(row)
+    return rows
 
 
 def text_table(rows: Sequence[Sequence[str]]) -> str:

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from visrhc.errors import Interrupted
-from visrhc.tables import num
+from visrhc.tables import cell_rows, num
 
 #: The shipped scenario of the rows.
 MUJOCO_SCENARIO = "mujoco_ur5e_tag"
@@ -207,14 +207,7 @@ COLUMNS = (
 def mujoco_table(entries: dict[str, dict[str, Any]]) -> str:
     header = [h for h, _ in COLUMNS]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for key, e in entries.items():
-        row = []
-        for _, cell in COLUMNS:
-            try:
-                row.append(cell(key, e))
-            except (KeyError, TypeError):
-                row.append("—")
-        lines.append("| " + " | ".join(row) + " |")
+    lines += ["| " + " | ".join(row) + " |" for row in cell_rows(entries, COLUMNS)]
     return "\n".join(lines)
 
 

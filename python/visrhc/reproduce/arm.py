@@ -15,7 +15,7 @@ from typing import Any
 from visrhc.registry import status_text
 from visrhc.scenario import Scenario
 from visrhc.studies.grid import Cell, Outcome
-from visrhc.tables import num
+from visrhc.tables import cell_rows, num
 
 #: The shipped scenario of the arm's rows.
 ARM_SCENARIO = "ur5e_seed"
@@ -79,16 +79,7 @@ COLUMNS = (
 
 def arm_rows(arm_runs: dict[str, dict[str, Any]]) -> list[list[str]]:
     """One row per arm run (its cells in :data:`COLUMNS` order; ``—`` where a figure is missing)."""
-    rows = []
-    for key, e in arm_runs.items():
-        row = []
-        for _, cell in COLUMNS:
-            try:
-                row.append(cell(key, e))
-            except (KeyError, TypeError):
-                row.append("—")
-        rows.append(row)
-    return rows
+    return cell_rows(arm_runs, COLUMNS)
 
 
 def arm_table(arm_runs: dict[str, dict[str, Any]]) -> str:
